@@ -1,0 +1,39 @@
+# Shared compile settings for every project target.
+add_library(fr_build_flags INTERFACE)
+target_compile_options(fr_build_flags INTERFACE -Wall -Wextra)
+if(FR_WARNINGS_AS_ERRORS)
+  target_compile_options(fr_build_flags INTERFACE -Werror)
+endif()
+if(FR_SANITIZE_ADDRESS_UNDEFINED)
+  target_compile_options(fr_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
+                                                  -fno-sanitize-recover=undefined)
+  target_link_options(fr_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(FR_SANITIZE_THREAD)
+  target_compile_options(fr_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(fr_build_flags INTERFACE -fsanitize=thread)
+endif()
+install(TARGETS fr_build_flags EXPORT frTargets)
+
+# fr_add_library(<name> <alias> SOURCES ...): a component library `fr_<name>` with alias `fr::<name>`,
+# public headers under the repository root (#include "foveation/acuity.h"), installed and exported.
+function(fr_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(fr_${name} ${ARG_SOURCES})
+  add_library(fr::${name} ALIAS fr_${name})
+  set_target_properties(fr_${name} PROPERTIES EXPORT_NAME ${name})
+  target_include_directories(fr_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/fr>)
+  target_link_libraries(fr_${name} PUBLIC fr_build_flags ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  install(TARGETS fr_${name} EXPORT frTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fr/${name}
+          FILES_MATCHING PATTERN "*.h" PATTERN "internal" EXCLUDE)
+endfunction()
+
+function(fr_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE fr_build_flags ${ARG_DEPS})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()

@@ -1,0 +1,28 @@
+fr_add_library(remote_server
+  SOURCES
+    sources/back_projection.cc
+    sources/internal/dataset_io.cc
+    sources/klg_log.cc
+    sources/openni2_source.cc
+    sources/rgbd_frame.cc
+    sources/seven_scenes_source.cc
+    sources/source_factory.cc
+    sources/source_player.cc
+    sources/source_uri.cc
+    sources/synthetic_scene.cc
+    sources/synthetic_source.cc
+    sources/tum_layout_source.cc
+    sources/tum_layout_writer.cc
+  PUBLIC_DEPS fr::core opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+  PRIVATE_DEPS ZLIB::ZLIB)
+if(OPENNI2_FOUND)
+  target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
+  target_compile_definitions(fr_remote_server PRIVATE FR_HAVE_OPENNI2=1)
+  message(STATUS "OpenNI2 found: openni2 sources enabled")
+else()
+  message(STATUS "OpenNI2 not found: openni2 sources report 'no OpenNI2 support'")
+endif()
+
+fr_add_executable(rgbd_log
+  SOURCES tools/rgbd_log_main.cc tools/source_cli.cc
+  DEPS fr::remote_server CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -1,0 +1,35 @@
+// BackProjector: depth + colour frame -> coloured point cloud, p = d(u) * K^-1 [u, 1]^T
+// (undistorting pixel coordinates when the intrinsics carry k1, k2, p1, p2).
+#pragma once
+
+#include "core/camera_intrinsics.h"
+#include "core/point_cloud.h"
+#include "remote_server/sources/rgbd_frame.h"
+
+#include <vector>
+
+namespace fr {
+
+struct BackProjectionOptions {
+  bool world_frame = true;  // transform by the frame's T_world_camera when it has one
+  float min_depth_m = 0.0f;  // pixels with depth <= min or > max are skipped
+  float max_depth_m = 1e9f;
+  int stride = 1;  // every stride-th pixel in u and v (1 = all)
+};
+
+class BackProjector {
+ public:
+  // Precomputes the normalised ray of every pixel (the undistortion is done once here).
+  explicit BackProjector(const CameraIntrinsics& intrinsics);
+
+  const CameraIntrinsics& intrinsics() const { return intrinsics_; }
+  // Appends nothing else: `out` is overwritten. The frame's size must match the intrinsics.
+  void Project(const RgbdFrame& frame, const BackProjectionOptions& options,
+               PointCloud* out) const;
+
+ private:
+  CameraIntrinsics intrinsics_;
+  std::vector<float> ray_x_, ray_y_;  // per pixel, z = 1
+};
+
+}  // namespace fr

@@ -1,0 +1,43 @@
+#include "remote_server/sources/source_factory.h"
+
+#include "remote_server/sources/klg_log.h"
+#include "remote_server/sources/openni2_source.h"
+#include "remote_server/sources/seven_scenes_source.h"
+#include "remote_server/sources/source_uri.h"
+#include "remote_server/sources/synthetic_source.h"
+#include "remote_server/sources/tum_layout_source.h"
+
+namespace fr {
+namespace {
+
+template <typename T>
+StatusOr<std::unique_ptr<RgbdSource>> Upcast(StatusOr<std::unique_ptr<T>> s) {
+  if (!s.ok()) return s.status();
+  return std::unique_ptr<RgbdSource>(std::move(s).value());
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
+                                                 const SourceOptions& base_options) {
+  FR_ASSIGN_OR_RETURN(const SourceUri uri, SourceUri::Parse(text));
+  SourceOptions options = base_options;
+  FR_RETURN_IF_ERROR(uri.ApplyQuery(&options));
+  const bool needs_path = uri.scheme == "icl" || uri.scheme == "tum" ||
+                          uri.scheme == "7scenes" || uri.scheme == "klg";
+  if (needs_path && uri.path.empty()) {
+    return InvalidArgumentError("source URI '" + text + "': " + uri.scheme +
+                                ": needs a path, e.g. " + uri.scheme + ":/data/sequence");
+  }
+  if (uri.scheme == "icl" || uri.scheme == "tum") {
+    const auto flavour = uri.scheme == "icl" ? TumLayoutSource::Flavour::kIclNuim
+                                             : TumLayoutSource::Flavour::kTum;
+    return Upcast(TumLayoutSource::Open(uri.path, flavour, options, text));
+  }
+  if (uri.scheme == "7scenes") return Upcast(SevenScenesSource::Open(uri.path, options, text));
+  if (uri.scheme == "klg") return Upcast(KlgSource::Open(uri.path, options, text));
+  if (uri.scheme == "openni2") return OpenOpenNI2Source(uri.path, options, text);
+  return Upcast(SyntheticSource::Open(uri.path, options, text));
+}
+
+}  // namespace fr

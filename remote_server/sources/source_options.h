@@ -1,0 +1,33 @@
+// Options shared by every source. Each field can also be set in the URI's query
+// ("icl:/data/lr?depth_scale=5000&max_gap_s=0.02"); the query wins over the struct.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/status.h"
+
+namespace fr {
+
+struct SourceOptions {
+  // Divisor from the stored 16-bit depth to metres. 0 = the format's default
+  // (ICL-NUIM/TUM: 5000; 7-Scenes, .klg, OpenNI2: 1000).
+  double depth_scale = 0.0;
+  // Largest timestamp difference in seconds accepted when associating rgb.txt with depth.txt
+  // and frames with ground-truth poses (TUM's associate.py uses 0.02).
+  double max_gap_s = 0.02;
+  // Intrinsics override: a preset name (icl, tum, fr1, fr2, fr3, 7scenes), values
+  // "fx,fy,cx,cy[,k1,k2,p1,p2]", or a file (one line "fx fy cx cy[...]" or a 3x3 K matrix).
+  // Empty = the dataset's calibration file when present, else the format's preset.
+  std::string intrinsics;
+  // Image size for formats that do not store it (.klg). Datasets read it from their images.
+  int width = 640;
+  int height = 480;
+  // Synthetic scene: random seed and number of frames.
+  std::uint32_t seed = 1;
+  std::int64_t synthetic_frames = 900;
+
+  Status Validate() const;
+};
+
+}  // namespace fr

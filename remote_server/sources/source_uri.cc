@@ -1,0 +1,109 @@
+#include "remote_server/sources/source_uri.h"
+
+#include <array>
+
+namespace fr {
+namespace {
+
+constexpr std::array<const char*, 6> kSchemes = {"icl",     "tum",      "7scenes",
+                                                 "klg",     "openni2",  "synthetic"};
+
+StatusOr<double> ParseDouble(const std::string& key, const std::string& value) {
+  try {
+    std::size_t used = 0;
+    double v = std::stod(value, &used);
+    if (used == value.size()) return v;
+  } catch (const std::exception&) {
+  }
+  return InvalidArgumentError("source URI: query key '" + key + "': '" + value +
+                              "' is not a number");
+}
+
+}  // namespace
+
+Status SourceOptions::Validate() const {
+  if (depth_scale < 0.0) {
+    return InvalidArgumentError("depth_scale must be >= 0 (0 = format default), got " +
+                                std::to_string(depth_scale));
+  }
+  if (!(max_gap_s > 0.0)) {
+    return InvalidArgumentError("max_gap_s must be > 0, got " + std::to_string(max_gap_s));
+  }
+  if (width <= 0 || height <= 0 || width > 8192 || height > 8192) {
+    return InvalidArgumentError("width/height must be in 1..8192, got " + std::to_string(width) +
+                                "x" + std::to_string(height));
+  }
+  if (synthetic_frames <= 0) {
+    return InvalidArgumentError("synthetic frames must be > 0, got " +
+                                std::to_string(synthetic_frames));
+  }
+  return Status::Ok();
+}
+
+StatusOr<SourceUri> SourceUri::Parse(const std::string& text) {
+  SourceUri uri;
+  std::string rest = text;
+  const auto q = rest.find('?');
+  std::string query;
+  if (q != std::string::npos) {
+    query = rest.substr(q + 1);
+    rest = rest.substr(0, q);
+  }
+  const auto colon = rest.find(':');
+  uri.scheme = rest.substr(0, colon);
+  if (colon != std::string::npos) uri.path = rest.substr(colon + 1);
+  bool known = false;
+  std::string known_list;
+  for (const char* s : kSchemes) {
+    known = known || uri.scheme == s;
+    known_list += known_list.empty() ? s : std::string(", ") + s;
+  }
+  if (!known) {
+    return InvalidArgumentError("source URI '" + text + "': unknown scheme '" + uri.scheme +
+                                "' (known: " + known_list + ")");
+  }
+  std::size_t start = 0;
+  while (start < query.size()) {
+    auto amp = query.find('&', start);
+    if (amp == std::string::npos) amp = query.size();
+    const std::string kv = query.substr(start, amp - start);
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      return InvalidArgumentError("source URI '" + text + "': query item '" + kv +
+                                  "' is not key=value");
+    }
+    uri.query[kv.substr(0, eq)] = kv.substr(eq + 1);
+    start = amp + 1;
+  }
+  return uri;
+}
+
+Status SourceUri::ApplyQuery(SourceOptions* options) const {
+  for (const auto& [key, value] : query) {
+    if (key == "intrinsics") {
+      options->intrinsics = value;
+      continue;
+    }
+    FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
+    if (key == "depth_scale") {
+      options->depth_scale = v;
+    } else if (key == "max_gap_s") {
+      options->max_gap_s = v;
+    } else if (key == "width") {
+      options->width = static_cast<int>(v);
+    } else if (key == "height") {
+      options->height = static_cast<int>(v);
+    } else if (key == "seed") {
+      options->seed = static_cast<std::uint32_t>(v);
+    } else if (key == "frames") {
+      options->synthetic_frames = static_cast<std::int64_t>(v);
+    } else {
+      return InvalidArgumentError(
+          "source URI: unknown query key '" + key +
+          "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames)");
+    }
+  }
+  return options->Validate();
+}
+
+}  // namespace fr

@@ -1,0 +1,51 @@
+#include "remote_server/sources/synthetic_source.h"
+
+#include <cmath>
+
+namespace fr {
+
+StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::string& scene,
+                                                                 const SourceOptions& options,
+                                                                 const std::string& uri) {
+  FR_ASSIGN_OR_RETURN(SyntheticSceneOptions o, SyntheticScene::OptionsForScene(scene));
+  o.seed = options.seed;
+  o.intrinsics.width = options.width;
+  o.intrinsics.height = options.height;
+  // Keep the field of view of the 640x480 default when another size is asked for.
+  o.intrinsics.fx = o.intrinsics.fy = 525.0 * options.width / 640.0;
+  o.intrinsics.cx = (options.width - 1) / 2.0;
+  o.intrinsics.cy = (options.height - 1) / 2.0;
+  if (!options.intrinsics.empty()) {
+    return InvalidArgumentError("synthetic source: intrinsics are fixed by width/height, "
+                                "an intrinsics override is not supported");
+  }
+  auto src = std::unique_ptr<SyntheticSource>(new SyntheticSource(o));
+  src->info_.uri = uri;
+  src->info_.kind = "synthetic";
+  src->info_.intrinsics = o.intrinsics;
+  src->info_.frame_count = options.synthetic_frames;
+  src->info_.has_ground_truth = true;
+  src->info_.nominal_rate_hz = o.rate_hz;
+  return src;
+}
+
+StatusOr<RgbdFrame> SyntheticSource::ReadFrameWithLabels(std::int64_t index, cv::Mat* labels) {
+  if (index < 0 || index >= info_.frame_count) {
+    return OutOfRangeError("synthetic: frame " + std::to_string(index) + " is past the end (" +
+                           std::to_string(info_.frame_count) + " frames)");
+  }
+  RgbdFrame f;
+  f.index = index;
+  const double t_s = static_cast<double>(index) / info_.nominal_rate_hz;
+  f.timestamp_us = std::llround(t_s * 1e6);
+  f.intrinsics = info_.intrinsics;
+  f.T_world_camera = scene_.CameraPose(t_s);
+  scene_.Render(t_s, *f.T_world_camera, &f.rgb, &f.depth_m, labels);
+  return f;
+}
+
+StatusOr<RgbdFrame> SyntheticSource::ReadFrame(std::int64_t index) {
+  return ReadFrameWithLabels(index, nullptr);
+}
+
+}  // namespace fr

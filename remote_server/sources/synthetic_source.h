@@ -1,0 +1,33 @@
+// SyntheticSource: frames of SyntheticScene along its camera trajectory, with exact poses.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "remote_server/sources/rgbd_source.h"
+#include "remote_server/sources/source_options.h"
+#include "remote_server/sources/synthetic_scene.h"
+
+namespace fr {
+
+class SyntheticSource final : public RgbdSource {
+ public:
+  // `scene` as in SyntheticScene::OptionsForScene; seed and frame count from `options`.
+  static StatusOr<std::unique_ptr<SyntheticSource>> Open(const std::string& scene,
+                                                         const SourceOptions& options,
+                                                         const std::string& uri);
+
+  const SourceInfo& info() const override { return info_; }
+  StatusOr<RgbdFrame> ReadFrame(std::int64_t index) override;
+  const SyntheticScene& scene() const { return scene_; }
+
+  // Also renders the per-pixel object label image (CV_16UC1, SyntheticScene::ObjectId).
+  StatusOr<RgbdFrame> ReadFrameWithLabels(std::int64_t index, cv::Mat* labels);
+
+ private:
+  SyntheticSource(const SyntheticSceneOptions& o) : scene_(o) {}
+  SyntheticScene scene_;
+  SourceInfo info_;
+};
+
+}  // namespace fr
