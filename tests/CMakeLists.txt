@@ -1,0 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Real data beside the project (../shared/datasets); tests that need it skip when it is absent.
+set(FR_DATASETS_DIR "${PROJECT_SOURCE_DIR}/../shared/datasets" CACHE PATH "Real RGB-D datasets")
+
+add_library(fr_test_support STATIC support/test_support.cc)
+target_include_directories(fr_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(fr_test_support PUBLIC fr_build_flags fr::core GTest::gtest)
+target_compile_definitions(fr_test_support PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
+
+# fr_add_test(<name> SOURCES ... DEPS ...): one gtest binary per component.
+function(fr_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE fr_build_flags fr_test_support GTest::gtest_main ${ARG_DEPS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+fr_add_test(core_test
+  SOURCES core/status_test.cc core/camera_intrinsics_test.cc core/ply_io_test.cc
+  DEPS fr::core)
+fr_add_test(sources_test
+  SOURCES sources/source_uri_test.cc sources/dataset_readers_test.cc sources/klg_log_test.cc
+          sources/synthetic_scene_test.cc sources/bad_input_test.cc sources/tum_association_test.cc
+  DEPS fr::remote_server)
+fr_add_test(foveation_test
+  SOURCES foveation/acuity_condition_test.cc foveation/gaze_cone_partitioner_test.cc
+          foveation/foveated_sampler_test.cc foveation/metrics_test.cc
+  DEPS fr::foveation fr::remote_server)

@@ -149,7 +149,7 @@ StatusOr<RgbdFrame> KlgSource::ReadFrame(std::int64_t index) {
   f.index = index;
   f.timestamp_us = r.timestamp_us;
   f.intrinsics = k;
-  depth_raw.convertTo(f.depth_m, CV_32FC1, 1.0 / depth_scale_);
+  f.depth_m = internal::DepthRawToMetres(depth_raw, depth_scale_);
   const unsigned char* image = bytes.data() + r.depth_size;
   if (r.image_size == 0) {
     f.rgb = cv::Mat(k.height, k.width, CV_8UC3, cv::Scalar(0, 0, 0));

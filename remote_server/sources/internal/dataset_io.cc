@@ -65,6 +65,10 @@ StatusOr<cv::Mat> LoadDepthMetres(const std::string& path, double scale, int exp
     return MalformedError(path + ": depth image is " + SizeString(raw.cols, raw.rows) +
                           ", expected " + SizeString(expected_width, expected_height));
   }
+  return DepthRawToMetres(raw, scale, invalid_raw);
+}
+
+cv::Mat DepthRawToMetres(const cv::Mat& raw, double scale, int invalid_raw) {
   cv::Mat depth(raw.rows, raw.cols, CV_32FC1);
   const float inv_scale = static_cast<float>(1.0 / scale);
   for (int v = 0; v < raw.rows; ++v) {

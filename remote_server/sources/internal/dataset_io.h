@@ -20,6 +20,9 @@ namespace fr::internal {
 // against `expected_width` x `expected_height` when they are > 0.
 StatusOr<cv::Mat> LoadDepthMetres(const std::string& path, double scale, int expected_width,
                                   int expected_height, int invalid_raw = -1);
+// Raw 16-bit depth to metres: value * float(1 / scale); 0 and `invalid_raw` become 0. The one
+// conversion every reader uses, so a write/read round trip is bit-exact.
+cv::Mat DepthRawToMetres(const cv::Mat& raw16, double scale, int invalid_raw = -1);
 // Loads a colour image as CV_8UC3 in RGB order, checking its size when expected_* > 0.
 StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width, int expected_height);
 

@@ -1,0 +1,44 @@
+// ParallelExecutor: a fixed set of worker threads for splitting one frame's work over the
+// machine's cores without creating threads per frame.
+//
+// Run(n, fn) calls fn(worker, begin, end) on disjoint, contiguous chunks covering [0, n), one
+// chunk per worker (worker 0 is the calling thread), and returns when all are done.
+// Thread safety: Run may be called from one thread at a time.
+#pragma once
+
+#include <condition_variable>
+#include <cstddef>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace fr {
+
+class ParallelExecutor {
+ public:
+  // `workers` = total threads including the caller; 0 = std::thread::hardware_concurrency().
+  explicit ParallelExecutor(std::size_t workers = 0);
+  ~ParallelExecutor();
+  ParallelExecutor(const ParallelExecutor&) = delete;
+  ParallelExecutor& operator=(const ParallelExecutor&) = delete;
+
+  std::size_t workers() const { return threads_.size() + 1; }
+
+  using ChunkFn = std::function<void(std::size_t worker, std::size_t begin, std::size_t end)>;
+  void Run(std::size_t n, const ChunkFn& fn);
+
+ private:
+  void WorkerLoop(std::size_t worker);
+
+  std::vector<std::thread> threads_;
+  std::mutex mutex_;
+  std::condition_variable start_cv_, done_cv_;
+  const ChunkFn* job_ = nullptr;
+  std::size_t job_n_ = 0;
+  std::size_t generation_ = 0;
+  std::size_t pending_ = 0;
+  bool stopping_ = false;
+};
+
+}  // namespace fr

@@ -1,0 +1,98 @@
+#include "foveation/condition.h"
+
+#include <algorithm>
+#include <cctype>
+#include <sstream>
+
+namespace fr::foveation {
+
+void Condition::RegionRangeDeg(int region, double* lo_deg, double* hi_deg) const {
+  const int last = static_cast<int>(bounds_deg.size());
+  if (kind == ConditionKind::kUniform) {
+    *lo_deg = kFarPeripheryInnerDeg;
+    *hi_deg = kVisualFieldLimitDeg;
+    return;
+  }
+  if (kind == ConditionKind::kReference || bounds_deg.empty()) {
+    *lo_deg = 0.0;
+    *hi_deg = kVisualFieldLimitDeg;
+    return;
+  }
+  if (region < last) {
+    *lo_deg = region == 0 ? 0.0 : bounds_deg[region - 1];
+    *hi_deg = bounds_deg[region];
+    return;
+  }
+  *lo_deg = std::max(kFarPeripheryInnerDeg, bounds_deg.back());
+  *hi_deg = std::max(kVisualFieldLimitDeg, *lo_deg);
+}
+
+Status Condition::Validate() const {
+  if ((kind == ConditionKind::kBanded || kind == ConditionKind::kContinuous) &&
+      bounds_deg.empty()) {
+    return InvalidArgumentError("condition '" + name + "': needs at least one eccentricity bound");
+  }
+  for (std::size_t i = 0; i < bounds_deg.size(); ++i) {
+    const double b = bounds_deg[i];
+    if (!(b > 0.0) || !(b < 90.0)) {
+      return InvalidArgumentError("condition '" + name + "': bound " + std::to_string(i) + " = " +
+                                  std::to_string(b) + " deg is not in (0, 90)");
+    }
+    if (i > 0 && !(b > bounds_deg[i - 1])) {
+      return InvalidArgumentError("condition '" + name + "': bounds must increase, got " +
+                                  std::to_string(bounds_deg[i - 1]) + " then " + std::to_string(b));
+    }
+  }
+  if (bounds_deg.size() > 32) {
+    return InvalidArgumentError("condition '" + name + "': at most 32 bounds");
+  }
+  return Status::Ok();
+}
+
+StatusOr<Condition> ParseCondition(const std::string& text) {
+  std::string upper;
+  for (char c : text) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  Condition c;
+  c.name = upper;
+  if (upper == "F0") {
+    c.kind = ConditionKind::kUniform;
+  } else if (upper == "F1") {
+    c.bounds_deg = {5, 8, 18};
+  } else if (upper == "F2") {
+    c.bounds_deg = {5, 8, 18, 30};
+  } else if (upper == "F3") {
+    c.bounds_deg = {5, 8, 18, 30, 60};
+  } else if (upper == "FREF") {
+    c.kind = ConditionKind::kReference;
+  } else if (upper == "CONTINUOUS") {
+    c.name = "continuous";
+    c.kind = ConditionKind::kContinuous;
+    c.bounds_deg = {5};
+  } else {
+    std::string spaced = text;
+    std::replace(spaced.begin(), spaced.end(), ',', ' ');
+    std::istringstream is(spaced);
+    std::string token;
+    while (is >> token) {
+      char* end = nullptr;
+      const double v = std::strtod(token.c_str(), &end);
+      if (end == token.c_str() || *end != '\0') {
+        return InvalidArgumentError("condition '" + text +
+                                    "': not F0..F3, FREF, continuous or a list of bounds "
+                                    "('" + token + "' is not a number)");
+      }
+      c.bounds_deg.push_back(v);
+    }
+    c.name = text;
+  }
+  FR_RETURN_IF_ERROR(c.Validate());
+  return c;
+}
+
+std::vector<Condition> ThesisConditions() {
+  std::vector<Condition> out;
+  for (const char* n : {"F0", "F1", "F2", "F3", "FREF"}) out.push_back(*ParseCondition(n));
+  return out;
+}
+
+}  // namespace fr::foveation

@@ -1,0 +1,53 @@
+// Experimental conditions as data (thesis §3.5.2, digest §5).
+//
+//   F1   bounds {5, 8, 18}          fovea, parafovea, perifovea, rest
+//   F2   bounds {5, 8, 18, 30}      + near peripheral
+//   F3   bounds {5, 8, 18, 30, 60}  + mid peripheral; rest = far peripheral
+//   F0   no partition: the whole cloud sampled with the far-peripheral voxel
+//   FREF the untouched cloud
+//   continuous  fovea {5} untouched, every other point thinned to its own acuity spacing
+//   custom "5,8,18,30" — any increasing list of bounds in (0, 90) degrees
+//
+// Region i of a banded condition covers eccentricities (bounds[i-1], bounds[i]] (bounds[-1] = 0);
+// the last region ("rest") covers everything beyond bounds.back() and is always sampled with
+// the far-peripheral MAR (its eccentricity range taken as [max(60, bounds.back()), 110]).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+
+namespace fr::foveation {
+
+enum class ConditionKind {
+  kBanded,      // F1, F2, F3, custom bounds
+  kUniform,     // F0
+  kReference,   // FREF
+  kContinuous,  // per-point acuity spacing (beyond the thesis)
+};
+
+// Inner edge of the far periphery (Table 3.1) and the outer limit of the visual field that
+// closes the last region's range for the midpoint/outer-edge readings.
+inline constexpr double kFarPeripheryInnerDeg = 60.0;
+inline constexpr double kVisualFieldLimitDeg = 110.0;
+
+struct Condition {
+  std::string name;
+  ConditionKind kind = ConditionKind::kBanded;
+  std::vector<double> bounds_deg;  // increasing, in (0, 90); empty for F0 / FREF
+
+  // Regions this condition produces: bounds + 1 for banded; 1 for F0 and FREF; continuous
+  // reports 1 + the number of levels used, decided per frame (see FoveatedSampler).
+  int banded_region_count() const { return static_cast<int>(bounds_deg.size()) + 1; }
+  // Eccentricity range [lo, hi] of banded region i (the rest region as documented above).
+  void RegionRangeDeg(int region, double* lo_deg, double* hi_deg) const;
+  Status Validate() const;
+};
+
+// "F0".."F3", "FREF", "continuous" (case-insensitive), or a custom comma-separated bound list.
+StatusOr<Condition> ParseCondition(const std::string& text);
+// F0, F1, F2, F3, FREF in the thesis' order.
+std::vector<Condition> ThesisConditions();
+
+}  // namespace fr::foveation

@@ -1,0 +1,105 @@
+// FoveatedSampler: gaze-cone partition + MAR-scaled voxel sampling (thesis §3.2, Eq. 3.17–3.22),
+// plus two readings beyond the thesis (docs/foveation.md):
+//
+//  * VoxelDistance::kFoveaCentroid (thesis): v0 = d0·tan(MAR0), d0 = |H − centroid(fovea)|, and
+//    v_n = v0·MAR_n/MAR0 for every region;
+//  * VoxelDistance::kPerRegionCentroid: v_n = d_n·tan(MAR0)·MAR_n/MAR0 with d_n the distance from
+//    the eye to region n's own centroid (the thesis' single d0 under-samples near periphery and
+//    over-samples far periphery);
+//  * ConditionKind::kContinuous: no bands beyond the fovea; each point's target spacing
+//    s(p) = |H − p|·tan(MAR(E(p))), realised on voxel levels v_base·2^L (v_base = v0). A point's
+//    fractional level f = log2(s/v_base) is dithered between floor(f) and floor(f)+1, decided per
+//    coarse voxel by a hash, so the expected density follows s(p) without steps.
+//
+// The fovea (region 0) is never touched. d0 fallback when the fovea is empty: the distance from
+// the eye to the point with the smallest eccentricity (the best estimate of the gaze target G);
+// with an empty cloud, FoveationOptions::fallback_distance_m.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "core/parallel_executor.h"
+#include "core/point_cloud.h"
+#include "core/status.h"
+#include "foveation/acuity.h"
+#include "foveation/condition.h"
+#include "foveation/gaze.h"
+#include "foveation/gaze_cone_partitioner.h"
+
+namespace fr::foveation {
+
+enum class VoxelDistance { kFoveaCentroid, kPerRegionCentroid };
+const char* VoxelDistanceToString(VoxelDistance d);
+StatusOr<VoxelDistance> VoxelDistanceFromString(const std::string& s);  // "fovea" | "region"
+
+struct FoveationOptions {
+  AcuityModel acuity;
+  // Which eccentricity stands for a band (default inner edge; see acuity.h).
+  EccentricitySample eccentricity_sample = EccentricitySample::kInnerEdge;
+  VoxelDistance voxel_distance = VoxelDistance::kFoveaCentroid;
+  PartitionOptions partition;
+  // d0 when the cloud has no point at all, metres. Default 1.0.
+  double fallback_distance_m = 1.0;
+  // Continuous mode: highest level (voxel v_base·2^max_level). Default 12.
+  int continuous_max_level = 12;
+  Status Validate() const;
+};
+
+// One region of a foveated frame.
+struct RegionCloud {
+  int index = 0;
+  double eccentricity_lo_deg = 0.0, eccentricity_hi_deg = 0.0;
+  double voxel_size_m = 0.0;  // 0 = untouched (fovea, FREF)
+  std::size_t points_in = 0;  // before sampling
+  PointCloud cloud;           // after sampling
+};
+
+struct FoveatedFrame {
+  std::vector<RegionCloud> regions;
+  double d0_m = 0.0;           // eye to fovea centroid (or the fallback)
+  bool d0_is_fallback = false;
+  double v0_m = 0.0;           // d0·tan(MAR0)
+  double partition_ms = 0.0;
+  double sampling_ms = 0.0;
+  std::size_t points_in() const;
+  std::size_t points_out() const;
+};
+
+class FoveatedSampler {
+ public:
+  // `executor` (not owned, may be null) must outlive the sampler. Options must be valid.
+  explicit FoveatedSampler(const FoveationOptions& options, ParallelExecutor* executor = nullptr);
+  ~FoveatedSampler();
+
+  const FoveationOptions& options() const { return options_; }
+
+  // Foveates `cloud` (world frame) for `gaze` under `condition` into `out`, reusing its buffers.
+  // Not thread-safe: one sampler per pipeline thread.
+  void Run(const PointCloud& cloud, const Gaze& gaze, const Condition& condition,
+           FoveatedFrame* out);
+
+  // The voxel size of banded region `region` for a fovea distance d0 (thesis chain, Eq. 3.21).
+  double BandVoxelSizeM(const Condition& condition, int region, double d0_m) const;
+
+ private:
+  struct Scratch;
+  void RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c, FoveatedFrame* out);
+  void RunContinuous(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
+                     FoveatedFrame* out);
+  double FoveaDistance(const PointCloud& cloud, const Gaze& gaze, const std::vector<std::uint8_t>&,
+                       bool* is_fallback) const;
+  // Voxelises cloud[indices[begin..end)] into `out`; the grid starts at `origin` when given,
+  // else at the points' bounding-box minimum.
+  void VoxelizeIndices(const PointCloud& cloud, const std::vector<std::uint32_t>& indices,
+                       std::size_t begin, std::size_t end, double voxel_m,
+                       const Eigen::Vector3f* origin, PointCloud* out);
+
+  FoveationOptions options_;
+  ParallelExecutor* executor_;
+  GazeConePartitioner partitioner_;
+  std::unique_ptr<Scratch> scratch_;
+};
+
+}  // namespace fr::foveation

@@ -1,0 +1,75 @@
+#include "foveation/gaze_cone_partitioner.h"
+
+#include <array>
+#include <cmath>
+
+namespace fr::foveation {
+
+double EccentricityDeg(const Gaze& gaze, const Eigen::Vector3f& p) {
+  const Eigen::Vector3d v = (p - gaze.origin_m).cast<double>();
+  const double n = v.norm();
+  if (n == 0.0) return 180.0;
+  const double c = std::clamp(v.dot(gaze.direction.cast<double>()) / n, -1.0, 1.0);
+  return std::acos(c) * 180.0 / M_PI;
+}
+
+void GazeConePartitioner::Partition(const PointCloud& cloud, const Gaze& gaze,
+                                    const std::vector<double>& bounds_deg,
+                                    const PartitionOptions& options,
+                                    std::vector<std::uint8_t>* labels,
+                                    std::vector<std::size_t>* counts) const {
+  const std::size_t n = cloud.size();
+  const int bounds = static_cast<int>(bounds_deg.size());
+  labels->resize(n);
+  // tan² of each bound, in double then stored as float: the comparison below runs in float,
+  // whose 24-bit mantissa resolves angles to ~1e-5 degrees at these magnitudes.
+  std::array<float, 33> tan2{};
+  for (int i = 0; i < bounds; ++i) {
+    const double t = std::tan(bounds_deg[i] * M_PI / 180.0);
+    tan2[i] = static_cast<float>(t * t);
+  }
+  const std::uint8_t rest = static_cast<std::uint8_t>(bounds);
+  const std::uint8_t behind = options.behind_eye == OutsidePolicy::kCull ? kCulled : rest;
+  const std::uint8_t beyond = options.cull_beyond_last_bound ? kCulled : rest;
+  const Eigen::Vector3f h = gaze.origin_m, l = gaze.direction;
+  const Eigen::Vector3f* points = cloud.positions.data();
+  std::uint8_t* out = labels->data();
+  std::array<std::array<std::size_t, 34>, 8> partial_counts{};
+
+  auto kernel = [&](std::size_t worker, std::size_t begin, std::size_t end) {
+    auto& local = partial_counts[worker];
+    for (std::size_t i = begin; i < end; ++i) {
+      const Eigen::Vector3f v = points[i] - h;
+      const float along = v.dot(l);
+      std::uint8_t label;
+      if (!(along > 0.0f)) {
+        label = behind;
+      } else {
+        const float perp2 = std::max(0.0f, v.squaredNorm() - along * along);
+        const float along2 = along * along;
+        label = beyond;
+        for (int r = 0; r < bounds; ++r) {
+          if (perp2 <= tan2[r] * along2) {
+            label = static_cast<std::uint8_t>(r);
+            break;
+          }
+        }
+      }
+      out[i] = label;
+      ++local[label == kCulled ? 33 : label];
+    }
+  };
+  if (executor_ != nullptr && executor_->workers() <= partial_counts.size()) {
+    executor_->Run(n, kernel);
+  } else {
+    kernel(0, 0, n);
+  }
+  if (counts != nullptr) {
+    counts->assign(bounds + 1, 0);
+    for (const auto& local : partial_counts) {
+      for (int r = 0; r <= bounds; ++r) (*counts)[r] += local[r];
+    }
+  }
+}
+
+}  // namespace fr::foveation

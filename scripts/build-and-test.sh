@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Builds the project and runs the whole test suite through CTest.
+#   scripts/build-and-test.sh            RelWithDebInfo build in build/
+#   scripts/build-and-test.sh --asan     AddressSanitizer + UBSan build in build-asan/
+#   scripts/build-and-test.sh --tsan     ThreadSanitizer build in build-tsan/
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+bash scripts/install-deps.sh
+
+build_dir=build
+flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo)
+case "${1:-}" in
+  --asan) build_dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=Debug -DFR_SANITIZE_ADDRESS_UNDEFINED=ON -DFR_BUILD_BENCH=OFF) ;;
+  --tsan) build_dir=build-tsan; flags=(-DCMAKE_BUILD_TYPE=Debug -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF) ;;
+  "") ;;
+  *) echo "usage: $0 [--asan|--tsan]" >&2; exit 2 ;;
+esac
+
+# Relative paths in ccache's hashes, so that a fresh clone elsewhere reuses the cache.
+export CCACHE_BASEDIR="$root"
+cmake -S . -B "$build_dir" -G Ninja "${flags[@]}"
+cmake --build "$build_dir" -j "$(nproc)"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"

@@ -1,0 +1,55 @@
+#include "remote_server/sources/source_uri.h"
+
+#include <gtest/gtest.h>
+
+#include "remote_server/sources/source_factory.h"
+
+namespace fr {
+namespace {
+
+TEST(SourceUriTest, ParsesSchemePathAndQuery) {
+  const auto u = SourceUri::Parse("icl:/data/lr kt0?depth_scale=1000&max_gap_s=0.05");
+  ASSERT_TRUE(u.ok()) << u.status();
+  EXPECT_EQ(u->scheme, "icl");
+  EXPECT_EQ(u->path, "/data/lr kt0");
+  SourceOptions o;
+  ASSERT_TRUE(u->ApplyQuery(&o).ok());
+  EXPECT_DOUBLE_EQ(o.depth_scale, 1000.0);
+  EXPECT_DOUBLE_EQ(o.max_gap_s, 0.05);
+}
+
+TEST(SourceUriTest, BareSchemes) {
+  EXPECT_TRUE(SourceUri::Parse("synthetic").ok());
+  EXPECT_TRUE(SourceUri::Parse("openni2").ok());
+  const auto s = SourceUri::Parse("synthetic:room-static?seed=4&frames=10");
+  ASSERT_TRUE(s.ok());
+  SourceOptions o;
+  ASSERT_TRUE(s->ApplyQuery(&o).ok());
+  EXPECT_EQ(o.seed, 4u);
+  EXPECT_EQ(o.synthetic_frames, 10);
+}
+
+TEST(SourceUriTest, RejectsUnknownSchemeAndKeys) {
+  const auto u = SourceUri::Parse("kinect:/dev/0");
+  ASSERT_FALSE(u.ok());
+  EXPECT_NE(u.status().message().find("unknown scheme 'kinect'"), std::string::npos);
+  const auto q = SourceUri::Parse("synthetic?colour=red");
+  ASSERT_TRUE(q.ok());
+  SourceOptions o;
+  const Status s = q->ApplyQuery(&o);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("'colour'"), std::string::npos);
+  EXPECT_FALSE(OpenSource("icl:").ok());
+}
+
+TEST(SourceUriTest, DefaultOptionsAreValid) { EXPECT_TRUE(SourceOptions{}.Validate().ok()); }
+
+TEST(SourceUriTest, OpenNI2WithoutDeviceIsAClearError) {
+  const auto s = OpenSource("openni2");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(s.status().message().find("openni2"), std::string::npos) << s.status();
+}
+
+}  // namespace
+}  // namespace fr
