@@ -39,8 +39,12 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OPENNI2 IMPORTED_TARGET libopenni2)
+find_package(draco REQUIRED)
+# PCL only for the octree comparison codec and the VoxelGrid benchmark baseline.
+find_package(PCL 1.12 QUIET COMPONENTS common io octree filters)
 
 add_subdirectory(core)
+add_subdirectory(codec)
 add_subdirectory(foveation)
 add_subdirectory(remote_server)
 if(FR_BUILD_BENCH)

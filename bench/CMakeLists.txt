@@ -1,0 +1,12 @@
+find_package(benchmark REQUIRED)
+set(FR_DATASETS_DIR "${PROJECT_SOURCE_DIR}/../shared/datasets" CACHE PATH "Real RGB-D datasets")
+
+add_executable(foveation_bench foveation_bench.cc)
+target_link_libraries(foveation_bench PRIVATE fr_build_flags fr::foveation fr::codec fr::remote_server
+                                              benchmark::benchmark)
+target_compile_definitions(foveation_bench PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
+if(PCL_FOUND)
+  target_compile_definitions(foveation_bench PRIVATE FR_HAVE_PCL=1)
+  target_include_directories(foveation_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(foveation_bench PRIVATE ${PCL_LIBRARIES})
+endif()

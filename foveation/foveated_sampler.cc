@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 
 #include "core/clock.h"
 #include "foveation/internal/voxel_accumulator.h"
@@ -40,6 +41,33 @@ std::uint64_t HashCell(std::int64_t x, std::int64_t y, std::int64_t z, int level
   h *= 0xff51afd7ed558ccdull;
   h ^= h >> 29;
   return h;
+}
+
+// atan2 for y >= 0 with |error| < 2.1e-4 rad (odd polynomial on [0, 1] after octant
+// reduction). The continuous mode calls it per point, where std::atan2 dominated the kernel
+// (bench/foveation_bench BM_Foveate/continuous); the MAR it feeds moves by slope x error
+// = 4.6e-6 rad, 1.6 % of MAR0, far below the factor-2 level spacing.
+float FastAtan2NonNegY(float y, float x) {
+  const float ax = std::abs(x);
+  const bool swap = y > ax;
+  const float a = swap ? ax / y : (ax > 0.0f ? y / ax : 0.0f);
+  const float s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  if (swap) r = 1.57079637f - r;
+  if (x < 0.0f) r = 3.14159274f - r;
+  return r;
+}
+
+// log2 for x >= 1 with |error| < 5e-3: exponent bits plus a quadratic in the mantissa. Feeds
+// only the dither fraction of continuous mode, where that error is invisible.
+float FastLog2(float x) {
+  std::uint32_t bits;
+  std::memcpy(&bits, &x, 4);
+  const float exponent = static_cast<float>(static_cast<int>((bits >> 23) & 0xff) - 127);
+  bits = (bits & 0x007fffffu) | 0x3f800000u;  // mantissa in [1, 2)
+  float m;
+  std::memcpy(&m, &bits, 4);
+  return exponent + (-0.34484843f * m + 2.02466578f) * m - 1.67487759f;
 }
 
 }  // namespace
@@ -80,14 +108,20 @@ std::size_t FoveatedFrame::points_out() const {
 }
 
 struct FoveatedSampler::Scratch {
-  std::vector<std::uint8_t> labels;
+  std::vector<std::uint8_t> labels;     // region (banded) or group (continuous) per point
   std::vector<std::size_t> counts;
-  std::vector<std::uint32_t> order;     // point indices grouped by region
-  std::vector<std::size_t> offsets;     // region r: order[offsets[r], offsets[r+1])
-  std::vector<Eigen::Vector3f> bbox_min;
-  std::vector<Eigen::Vector3d> centroid;
-  std::vector<float> spacing;           // continuous mode: per point
+  std::vector<std::uint32_t> order;     // point indices grouped by label
+  std::vector<std::size_t> offsets;     // group g: order[offsets[g], offsets[g+1])
+  std::vector<Eigen::Vector3d> centroid;  // per group, mean position (valid when non-empty)
+  std::vector<Eigen::Vector3f> bbox_min, bbox_max;
   std::array<internal::VoxelAccumulator, 8> accumulators;
+  // Per worker and group: counts, position sums and boxes of GroupByLabel's first pass.
+  struct WorkerGroups {
+    std::vector<std::size_t> count, cursor;
+    std::vector<Eigen::Vector3d> sum;
+    std::vector<Eigen::Vector3f> lo, hi;
+  };
+  std::array<WorkerGroups, 8> worker_groups;
 };
 
 FoveatedSampler::FoveatedSampler(const FoveationOptions& options, ParallelExecutor* executor)
@@ -105,19 +139,76 @@ double FoveatedSampler::BandVoxelSizeM(const Condition& condition, int region, d
   return ChainedVoxelSizeM(options_.acuity, BaseVoxelSizeM(options_.acuity, d0_m), e);
 }
 
-double FoveatedSampler::FoveaDistance(const PointCloud& cloud, const Gaze& gaze,
-                                      const std::vector<std::uint8_t>& labels,
-                                      bool* is_fallback) const {
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    if (labels[i] == 0) {
-      sum += cloud.positions[i].cast<double>();
-      ++n;
+void FoveatedSampler::GroupByLabel(const PointCloud& cloud, int groups) {
+  Scratch& s = *scratch_;
+  const std::size_t n = cloud.size();
+  const std::size_t workers =
+      (executor_ != nullptr && n >= kParallelMinPoints)
+          ? std::min<std::size_t>(executor_->workers(), s.worker_groups.size())
+          : 1;
+  auto run = [&](auto&& fn) {
+    if (workers == 1) {
+      fn(0, 0, n);
+    } else {
+      executor_->Run(n, fn);
     }
+  };
+  const float inf = std::numeric_limits<float>::max();
+  // Pass 1: per worker, count, sum and bound each group.
+  run([&](std::size_t w, std::size_t b, std::size_t e) {
+    auto& g = s.worker_groups[w];
+    g.count.assign(groups, 0);
+    g.sum.assign(groups, Eigen::Vector3d::Zero());
+    g.lo.assign(groups, Eigen::Vector3f::Constant(inf));
+    g.hi.assign(groups, Eigen::Vector3f::Constant(-inf));
+    for (std::size_t i = b; i < e; ++i) {
+      const std::uint8_t l = s.labels[i];
+      if (l >= groups) continue;  // culled
+      const Eigen::Vector3f& p = cloud.positions[i];
+      ++g.count[l];
+      g.sum[l] += p.cast<double>();
+      g.lo[l] = g.lo[l].cwiseMin(p);
+      g.hi[l] = g.hi[l].cwiseMax(p);
+    }
+  });
+  // Offsets: group by group, worker 0's points first, so the order is the serial one.
+  s.offsets.assign(groups + 1, 0);
+  s.centroid.assign(groups, Eigen::Vector3d::Zero());
+  s.bbox_min.assign(groups, Eigen::Vector3f::Constant(inf));
+  s.bbox_max.assign(groups, Eigen::Vector3f::Constant(-inf));
+  std::size_t cursor = 0;
+  for (int l = 0; l < groups; ++l) {
+    s.offsets[l] = cursor;
+    for (std::size_t w = 0; w < workers; ++w) {
+      auto& g = s.worker_groups[w];
+      g.cursor.resize(groups);
+      g.cursor[l] = cursor;
+      cursor += g.count[l];
+      s.centroid[l] += g.sum[l];
+      s.bbox_min[l] = s.bbox_min[l].cwiseMin(g.lo[l]);
+      s.bbox_max[l] = s.bbox_max[l].cwiseMax(g.hi[l]);
+    }
+    const std::size_t count = cursor - s.offsets[l];
+    if (count > 0) s.centroid[l] /= static_cast<double>(count);
   }
-  *is_fallback = n == 0;
-  if (n > 0) return (sum / static_cast<double>(n) - gaze.origin_m.cast<double>()).norm();
+  s.offsets[groups] = cursor;
+  s.order.resize(cursor);
+  // Pass 2: scatter indices.
+  run([&](std::size_t w, std::size_t b, std::size_t e) {
+    auto& g = s.worker_groups[w];
+    for (std::size_t i = b; i < e; ++i) {
+      const std::uint8_t l = s.labels[i];
+      if (l >= groups) continue;
+      s.order[g.cursor[l]++] = static_cast<std::uint32_t>(i);
+    }
+  });
+}
+
+double FoveatedSampler::FoveaDistance(const PointCloud& cloud, const Gaze& gaze,
+                                      bool* is_fallback) const {
+  const Scratch& s = *scratch_;
+  *is_fallback = s.offsets[1] == s.offsets[0];
+  if (!*is_fallback) return (s.centroid[0] - gaze.origin_m.cast<double>()).norm();
   // Fallback: the point closest in angle to the gaze ray stands for the gaze target G.
   double best_cos = -2.0, best_dist = options_.fallback_distance_m;
   for (const auto& p : cloud.positions) {
@@ -130,35 +221,30 @@ double FoveatedSampler::FoveaDistance(const PointCloud& cloud, const Gaze& gaze,
   return best_dist;
 }
 
-void FoveatedSampler::VoxelizeIndices(const PointCloud& cloud,
-                                      const std::vector<std::uint32_t>& indices, std::size_t begin,
-                                      std::size_t end, double voxel_m,
-                                      const Eigen::Vector3f* origin, PointCloud* out) {
+void FoveatedSampler::VoxelizeGroup(const PointCloud& cloud, int group, double voxel_m,
+                                    const Eigen::Vector3f* origin, PointCloud* out) {
+  Scratch& s = *scratch_;
   out->clear();
+  const std::size_t begin = s.offsets[group], end = s.offsets[group + 1];
   if (begin == end) return;
-  Eigen::Vector3f lo = cloud.positions[indices[begin]], hi = lo;
-  for (std::size_t k = begin; k < end; ++k) {
-    lo = lo.cwiseMin(cloud.positions[indices[k]]);
-    hi = hi.cwiseMax(cloud.positions[indices[k]]);
-  }
-  if (origin != nullptr) lo = *origin;
-  // Keep the region inside the accumulator's key range (only matters for absurdly fine voxels).
-  const double extent = (hi - lo).maxCoeff();
+  const Eigen::Vector3f lo = origin != nullptr ? *origin : s.bbox_min[group];
+  // Keep the group inside the accumulator's key range (only matters for absurdly fine voxels).
+  const double extent = (s.bbox_max[group] - lo).maxCoeff();
   voxel_m = std::max(voxel_m, extent / kMaxVoxelsPerAxis);
   const bool normals = cloud.has_normals(), radii = cloud.has_radii();
   const std::size_t n = end - begin;
   const std::size_t workers =
       (executor_ != nullptr && n >= kParallelMinPoints)
-          ? std::min<std::size_t>(executor_->workers(), scratch_->accumulators.size())
+          ? std::min<std::size_t>(executor_->workers(), s.accumulators.size())
           : 1;
-  auto& acc = scratch_->accumulators;
+  auto& acc = s.accumulators;
   if (workers == 1) {
     acc[0].Reset(voxel_m, lo, n, normals, radii);
-    for (std::size_t k = begin; k < end; ++k) acc[0].Add(cloud, indices[k]);
+    for (std::size_t k = begin; k < end; ++k) acc[0].Add(cloud, s.order[k]);
   } else {
     executor_->Run(n, [&](std::size_t w, std::size_t b, std::size_t e) {
       acc[w].Reset(voxel_m, lo, e - b, normals, radii);
-      for (std::size_t k = b; k < e; ++k) acc[w].Add(cloud, indices[begin + k]);
+      for (std::size_t k = b; k < e; ++k) acc[w].Add(cloud, s.order[begin + k]);
     });
     for (std::size_t w = 1; w < workers; ++w) acc[0].Merge(acc[w]);
   }
@@ -196,36 +282,31 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
   // F0 has no partition, but d0 is still taken from the fovea cone (5°, Table 3.1).
   static const std::vector<double> kFoveaOnly = {5.0};
   const std::vector<double>& bounds = uniform ? kFoveaOnly : c.bounds_deg;
-  partitioner_.Partition(cloud, gaze, bounds, options_.partition, &s.labels, &s.counts);
-  const int regions = uniform ? 1 : static_cast<int>(bounds.size()) + 1;
-
-  // Group indices by region (counting sort) and accumulate region centroids.
-  s.offsets.assign(regions + 1, 0);
-  if (uniform) {
-    std::size_t kept = 0;
-    for (auto l : s.labels) kept += l != kCulled;
-    s.offsets[1] = kept;
-  } else {
-    for (int r = 0; r < regions; ++r) s.offsets[r + 1] = s.offsets[r] + s.counts[r];
-  }
-  s.order.resize(s.offsets[regions]);
-  s.centroid.assign(regions, Eigen::Vector3d::Zero());
-  {
-    std::vector<std::size_t>& cursor = s.counts;  // reused as write cursors
-    cursor.assign(s.offsets.begin(), s.offsets.end() - 1);
-    for (std::size_t i = 0; i < cloud.size(); ++i) {
-      const std::uint8_t l = s.labels[i];
-      if (l == kCulled) continue;
-      const int r = uniform ? 0 : l;
-      s.order[cursor[r]++] = static_cast<std::uint32_t>(i);
-      s.centroid[r] += cloud.positions[i].cast<double>();
-    }
-  }
+  partitioner_.Partition(cloud, gaze, bounds, options_.partition, &s.labels);
+  const int regions = static_cast<int>(bounds.size()) + 1;
+  GroupByLabel(cloud, regions);
   out->partition_ms = timer.ElapsedMs();
   timer.Restart();
 
-  out->d0_m = FoveaDistance(cloud, gaze, s.labels, &out->d0_is_fallback);
+  out->d0_m = FoveaDistance(cloud, gaze, &out->d0_is_fallback);
   out->v0_m = BaseVoxelSizeM(options_.acuity, out->d0_m);
+  if (uniform) {
+    // One region: every kept point, sampled with the far-peripheral voxel.
+    out->regions.resize(1);
+    RegionCloud& rc = out->regions[0];
+    rc.index = 0;
+    rc.eccentricity_lo_deg = 0.0;
+    rc.eccentricity_hi_deg = 180.0;
+    rc.points_in = s.offsets[2];
+    rc.voxel_size_m = BandVoxelSizeM(c, 0, out->d0_m);
+    // Merge the two groups' boxes into group 1 so VoxelizeGroup covers [offsets[0], offsets[2]).
+    s.bbox_min[1] = s.bbox_min[1].cwiseMin(s.bbox_min[0]);
+    s.bbox_max[1] = s.bbox_max[1].cwiseMax(s.bbox_max[0]);
+    s.offsets[1] = s.offsets[0];
+    VoxelizeGroup(cloud, 1, rc.voxel_size_m, nullptr, &rc.cloud);
+    out->sampling_ms = timer.ElapsedMs();
+    return;
+  }
   out->regions.resize(regions);
   for (int r = 0; r < regions; ++r) {
     RegionCloud& rc = out->regions[r];
@@ -233,20 +314,19 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
     const std::size_t begin = s.offsets[r], end = s.offsets[r + 1];
     rc.points_in = end - begin;
     // The geometric range of the region (the rest region reaches behind the eye).
-    rc.eccentricity_lo_deg = (uniform || r == 0) ? 0.0 : bounds[r - 1];
-    rc.eccentricity_hi_deg = (uniform || r == regions - 1) ? 180.0 : bounds[r];
-    if (!uniform && r == 0) {  // the fovea is never touched
+    rc.eccentricity_lo_deg = r == 0 ? 0.0 : bounds[r - 1];
+    rc.eccentricity_hi_deg = r == regions - 1 ? 180.0 : bounds[r];
+    if (r == 0) {  // the fovea is never touched
       rc.voxel_size_m = 0.0;
       CopyPoints(cloud, s.order, begin, end, &rc.cloud);
       continue;
     }
     double d = out->d0_m;
     if (options_.voxel_distance == VoxelDistance::kPerRegionCentroid && rc.points_in > 0) {
-      d = (s.centroid[r] / static_cast<double>(rc.points_in) - gaze.origin_m.cast<double>()).norm();
+      d = (s.centroid[r] - gaze.origin_m.cast<double>()).norm();
     }
-    // F0: one region sampled with the far-peripheral voxel (Condition::RegionRangeDeg).
-    rc.voxel_size_m = BandVoxelSizeM(c, uniform ? 0 : r, d);
-    VoxelizeIndices(cloud, s.order, begin, end, rc.voxel_size_m, nullptr, &rc.cloud);
+    rc.voxel_size_m = BandVoxelSizeM(c, r, d);
+    VoxelizeGroup(cloud, r, rc.voxel_size_m, nullptr, &rc.cloud);
   }
   out->sampling_ms = timer.ElapsedMs();
 }
@@ -256,97 +336,75 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
   Scratch& s = *scratch_;
   StageTimer timer;
   const std::vector<double> fovea = {c.bounds_deg.front()};
-  partitioner_.Partition(cloud, gaze, fovea, options_.partition, &s.labels, &s.counts);
+  partitioner_.Partition(cloud, gaze, fovea, options_.partition, &s.labels);
+  GroupByLabel(cloud, 2);
   out->partition_ms = timer.ElapsedMs();
   timer.Restart();
-  out->d0_m = FoveaDistance(cloud, gaze, s.labels, &out->d0_is_fallback);
+  out->d0_m = FoveaDistance(cloud, gaze, &out->d0_is_fallback);
   out->v0_m = BaseVoxelSizeM(options_.acuity, out->d0_m);
-  const double v_base = out->v0_m;
+  const float inv_v_base = static_cast<float>(1.0 / out->v0_m);
   const int max_level = options_.continuous_max_level;
-  const AcuityModel& acuity = options_.acuity;
-
-  // Per point: the dithered level (fovea = -1, culled = -2), stored in `spacing` as a float.
-  const std::size_t n = cloud.size();
-  s.spacing.resize(n);
-  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
-  for (std::size_t i = 0; i < n; ++i) {
-    if (s.labels[i] != 1) continue;
-    lo = lo.cwiseMin(cloud.positions[i]);
+  const float slope_rad = static_cast<float>(options_.acuity.slope);  // rad of MAR per rad of E
+  const float mar0_rad = static_cast<float>(options_.acuity.mar0_deg * kDegToRad);
+  // A grid origin common to all levels keeps a coarse voxel (on which the dither decides)
+  // exactly the union of eight fine ones.
+  const Eigen::Vector3f lo = s.bbox_min[1];
+  std::array<float, 24> inv_coarse{};
+  for (int l = 0; l < max_level + 1 && l < 23; ++l) {
+    inv_coarse[l] = static_cast<float>(1.0 / (out->v0_m * std::ldexp(1.0, l + 1)));
   }
+  // Relabel every peripheral point with its dithered level + 1 (the fovea stays 0).
   auto level_kernel = [&](std::size_t, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      const std::uint8_t l = s.labels[i];
-      if (l != 1) {
-        s.spacing[i] = l == 0 ? -1.0f : -2.0f;
-        continue;
-      }
+      if (s.labels[i] != 1) continue;
       const Eigen::Vector3f v = cloud.positions[i] - gaze.origin_m;
-      const double along = v.dot(gaze.direction);
-      const double perp = std::sqrt(std::max(0.0, static_cast<double>(v.squaredNorm()) - along * along));
-      const double ecc_deg = std::atan2(perp, along) / kDegToRad;  // up to 180 behind the eye
-      const double spacing = v.norm() * std::tan(std::min(acuity.MarDeg(ecc_deg), 60.0) * kDegToRad);
-      const double f = std::clamp(std::log2(std::max(spacing, 1e-9) / v_base), 0.0,
-                                  static_cast<double>(max_level));
-      int level = static_cast<int>(std::floor(f));
-      const double frac = f - level;
-      if (level < max_level && frac > 0.0) {
+      const float along = v.dot(gaze.direction);
+      const float dist2 = v.squaredNorm();
+      const float perp = std::sqrt(std::max(0.0f, dist2 - along * along));
+      // MAR(E) in radians (the slope is dimensionless), E up to π behind the eye; for angles
+      // this small tan(MAR) = MAR within 0.2 %.
+      const float mar = slope_rad * FastAtan2NonNegY(perp, along) + mar0_rad;
+      const float spacing = std::sqrt(dist2) * mar;
+      const float f = std::clamp(FastLog2(std::max(spacing * inv_v_base, 1.0f)), 0.0f,
+                                 static_cast<float>(max_level));
+      int level = static_cast<int>(f);
+      const float frac = f - static_cast<float>(level);
+      if (level < max_level && frac > 0.0f) {
         // One decision per coarse voxel, so a coarse voxel is either all coarse or all fine.
-        const double coarse = v_base * std::ldexp(1.0, level + 1);
-        const Eigen::Vector3f q = (cloud.positions[i] - lo) / static_cast<float>(coarse);
-        const std::uint64_t h =
-            HashCell(static_cast<std::int64_t>(std::floor(q.x())),
-                     static_cast<std::int64_t>(std::floor(q.y())),
-                     static_cast<std::int64_t>(std::floor(q.z())), level + 1);
-        const double u = (h >> 11) * (1.0 / 9007199254740992.0);
+        const Eigen::Vector3f q = (cloud.positions[i] - lo) * inv_coarse[level];
+        const std::uint64_t h = HashCell(static_cast<std::int64_t>(q.x()),
+                                         static_cast<std::int64_t>(q.y()),
+                                         static_cast<std::int64_t>(q.z()), level + 1);
+        const float u = static_cast<float>(h >> 40) * (1.0f / 16777216.0f);
         if (u < frac) ++level;
       }
-      s.spacing[i] = static_cast<float>(level);
+      s.labels[i] = static_cast<std::uint8_t>(level + 1);
     }
   };
   if (executor_ != nullptr) {
-    executor_->Run(n, level_kernel);
+    executor_->Run(cloud.size(), level_kernel);
   } else {
-    level_kernel(0, 0, n);
+    level_kernel(0, 0, cloud.size());
   }
-  // Group: fovea first, then levels 0..max_level.
   const int groups = max_level + 2;
-  s.offsets.assign(groups + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const float l = s.spacing[i];
-    if (l < -1.5f) continue;
-    ++s.offsets[static_cast<int>(l) + 2];
-  }
-  for (int g = 0; g < groups; ++g) s.offsets[g + 1] += s.offsets[g];
-  s.order.resize(s.offsets[groups]);
-  s.counts.assign(s.offsets.begin(), s.offsets.end() - 1);
-  for (std::size_t i = 0; i < n; ++i) {
-    const float l = s.spacing[i];
-    if (l < -1.5f) continue;
-    s.order[s.counts[static_cast<int>(l) + 1]++] = static_cast<std::uint32_t>(i);
-  }
+  GroupByLabel(cloud, groups);
   out->regions.clear();
-  out->regions.reserve(groups);
   for (int g = 0; g < groups; ++g) {
     const std::size_t begin = s.offsets[g], end = s.offsets[g + 1];
     if (g > 0 && begin == end) continue;
-    RegionCloud rc;
-    rc.index = static_cast<int>(out->regions.size());
+    out->regions.emplace_back();
+    RegionCloud& rc = out->regions.back();
+    rc.index = static_cast<int>(out->regions.size()) - 1;
     rc.points_in = end - begin;
+    rc.eccentricity_lo_deg = g == 0 ? 0.0 : fovea[0];
+    rc.eccentricity_hi_deg = g == 0 ? fovea[0] : 180.0;
     if (g == 0) {
-      rc.eccentricity_lo_deg = 0.0;
-      rc.eccentricity_hi_deg = fovea[0];
       rc.voxel_size_m = 0.0;
       CopyPoints(cloud, s.order, begin, end, &rc.cloud);
     } else {
-      const int level = g - 1;
-      rc.voxel_size_m = v_base * std::ldexp(1.0, level);
-      rc.eccentricity_lo_deg = fovea[0];
-      rc.eccentricity_hi_deg = 180.0;
-      // The grid origin common to all levels keeps a coarse voxel (on which the dither decided)
-      // exactly the union of eight fine ones.
-      VoxelizeIndices(cloud, s.order, begin, end, rc.voxel_size_m, &lo, &rc.cloud);
+      rc.voxel_size_m = out->v0_m * std::ldexp(1.0, g - 1);
+      VoxelizeGroup(cloud, g, rc.voxel_size_m, &lo, &rc.cloud);
     }
-    out->regions.push_back(std::move(rc));
   }
   out->sampling_ms = timer.ElapsedMs();
 }

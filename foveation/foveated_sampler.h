@@ -88,13 +88,15 @@ class FoveatedSampler {
   void RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c, FoveatedFrame* out);
   void RunContinuous(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
                      FoveatedFrame* out);
-  double FoveaDistance(const PointCloud& cloud, const Gaze& gaze, const std::vector<std::uint8_t>&,
-                       bool* is_fallback) const;
-  // Voxelises cloud[indices[begin..end)] into `out`; the grid starts at `origin` when given,
-  // else at the points' bounding-box minimum.
-  void VoxelizeIndices(const PointCloud& cloud, const std::vector<std::uint32_t>& indices,
-                       std::size_t begin, std::size_t end, double voxel_m,
-                       const Eigen::Vector3f* origin, PointCloud* out);
+  // Groups point indices by scratch labels (< groups; larger = culled) into scratch order /
+  // offsets, with each group's centroid and bounding box; parallel when an executor is set.
+  void GroupByLabel(const PointCloud& cloud, int groups);
+  // d0 from group 0 (the fovea), or the documented fallback.
+  double FoveaDistance(const PointCloud& cloud, const Gaze& gaze, bool* is_fallback) const;
+  // Voxelises group `group` into `out`; the grid starts at `origin` when given, else at the
+  // group's bounding-box minimum.
+  void VoxelizeGroup(const PointCloud& cloud, int group, double voxel_m,
+                     const Eigen::Vector3f* origin, PointCloud* out);
 
   FoveationOptions options_;
   ParallelExecutor* executor_;

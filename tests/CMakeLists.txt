@@ -28,3 +28,6 @@ fr_add_test(foveation_test
   SOURCES foveation/acuity_condition_test.cc foveation/gaze_cone_partitioner_test.cc
           foveation/foveated_sampler_test.cc foveation/metrics_test.cc
   DEPS fr::foveation fr::remote_server)
+fr_add_test(codec_test
+  SOURCES codec/region_codec_test.cc
+  DEPS fr::codec fr::foveation)

@@ -26,6 +26,8 @@ void VoxelAccumulator::Reset(double size_m, const Eigen::Vector3f& origin_m,
   sum_normal_.clear();
   sum_radius_.clear();
   count_.clear();
+  last_key_ = ~0ull;
+  last_index_ = ~0u;
   inv_size_ = static_cast<float>(1.0 / size_m);
   origin_ = origin_m;
   with_normals_ = with_normals;
@@ -39,22 +41,32 @@ void VoxelAccumulator::Reset(double size_m, const Eigen::Vector3f& origin_m,
 }
 
 std::uint64_t VoxelAccumulator::KeyOf(const Eigen::Vector3f& p) const {
-  const Eigen::Vector3f q = (p - origin_) * inv_size_;
-  const auto ix = static_cast<std::uint64_t>(std::max(0.0f, std::floor(q.x()))) & kAxisMask;
-  const auto iy = static_cast<std::uint64_t>(std::max(0.0f, std::floor(q.y()))) & kAxisMask;
-  const auto iz = static_cast<std::uint64_t>(std::max(0.0f, std::floor(q.z()))) & kAxisMask;
+  // Truncation equals floor for the non-negative offsets from the grid origin, and unlike
+  // std::floor it needs no libm call on baseline x86-64 (no SSE4.1 roundss).
+  const Eigen::Vector3f q = ((p - origin_) * inv_size_).cwiseMax(0.0f);
+  const auto ix = static_cast<std::uint64_t>(q.x()) & kAxisMask;
+  const auto iy = static_cast<std::uint64_t>(q.y()) & kAxisMask;
+  const auto iz = static_cast<std::uint64_t>(q.z()) & kAxisMask;
   return ix | (iy << 21) | (iz << 42);
 }
 
 std::uint32_t VoxelAccumulator::FindOrInsert(std::uint64_t key) {
+  // Neighbouring pixels usually share a voxel: skip the probe for a repeat of the last key.
+  if (key == last_key_ && last_index_ < keys_.size()) return last_index_;
   std::uint64_t s = Mix(key) & mask_;
   while (true) {
     const std::uint32_t v = slots_[s];
     if (v == 0) break;
-    if (keys_[v - 1] == key) return v - 1;
+    if (keys_[v - 1] == key) {
+      last_key_ = key;
+      last_index_ = v - 1;
+      return v - 1;
+    }
     s = (s + 1) & mask_;
   }
   const auto index = static_cast<std::uint32_t>(keys_.size());
+  last_key_ = key;
+  last_index_ = index;
   slots_[s] = index + 1;
   keys_.push_back(key);
   slot_of_.push_back(static_cast<std::uint32_t>(s));

@@ -56,6 +56,8 @@ class VoxelAccumulator {
   std::vector<Eigen::Vector3f> sum_normal_;
   std::vector<float> sum_radius_;
   std::vector<std::uint32_t> count_;
+  std::uint64_t last_key_ = ~0ull;
+  std::uint32_t last_index_ = ~0u;
 };
 
 }  // namespace fr::foveation::internal

@@ -1,0 +1,185 @@
+// Google Benchmark: the cost of foveation on a real 640x480 frame, next to the costs it must
+// vanish against (Draco encoding of the full cloud) and the library it replaces (PCL VoxelGrid).
+//
+//   build/bench/foveation_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only]
+//
+// Data: frame 0 of ../shared/datasets/icl_nuim_livingroom1 (FR_DATASETS_DIR), or the synthetic
+// scene when it is absent. Gaze: from the camera centre along the optical axis.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <benchmark/benchmark.h>
+
+#ifdef FR_HAVE_PCL
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_types.h>
+#endif
+
+#include "codec/region_codec.h"
+#include "core/parallel_executor.h"
+#include "foveation/foveated_sampler.h"
+#include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/source_factory.h"
+
+namespace fr {
+namespace {
+
+struct Frame {
+  PointCloud cloud;
+  foveation::Gaze gaze;
+  std::string source;
+};
+
+const Frame& TheFrame() {
+  static const Frame frame = [] {
+    Frame f;
+    const std::string dir = std::string(FR_DATASETS_DIR) + "/icl_nuim_livingroom1";
+    f.source = std::filesystem::is_directory(dir) ? "icl:" + dir : "synthetic";
+    auto source = OpenSource(f.source);
+    if (!source.ok()) std::abort();
+    auto rgbd = (*source)->ReadFrame(0);
+    if (!rgbd.ok()) std::abort();
+    BackProjector(rgbd->intrinsics).Project(*rgbd, {}, &f.cloud);
+    f.gaze.origin_m = rgbd->T_world_camera->translation().cast<float>();
+    f.gaze.direction = rgbd->T_world_camera->linear().col(2).cast<float>();
+    std::fprintf(stderr, "foveation_bench: %zu points from %s\n", f.cloud.size(), f.source.c_str());
+    return f;
+  }();
+  return frame;
+}
+
+ParallelExecutor& Pool() {
+  static ParallelExecutor pool(2);
+  return pool;
+}
+
+void BM_PartitionF2(benchmark::State& state) {
+  const Frame& f = TheFrame();
+  foveation::GazeConePartitioner partitioner(state.range(0) > 1 ? &Pool() : nullptr);
+  std::vector<std::uint8_t> labels;
+  const std::vector<double> bounds = {5, 8, 18, 30};
+  for (auto _ : state) {
+    partitioner.Partition(f.cloud, f.gaze, bounds, {}, &labels);
+    benchmark::DoNotOptimize(labels.data());
+  }
+  state.counters["points"] = static_cast<double>(f.cloud.size());
+}
+BENCHMARK(BM_PartitionF2)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Foveate(benchmark::State& state, const char* condition_name) {
+  const Frame& f = TheFrame();
+  const auto condition = foveation::ParseCondition(condition_name);
+  foveation::FoveatedSampler sampler(foveation::FoveationOptions{},
+                                     state.range(0) > 1 ? &Pool() : nullptr);
+  foveation::FoveatedFrame out;
+  double partition_ms = 0, sampling_ms = 0;
+  for (auto _ : state) {
+    sampler.Run(f.cloud, f.gaze, *condition, &out);
+    partition_ms += out.partition_ms;
+    sampling_ms += out.sampling_ms;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["partition_ms"] = partition_ms / n;
+  state.counters["sampling_ms"] = sampling_ms / n;
+  state.counters["points_out"] = static_cast<double>(out.points_out());
+  state.counters["regions"] = static_cast<double>(out.regions.size());
+}
+BENCHMARK_CAPTURE(BM_Foveate, F0, "F0")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F1, "F1")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F2, "F2")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F3, "F3")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, continuous, "continuous")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+double FarPeripheralLeafM() {
+  const Frame& f = TheFrame();
+  foveation::FoveatedSampler sampler(foveation::FoveationOptions{});
+  foveation::FoveatedFrame out;
+  const auto f0 = foveation::ParseCondition("F0");
+  sampler.Run(f.cloud, f.gaze, *f0, &out);
+  return out.regions[0].voxel_size_m;
+}
+
+#ifdef FR_HAVE_PCL
+void BM_PclVoxelGridFarLeaf(benchmark::State& state) {
+  const Frame& f = TheFrame();
+  auto input = std::make_shared<pcl::PointCloud<pcl::PointXYZRGB>>();
+  input->resize(f.cloud.size());
+  for (std::size_t i = 0; i < f.cloud.size(); ++i) {
+    auto& p = (*input)[i];
+    p.x = f.cloud.positions[i].x(), p.y = f.cloud.positions[i].y(), p.z = f.cloud.positions[i].z();
+    p.r = f.cloud.colours_rgb[i][0], p.g = f.cloud.colours_rgb[i][1], p.b = f.cloud.colours_rgb[i][2];
+  }
+  const float leaf = static_cast<float>(FarPeripheralLeafM());
+  pcl::PointCloud<pcl::PointXYZRGB> output;
+  for (auto _ : state) {
+    pcl::VoxelGrid<pcl::PointXYZRGB> grid;
+    grid.setInputCloud(input);
+    grid.setLeafSize(leaf, leaf, leaf);
+    grid.filter(output);
+    benchmark::DoNotOptimize(output.data());
+  }
+  state.counters["leaf_mm"] = leaf * 1000.0;
+  state.counters["points_out"] = static_cast<double>(output.size());
+}
+BENCHMARK(BM_PclVoxelGridFarLeaf)->Unit(benchmark::kMillisecond)->UseRealTime();
+#endif
+
+void BM_DracoEncodeFref(benchmark::State& state) {
+  const Frame& f = TheFrame();
+  codec::CodecOptions o;
+  o.foveated_quantisation = false;  // 11 bits over the whole cloud
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco, o);
+  std::vector<std::uint8_t> bytes;
+  for (auto _ : state) {
+    if (!(*codec)->Encode(f.cloud, 0.0, &bytes).ok()) state.SkipWithError("encode failed");
+    benchmark::DoNotOptimize(bytes.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes.size());
+}
+BENCHMARK(BM_DracoEncodeFref)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_DracoDecodeFref(benchmark::State& state) {
+  const Frame& f = TheFrame();
+  codec::CodecOptions o;
+  o.foveated_quantisation = false;
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco, o);
+  std::vector<std::uint8_t> bytes;
+  (void)(*codec)->Encode(f.cloud, 0.0, &bytes);
+  PointCloud out;
+  for (auto _ : state) {
+    if (!(*codec)->Decode(bytes.data(), bytes.size(), {}, &out).ok()) {
+      state.SkipWithError("decode failed");
+    }
+    benchmark::DoNotOptimize(out.positions.data());
+  }
+}
+BENCHMARK(BM_DracoDecodeFref)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Foveate + encode every region (the server's per-frame work for one client), single thread
+// for the codec so the figure is comparable with BM_DracoEncodeFref.
+void BM_FoveateAndEncodeF2(benchmark::State& state) {
+  const Frame& f = TheFrame();
+  const auto f2 = foveation::ParseCondition("F2");
+  foveation::FoveatedSampler sampler(foveation::FoveationOptions{}, &Pool());
+  foveation::FoveatedFrame out;
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco);
+  std::vector<std::uint8_t> bytes;
+  std::size_t total = 0;
+  for (auto _ : state) {
+    sampler.Run(f.cloud, f.gaze, *f2, &out);
+    total = 0;
+    for (const auto& r : out.regions) {
+      const double voxel = r.voxel_size_m > 0 ? r.voxel_size_m : out.v0_m;
+      (void)(*codec)->Encode(r.cloud, voxel, &bytes);
+      total += bytes.size();
+    }
+  }
+  state.counters["bytes"] = static_cast<double>(total);
+}
+BENCHMARK(BM_FoveateAndEncodeF2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace fr
+
+BENCHMARK_MAIN();
