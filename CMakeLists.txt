@@ -44,6 +44,7 @@ find_package(draco REQUIRED)
 find_package(PCL 1.12 QUIET COMPONENTS common io octree filters)
 
 add_subdirectory(core)
+add_subdirectory(proto)
 add_subdirectory(codec)
 add_subdirectory(foveation)
 add_subdirectory(remote_server)

@@ -8,6 +8,10 @@ if(FR_SANITIZE_ADDRESS_UNDEFINED)
   target_compile_options(fr_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer
                                                   -fno-sanitize-recover=undefined)
   target_link_options(fr_build_flags INTERFACE -fsanitize=address,undefined)
+  # Eigen switches to its own aligned malloc under ASan (__SANITIZE_ADDRESS__), while Debian's
+  # PCL was built with plain malloc: memory allocated on one side and freed on the other breaks.
+  # glibc's and ASan's malloc both align to 16 bytes on x86_64, so keep Eigen on plain malloc.
+  target_compile_definitions(fr_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(FR_SANITIZE_THREAD)
   target_compile_options(fr_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)

@@ -9,17 +9,23 @@ target_include_directories(fr_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(fr_test_support PUBLIC fr_build_flags fr::core GTest::gtest)
 target_compile_definitions(fr_test_support PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
 
-# fr_add_test(<name> SOURCES ... DEPS ...): one gtest binary per component.
+# fr_add_test(<name> SOURCES ... DEPS ... [ENV var=value...]): one gtest binary per component.
 function(fr_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ENV" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE fr_build_flags fr_test_support GTest::gtest_main ${ARG_DEPS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${ARG_ENV}")
 endfunction()
 
 fr_add_test(core_test
   SOURCES core/status_test.cc core/camera_intrinsics_test.cc core/ply_io_test.cc
   DEPS fr::core)
+# OpenNI2's drivers are dlopen'ed plugins that leak at shutdown and are unloaded before
+# LeakSanitizer reports, so their frames cannot be suppressed by name: no leak check here.
+fr_add_test(openni2_test
+  SOURCES sources/openni2_source_test.cc
+  DEPS fr::remote_server
+  ENV ASAN_OPTIONS=detect_leaks=0)
 fr_add_test(sources_test
   SOURCES sources/source_uri_test.cc sources/dataset_readers_test.cc sources/klg_log_test.cc
           sources/synthetic_scene_test.cc sources/bad_input_test.cc sources/tum_association_test.cc
@@ -31,3 +37,5 @@ fr_add_test(foveation_test
 fr_add_test(codec_test
   SOURCES codec/region_codec_test.cc
   DEPS fr::codec fr::foveation)
+fr_add_test(proto_test SOURCES proto/messages_test.cc DEPS fr::proto)
+target_compile_definitions(proto_test PRIVATE FR_PROTO_CORPUS_DIR="${PROJECT_SOURCE_DIR}/proto/fuzz/corpus")

@@ -44,12 +44,5 @@ TEST(SourceUriTest, RejectsUnknownSchemeAndKeys) {
 
 TEST(SourceUriTest, DefaultOptionsAreValid) { EXPECT_TRUE(SourceOptions{}.Validate().ok()); }
 
-TEST(SourceUriTest, OpenNI2WithoutDeviceIsAClearError) {
-  const auto s = OpenSource("openni2");
-  ASSERT_FALSE(s.ok());
-  EXPECT_EQ(s.status().code(), StatusCode::kUnavailable);
-  EXPECT_NE(s.status().message().find("openni2"), std::string::npos) << s.status();
-}
-
 }  // namespace
 }  // namespace fr

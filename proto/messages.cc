@@ -1,0 +1,411 @@
+#include "proto/messages.h"
+
+#include <cmath>
+
+#include "proto/byte_io.h"
+
+namespace fr::proto {
+
+void ByteWriter::PutString(const std::string& s) {
+  const std::size_t n = std::min<std::size_t>(s.size(), 65535);
+  Put<std::uint16_t>(static_cast<std::uint16_t>(n));
+  PutBytes(reinterpret_cast<const std::uint8_t*>(s.data()), n);
+}
+
+bool ByteReader::GetString(std::string* s, std::size_t max_len) {
+  std::uint16_t n;
+  if (!Get(&n) || n > max_len || n > remaining()) return false;
+  s->assign(reinterpret_cast<const char*>(cursor()), n);
+  Skip(n);
+  return true;
+}
+
+const char* MessageTypeToString(MessageType t) {
+  switch (t) {
+    case MessageType::kHello: return "Hello";
+    case MessageType::kWelcome: return "Welcome";
+    case MessageType::kGaze: return "Gaze";
+    case MessageType::kSetCondition: return "SetCondition";
+    case MessageType::kRegionChunk: return "RegionChunk";
+    case MessageType::kPing: return "Ping";
+    case MessageType::kPong: return "Pong";
+    case MessageType::kBye: return "Bye";
+    case MessageType::kStreamJoin: return "StreamJoin";
+  }
+  return "Unknown";
+}
+
+const char* StreamModeToString(StreamMode m) {
+  return m == StreamMode::kSingle ? "single" : "parallel";
+}
+
+StatusOr<StreamMode> StreamModeFromString(const std::string& s) {
+  if (s == "single") return StreamMode::kSingle;
+  if (s == "parallel") return StreamMode::kParallel;
+  return InvalidArgumentError("stream mode must be 'single' or 'parallel', got '" + s + "'");
+}
+
+namespace {
+
+struct TypeVisitor {
+  MessageType operator()(const Hello&) const { return MessageType::kHello; }
+  MessageType operator()(const Welcome&) const { return MessageType::kWelcome; }
+  MessageType operator()(const Gaze&) const { return MessageType::kGaze; }
+  MessageType operator()(const SetCondition&) const { return MessageType::kSetCondition; }
+  MessageType operator()(const RegionChunk&) const { return MessageType::kRegionChunk; }
+  MessageType operator()(const Ping&) const { return MessageType::kPing; }
+  MessageType operator()(const Pong&) const { return MessageType::kPong; }
+  MessageType operator()(const Bye&) const { return MessageType::kBye; }
+  MessageType operator()(const StreamJoin&) const { return MessageType::kStreamJoin; }
+};
+
+void PutHeader(MessageType type, std::size_t payload, std::vector<std::uint8_t>* out) {
+  ByteWriter w(out);
+  w.Put<std::uint32_t>(kMagic);
+  w.Put<std::uint16_t>(kProtocolVersion);
+  w.Put<std::uint16_t>(static_cast<std::uint16_t>(type));
+  w.Put<std::uint32_t>(static_cast<std::uint32_t>(payload));
+}
+
+template <typename A>
+void PutArray(ByteWriter& w, const A& a) {
+  for (float v : a) w.Put<float>(v);
+}
+
+void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
+  w.Put(c.frame_id);
+  w.Put(c.region_index);
+  w.Put(c.region_count);
+  w.Put(c.capture_time_us);
+  w.Put(c.send_time_us);
+  w.Put(c.timings.log_read_ms);
+  w.Put(c.timings.conversion_ms);
+  w.Put(c.timings.partition_ms);
+  w.Put(c.timings.sampling_ms);
+  w.Put(c.timings.encoding_ms);
+  w.Put(c.voxel_size_m);
+  w.Put(c.eccentricity_lo_deg);
+  w.Put(c.eccentricity_hi_deg);
+  w.Put(c.codec);
+  w.Put(c.point_count);
+}
+constexpr std::size_t kChunkFieldBytes = 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4;
+
+struct PayloadWriter {
+  ByteWriter& w;
+  void operator()(const Hello& m) const {
+    w.PutString(m.client_name);
+    w.Put(m.protocol_version);
+    w.PutString(m.condition);
+    w.Put(static_cast<std::uint8_t>(m.stream_mode));
+    w.Put(m.parallel_streams);
+    w.PutString(m.auth_token);
+  }
+  void operator()(const Welcome& m) const {
+    w.Put(m.session_id);
+    w.PutString(m.server_info);
+    w.Put(m.server_time_us);
+    w.Put(m.width);
+    w.Put(m.height);
+    w.Put(m.fx);
+    w.Put(m.fy);
+    w.Put(m.cx);
+    w.Put(m.cy);
+    w.PutString(m.condition);
+    w.Put(m.stream_count);
+    w.Put<std::uint16_t>(static_cast<std::uint16_t>(m.conditions.size()));
+    for (const auto& c : m.conditions) {
+      w.PutString(c.name);
+      w.Put<std::uint8_t>(static_cast<std::uint8_t>(c.bounds_deg.size()));
+      for (float b : c.bounds_deg) w.Put(b);
+    }
+  }
+  void operator()(const Gaze& m) const {
+    w.Put(m.client_time_us);
+    w.Put(m.sequence);
+    PutArray(w, m.origin);
+    PutArray(w, m.direction);
+    PutArray(w, m.head_pose);
+    w.Put(m.frame);
+  }
+  void operator()(const SetCondition& m) const { w.PutString(m.condition); }
+  void operator()(const RegionChunk& m) const {
+    PutChunkFields(w, m);
+    w.PutBytes(m.payload.data(), m.payload.size());
+  }
+  void operator()(const Ping& m) const {
+    w.Put(m.client_time_us);
+    w.Put(m.sequence);
+  }
+  void operator()(const Pong& m) const {
+    w.Put(m.client_time_us);
+    w.Put(m.sequence);
+    w.Put(m.server_receive_us);
+    w.Put(m.server_send_us);
+  }
+  void operator()(const Bye& m) const { w.PutString(m.reason); }
+  void operator()(const StreamJoin& m) const {
+    w.Put(m.session_id);
+    w.Put(m.stream_index);
+    w.PutString(m.auth_token);
+  }
+};
+
+Status Truncated(const char* type, const char* field) {
+  return MalformedError(std::string(type) + ": truncated at field '" + field + "'");
+}
+
+#define FR_GET(reader, ptr, type, field) \
+  if (!(reader).Get(ptr)) return Truncated(type, field)
+#define FR_GET_STRING(reader, ptr, type, field) \
+  if (!(reader).GetString(ptr)) return Truncated(type, field)
+
+template <typename A>
+bool GetArray(ByteReader& r, A* a) {
+  for (float& v : *a) {
+    if (!r.Get(&v)) return false;
+  }
+  return true;
+}
+
+bool AllFinite(const float* v, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(v[i])) return false;
+  }
+  return true;
+}
+
+Status Finish(const ByteReader& r, const char* type) {
+  if (r.remaining() != 0) {
+    return MalformedError(std::string(type) + ": " + std::to_string(r.remaining()) +
+                          " unexpected trailing bytes");
+  }
+  return Status::Ok();
+}
+
+StatusOr<Message> DecodeHello(ByteReader& r) {
+  Hello m;
+  FR_GET_STRING(r, &m.client_name, "Hello", "client_name");
+  FR_GET(r, &m.protocol_version, "Hello", "protocol_version");
+  FR_GET_STRING(r, &m.condition, "Hello", "condition");
+  std::uint8_t mode;
+  FR_GET(r, &mode, "Hello", "stream_mode");
+  if (mode > 1) return MalformedError("Hello: unknown stream_mode " + std::to_string(mode));
+  m.stream_mode = static_cast<StreamMode>(mode);
+  FR_GET(r, &m.parallel_streams, "Hello", "parallel_streams");
+  FR_GET_STRING(r, &m.auth_token, "Hello", "auth_token");
+  FR_RETURN_IF_ERROR(Finish(r, "Hello"));
+  return Message(m);
+}
+
+StatusOr<Message> DecodeWelcome(ByteReader& r) {
+  Welcome m;
+  FR_GET(r, &m.session_id, "Welcome", "session_id");
+  FR_GET_STRING(r, &m.server_info, "Welcome", "server_info");
+  FR_GET(r, &m.server_time_us, "Welcome", "server_time_us");
+  FR_GET(r, &m.width, "Welcome", "width");
+  FR_GET(r, &m.height, "Welcome", "height");
+  FR_GET(r, &m.fx, "Welcome", "fx");
+  FR_GET(r, &m.fy, "Welcome", "fy");
+  FR_GET(r, &m.cx, "Welcome", "cx");
+  FR_GET(r, &m.cy, "Welcome", "cy");
+  FR_GET_STRING(r, &m.condition, "Welcome", "condition");
+  FR_GET(r, &m.stream_count, "Welcome", "stream_count");
+  std::uint16_t n;
+  FR_GET(r, &n, "Welcome", "condition_count");
+  if (n > 256) return MalformedError("Welcome: condition_count " + std::to_string(n) + " > 256");
+  for (std::uint16_t i = 0; i < n; ++i) {
+    ConditionEntry c;
+    FR_GET_STRING(r, &c.name, "Welcome", "condition.name");
+    std::uint8_t bounds;
+    FR_GET(r, &bounds, "Welcome", "condition.bound_count");
+    c.bounds_deg.resize(bounds);
+    for (float& b : c.bounds_deg) FR_GET(r, &b, "Welcome", "condition.bound");
+    m.conditions.push_back(std::move(c));
+  }
+  FR_RETURN_IF_ERROR(Finish(r, "Welcome"));
+  return Message(m);
+}
+
+StatusOr<Message> DecodeGaze(ByteReader& r) {
+  Gaze m;
+  FR_GET(r, &m.client_time_us, "Gaze", "client_time_us");
+  FR_GET(r, &m.sequence, "Gaze", "sequence");
+  if (!GetArray(r, &m.origin)) return Truncated("Gaze", "origin");
+  if (!GetArray(r, &m.direction)) return Truncated("Gaze", "direction");
+  if (!GetArray(r, &m.head_pose)) return Truncated("Gaze", "head_pose");
+  FR_GET(r, &m.frame, "Gaze", "frame");
+  FR_RETURN_IF_ERROR(Finish(r, "Gaze"));
+  if (!AllFinite(m.origin.data(), 3) || !AllFinite(m.direction.data(), 3) ||
+      !AllFinite(m.head_pose.data(), 16)) {
+    return MalformedError("Gaze: non-finite origin, direction or head_pose");
+  }
+  const float n2 = m.direction[0] * m.direction[0] + m.direction[1] * m.direction[1] +
+                   m.direction[2] * m.direction[2];
+  if (std::abs(n2 - 1.0f) > 1e-3f) {
+    return MalformedError("Gaze: direction is not unit length (|d|^2 = " + std::to_string(n2) + ")");
+  }
+  if (m.frame != 0) {
+    return MalformedError("Gaze: unsupported frame " + std::to_string(m.frame) +
+                          " (only 0 = world is defined)");
+  }
+  return Message(m);
+}
+
+StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
+  RegionChunk m;
+  FR_GET(r, &m.frame_id, "RegionChunk", "frame_id");
+  FR_GET(r, &m.region_index, "RegionChunk", "region_index");
+  FR_GET(r, &m.region_count, "RegionChunk", "region_count");
+  FR_GET(r, &m.capture_time_us, "RegionChunk", "capture_time_us");
+  FR_GET(r, &m.send_time_us, "RegionChunk", "send_time_us");
+  FR_GET(r, &m.timings.log_read_ms, "RegionChunk", "log_read_ms");
+  FR_GET(r, &m.timings.conversion_ms, "RegionChunk", "conversion_ms");
+  FR_GET(r, &m.timings.partition_ms, "RegionChunk", "partition_ms");
+  FR_GET(r, &m.timings.sampling_ms, "RegionChunk", "sampling_ms");
+  FR_GET(r, &m.timings.encoding_ms, "RegionChunk", "encoding_ms");
+  FR_GET(r, &m.voxel_size_m, "RegionChunk", "voxel_size_m");
+  FR_GET(r, &m.eccentricity_lo_deg, "RegionChunk", "eccentricity_lo_deg");
+  FR_GET(r, &m.eccentricity_hi_deg, "RegionChunk", "eccentricity_hi_deg");
+  FR_GET(r, &m.codec, "RegionChunk", "codec");
+  FR_GET(r, &m.point_count, "RegionChunk", "point_count");
+  if (m.region_count == 0 || m.region_count > kMaxRegions || m.region_index >= m.region_count) {
+    return MalformedError("RegionChunk: region " + std::to_string(m.region_index) + " of " +
+                          std::to_string(m.region_count) + " (at most " +
+                          std::to_string(kMaxRegions) + " regions)");
+  }
+  if (!std::isfinite(m.voxel_size_m) || m.voxel_size_m < 0) {
+    return MalformedError("RegionChunk: voxel_size_m is negative or not finite");
+  }
+  m.payload.assign(r.cursor(), r.cursor() + r.remaining());
+  return Message(std::move(m));
+}
+
+}  // namespace
+
+MessageType TypeOf(const Message& m) { return std::visit(TypeVisitor{}, m); }
+
+void EncodeMessage(const Message& m, std::vector<std::uint8_t>* out) {
+  out->clear();
+  out->resize(kHeaderBytes);
+  ByteWriter w(out);
+  std::visit(PayloadWriter{w}, m);
+  const std::size_t payload = out->size() - kHeaderBytes;
+  std::vector<std::uint8_t> header;
+  PutHeader(TypeOf(m), payload, &header);
+  std::copy(header.begin(), header.end(), out->begin());
+}
+
+void EncodeRegionChunkPrefix(const RegionChunk& chunk, std::size_t payload_bytes,
+                             std::vector<std::uint8_t>* out) {
+  out->clear();
+  PutHeader(MessageType::kRegionChunk, kChunkFieldBytes + payload_bytes, out);
+  ByteWriter w(out);
+  PutChunkFields(w, chunk);
+}
+
+StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
+                              std::uint32_t max_payload_bytes) {
+  if (size < kHeaderBytes) {
+    return MalformedError("header: " + std::to_string(size) + " bytes, needs " +
+                          std::to_string(kHeaderBytes));
+  }
+  ByteReader r(data, size);
+  Header h;
+  std::uint16_t type;
+  (void)r.Get(&h.magic);
+  (void)r.Get(&h.version);
+  (void)r.Get(&type);
+  (void)r.Get(&h.payload_bytes);
+  if (h.magic != kMagic) {
+    char hex[16];
+    std::snprintf(hex, sizeof(hex), "0x%08x", h.magic);
+    return MalformedError(std::string("header: bad magic ") + hex + " (not a FOVR stream)");
+  }
+  if (h.version != kProtocolVersion) {
+    return UnsupportedVersionError("header: protocol version " + std::to_string(h.version) +
+                                   " is not supported (this build speaks " +
+                                   std::to_string(kProtocolVersion) + ")");
+  }
+  if (type < 1 || type > 9) {
+    return MalformedError("header: unknown message type " + std::to_string(type));
+  }
+  h.type = static_cast<MessageType>(type);
+  const std::uint32_t limit = std::min(max_payload_bytes, kMaxPayloadBytes);
+  if (h.payload_bytes > limit) {
+    return ResourceExhaustedError("header: " + std::string(MessageTypeToString(h.type)) +
+                                  " payload of " + std::to_string(h.payload_bytes) +
+                                  " bytes exceeds the " + std::to_string(limit) + "-byte limit");
+  }
+  return h;
+}
+
+StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std::size_t size) {
+  ByteReader r(data, size);
+  switch (type) {
+    case MessageType::kHello: return DecodeHello(r);
+    case MessageType::kWelcome: return DecodeWelcome(r);
+    case MessageType::kGaze: return DecodeGaze(r);
+    case MessageType::kSetCondition: {
+      SetCondition m;
+      FR_GET_STRING(r, &m.condition, "SetCondition", "condition");
+      FR_RETURN_IF_ERROR(Finish(r, "SetCondition"));
+      return Message(m);
+    }
+    case MessageType::kRegionChunk: return DecodeRegionChunk(r);
+    case MessageType::kPing: {
+      Ping m;
+      FR_GET(r, &m.client_time_us, "Ping", "client_time_us");
+      FR_GET(r, &m.sequence, "Ping", "sequence");
+      FR_RETURN_IF_ERROR(Finish(r, "Ping"));
+      return Message(m);
+    }
+    case MessageType::kPong: {
+      Pong m;
+      FR_GET(r, &m.client_time_us, "Pong", "client_time_us");
+      FR_GET(r, &m.sequence, "Pong", "sequence");
+      FR_GET(r, &m.server_receive_us, "Pong", "server_receive_us");
+      FR_GET(r, &m.server_send_us, "Pong", "server_send_us");
+      FR_RETURN_IF_ERROR(Finish(r, "Pong"));
+      return Message(m);
+    }
+    case MessageType::kBye: {
+      Bye m;
+      FR_GET_STRING(r, &m.reason, "Bye", "reason");
+      FR_RETURN_IF_ERROR(Finish(r, "Bye"));
+      return Message(m);
+    }
+    case MessageType::kStreamJoin: {
+      StreamJoin m;
+      FR_GET(r, &m.session_id, "StreamJoin", "session_id");
+      FR_GET(r, &m.stream_index, "StreamJoin", "stream_index");
+      FR_GET_STRING(r, &m.auth_token, "StreamJoin", "auth_token");
+      FR_RETURN_IF_ERROR(Finish(r, "StreamJoin"));
+      return Message(m);
+    }
+  }
+  return MalformedError("unknown message type " + std::to_string(static_cast<int>(type)));
+}
+
+void MessageParser::Append(const std::uint8_t* data, std::size_t size) {
+  if (consumed_ > 0 && consumed_ == buffer_.size()) {
+    buffer_.clear();
+    consumed_ = 0;
+  } else if (consumed_ > (1u << 20)) {
+    buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<std::ptrdiff_t>(consumed_));
+    consumed_ = 0;
+  }
+  buffer_.insert(buffer_.end(), data, data + size);
+}
+
+StatusOr<Message> MessageParser::Next() {
+  if (buffered() < kHeaderBytes) return OutOfRangeError("need more bytes");
+  FR_ASSIGN_OR_RETURN(const Header h,
+                      DecodeHeader(buffer_.data() + consumed_, kHeaderBytes, max_payload_));
+  if (buffered() < kHeaderBytes + h.payload_bytes) return OutOfRangeError("need more bytes");
+  auto m = DecodePayload(h.type, buffer_.data() + consumed_ + kHeaderBytes, h.payload_bytes);
+  consumed_ += kHeaderBytes + h.payload_bytes;
+  return m;
+}
+
+}  // namespace fr::proto

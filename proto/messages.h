@@ -1,0 +1,168 @@
+// The wire protocol between remote_server and user_client (specified in docs/protocol.md).
+//
+// Every message is a 12-byte header followed by a payload:
+//   u32 magic 'FOVR' (bytes 46 4F 56 52) | u16 version | u16 type | u32 payload length
+// little-endian, payload length <= kMaxPayloadBytes (and <= the receiver's own limit).
+// This file holds the message types and their (de)serialisation; no sockets, no threads.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "core/status.h"
+
+namespace fr::proto {
+
+inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
+inline constexpr std::uint16_t kProtocolVersion = 1;
+inline constexpr std::size_t kHeaderBytes = 12;
+inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
+inline constexpr std::uint16_t kMaxRegions = 64;
+
+enum class MessageType : std::uint16_t {
+  kHello = 1,
+  kWelcome = 2,
+  kGaze = 3,
+  kSetCondition = 4,
+  kRegionChunk = 5,
+  kPing = 6,
+  kPong = 7,
+  kBye = 8,
+  kStreamJoin = 9,
+};
+const char* MessageTypeToString(MessageType t);
+
+enum class StreamMode : std::uint8_t { kSingle = 0, kParallel = 1 };
+const char* StreamModeToString(StreamMode m);
+StatusOr<StreamMode> StreamModeFromString(const std::string& s);  // "single" | "parallel"
+
+struct Header {
+  std::uint32_t magic = kMagic;
+  std::uint16_t version = kProtocolVersion;
+  MessageType type = MessageType::kBye;
+  std::uint32_t payload_bytes = 0;
+};
+
+// Client -> server, first message of the control connection.
+struct Hello {
+  std::string client_name;
+  std::uint16_t protocol_version = kProtocolVersion;
+  std::string condition = "F2";  // "F0".."F3", "FREF", "continuous" or bounds "5,8,18"
+  StreamMode stream_mode = StreamMode::kSingle;
+  std::uint8_t parallel_streams = 0;  // extra connections the client will open (parallel mode)
+  std::string auth_token;             // empty = none
+};
+
+struct ConditionEntry {
+  std::string name;
+  std::vector<float> bounds_deg;
+};
+
+// Server -> client, answer to Hello.
+struct Welcome {
+  std::uint64_t session_id = 0;
+  std::string server_info;
+  std::int64_t server_time_us = 0;
+  // Intrinsics of the source (width, height, fx, fy, cx, cy).
+  std::uint32_t width = 0, height = 0;
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  std::string condition;               // the condition in force
+  std::uint8_t stream_count = 1;       // connections region chunks are spread over
+  std::vector<ConditionEntry> conditions;  // the table the server offers
+};
+
+// Client -> server: gaze and head pose in the world frame (metres).
+struct Gaze {
+  std::int64_t client_time_us = 0;
+  std::uint32_t sequence = 0;
+  std::array<float, 3> origin{};     // eye position H
+  std::array<float, 3> direction{};  // unit gaze direction
+  std::array<float, 16> head_pose{};  // T_world_head, row-major
+  std::uint8_t frame = 0;             // 0 = world frame of the stream (only value accepted)
+};
+
+struct SetCondition {
+  std::string condition;
+};
+
+// Server stage timings carried with every chunk of a frame (milliseconds).
+struct ServerTimings {
+  float log_read_ms = 0, conversion_ms = 0, partition_ms = 0, sampling_ms = 0, encoding_ms = 0;
+};
+
+// Server -> client: one encoded region of one frame.
+struct RegionChunk {
+  std::uint64_t frame_id = 0;
+  std::uint16_t region_index = 0;
+  std::uint16_t region_count = 1;
+  std::int64_t capture_time_us = 0;  // server clock
+  std::int64_t send_time_us = 0;     // server clock, when the frame was handed to the socket
+  ServerTimings timings;
+  float voxel_size_m = 0;  // 0 = untouched
+  float eccentricity_lo_deg = 0, eccentricity_hi_deg = 0;
+  std::uint8_t codec = 0;  // codec::CodecId
+  std::uint32_t point_count = 0;
+  std::vector<std::uint8_t> payload;
+};
+
+struct Ping {
+  std::int64_t client_time_us = 0;
+  std::uint32_t sequence = 0;
+};
+
+struct Pong {
+  std::int64_t client_time_us = 0;  // echoed
+  std::uint32_t sequence = 0;
+  std::int64_t server_receive_us = 0, server_send_us = 0;
+};
+
+struct Bye {
+  std::string reason;
+};
+
+// Client -> server, first message of each extra connection in parallel mode.
+struct StreamJoin {
+  std::uint64_t session_id = 0;
+  std::uint8_t stream_index = 0;  // 1..stream_count-1 (0 is the control connection)
+  std::string auth_token;
+};
+
+using Message =
+    std::variant<Hello, Welcome, Gaze, SetCondition, RegionChunk, Ping, Pong, Bye, StreamJoin>;
+MessageType TypeOf(const Message& m);
+
+// Serialises `m` (header + payload) into `out` (overwritten).
+void EncodeMessage(const Message& m, std::vector<std::uint8_t>* out);
+// RegionChunk without its payload bytes: header and fields only, with the header's length
+// covering `payload_bytes` that the caller sends right after (scatter-gather, no copy).
+void EncodeRegionChunkPrefix(const RegionChunk& chunk, std::size_t payload_bytes,
+                             std::vector<std::uint8_t>* out);
+
+// Parses a 12-byte header; rejects a bad magic, an unsupported version, an unknown type and a
+// length over `max_payload_bytes` (before any payload is read).
+StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
+                              std::uint32_t max_payload_bytes = kMaxPayloadBytes);
+// Parses a payload of the given type; every field is checked, trailing bytes are an error.
+StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std::size_t size);
+
+// Incremental parser for a byte stream (no I/O): Append() what arrived, then Next() until it
+// returns nullopt-like kOutOfRange (needs more bytes). Any other error is fatal for the stream.
+class MessageParser {
+ public:
+  explicit MessageParser(std::uint32_t max_payload_bytes = kMaxPayloadBytes)
+      : max_payload_(max_payload_bytes) {}
+  void Append(const std::uint8_t* data, std::size_t size);
+  // The next complete message; kOutOfRange = incomplete, wait for more bytes.
+  StatusOr<Message> Next();
+  std::size_t buffered() const { return buffer_.size() - consumed_; }
+
+ private:
+  std::uint32_t max_payload_;
+  std::vector<std::uint8_t> buffer_;
+  std::size_t consumed_ = 0;
+};
+
+}  // namespace fr::proto

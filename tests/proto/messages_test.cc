@@ -1,0 +1,208 @@
+#include "proto/messages.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include <gtest/gtest.h>
+
+namespace fr::proto {
+namespace {
+
+Message RoundTrip(const Message& m) {
+  std::vector<std::uint8_t> bytes;
+  EncodeMessage(m, &bytes);
+  auto h = DecodeHeader(bytes.data(), bytes.size());
+  EXPECT_TRUE(h.ok()) << h.status();
+  EXPECT_EQ(h->type, TypeOf(m));
+  EXPECT_EQ(h->payload_bytes + kHeaderBytes, bytes.size());
+  auto back = DecodePayload(h->type, bytes.data() + kHeaderBytes, h->payload_bytes);
+  EXPECT_TRUE(back.ok()) << back.status();
+  return back.ok() ? *back : Message(Bye{});
+}
+
+TEST(MessagesTest, EveryTypeRoundTrips) {
+  Hello hello{"viewer", kProtocolVersion, "5,8,18", StreamMode::kParallel, 4, "secret"};
+  const auto h = std::get<Hello>(RoundTrip(hello));
+  EXPECT_EQ(h.client_name, "viewer");
+  EXPECT_EQ(h.condition, "5,8,18");
+  EXPECT_EQ(h.stream_mode, StreamMode::kParallel);
+  EXPECT_EQ(h.parallel_streams, 4);
+  EXPECT_EQ(h.auth_token, "secret");
+
+  Welcome welcome;
+  welcome.session_id = 42;
+  welcome.server_info = "remote_server";
+  welcome.width = 640;
+  welcome.fx = 525.0f;
+  welcome.condition = "F2";
+  welcome.stream_count = 5;
+  welcome.conditions = {{"F1", {5, 8, 18}}, {"FREF", {}}};
+  const auto w = std::get<Welcome>(RoundTrip(welcome));
+  EXPECT_EQ(w.session_id, 42u);
+  EXPECT_EQ(w.fx, 525.0f);
+  ASSERT_EQ(w.conditions.size(), 2u);
+  EXPECT_EQ(w.conditions[0].bounds_deg, (std::vector<float>{5, 8, 18}));
+
+  Gaze gaze;
+  gaze.client_time_us = 123456789;
+  gaze.sequence = 9;
+  gaze.origin = {1, 2, 3};
+  gaze.direction = {0, 0.6f, 0.8f};
+  gaze.head_pose[0] = gaze.head_pose[5] = gaze.head_pose[10] = gaze.head_pose[15] = 1;
+  const auto g = std::get<Gaze>(RoundTrip(gaze));
+  EXPECT_EQ(g.client_time_us, 123456789);
+  EXPECT_EQ(g.direction, gaze.direction);
+  EXPECT_EQ(g.head_pose, gaze.head_pose);
+
+  EXPECT_EQ(std::get<SetCondition>(RoundTrip(SetCondition{"continuous"})).condition, "continuous");
+
+  RegionChunk chunk;
+  chunk.frame_id = 77;
+  chunk.region_index = 2;
+  chunk.region_count = 5;
+  chunk.capture_time_us = 1000;
+  chunk.send_time_us = 2000;
+  chunk.timings.encoding_ms = 3.5f;
+  chunk.voxel_size_m = 0.01f;
+  chunk.codec = 2;
+  chunk.point_count = 3;
+  chunk.payload = {1, 2, 3, 4, 5};
+  const auto c = std::get<RegionChunk>(RoundTrip(chunk));
+  EXPECT_EQ(c.frame_id, 77u);
+  EXPECT_EQ(c.region_index, 2);
+  EXPECT_EQ(c.timings.encoding_ms, 3.5f);
+  EXPECT_EQ(c.payload, chunk.payload);
+
+  EXPECT_EQ(std::get<Ping>(RoundTrip(Ping{5, 6})).sequence, 6u);
+  const auto p = std::get<Pong>(RoundTrip(Pong{5, 6, 7, 8}));
+  EXPECT_EQ(p.server_send_us, 8);
+  EXPECT_EQ(std::get<Bye>(RoundTrip(Bye{"done"})).reason, "done");
+  EXPECT_EQ(std::get<StreamJoin>(RoundTrip(StreamJoin{42, 3, "t"})).stream_index, 3);
+}
+
+TEST(MessagesTest, ChunkPrefixPlusPayloadEqualsWholeMessage) {
+  RegionChunk chunk;
+  chunk.frame_id = 3;
+  chunk.region_count = 2;
+  chunk.payload = {9, 8, 7};
+  std::vector<std::uint8_t> whole, prefix;
+  EncodeMessage(chunk, &whole);
+  EncodeRegionChunkPrefix(chunk, chunk.payload.size(), &prefix);
+  prefix.insert(prefix.end(), chunk.payload.begin(), chunk.payload.end());
+  EXPECT_EQ(prefix, whole);
+}
+
+std::vector<std::uint8_t> Bytes(const Message& m) {
+  std::vector<std::uint8_t> b;
+  EncodeMessage(m, &b);
+  return b;
+}
+
+TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
+  auto b = Bytes(Bye{"x"});
+  b[0] ^= 0xff;  // bad magic
+  auto h = DecodeHeader(b.data(), b.size());
+  ASSERT_FALSE(h.ok());
+  EXPECT_EQ(h.status().code(), StatusCode::kMalformed);
+  EXPECT_NE(h.status().message().find("magic"), std::string::npos);
+
+  b = Bytes(Bye{"x"});
+  b[4] = 9;  // version 9
+  h = DecodeHeader(b.data(), b.size());
+  EXPECT_EQ(h.status().code(), StatusCode::kUnsupportedVersion);
+
+  b = Bytes(Bye{"x"});
+  b[6] = 200;  // unknown type
+  h = DecodeHeader(b.data(), b.size());
+  EXPECT_EQ(h.status().code(), StatusCode::kMalformed);
+  EXPECT_NE(h.status().message().find("unknown message type 200"), std::string::npos);
+
+  b = Bytes(Bye{"x"});
+  b[8] = b[9] = b[10] = 0xff, b[11] = 0x7f;  // oversize length
+  h = DecodeHeader(b.data(), b.size());
+  EXPECT_EQ(h.status().code(), StatusCode::kResourceExhausted);
+  EXPECT_NE(h.status().message().find("exceeds"), std::string::npos);
+  EXPECT_EQ(DecodeHeader(b.data(), 5).status().code(), StatusCode::kMalformed);
+
+  // Truncated body: a Gaze cut short names the field where it ends.
+  Gaze gaze;
+  gaze.direction = {0, 0, 1};
+  b = Bytes(gaze);
+  auto t = DecodePayload(MessageType::kGaze, b.data() + kHeaderBytes, 20);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("Gaze: truncated at field 'origin'"), std::string::npos)
+      << t.status();
+  // Trailing bytes.
+  b = Bytes(Ping{1, 2});
+  b.push_back(0);
+  EXPECT_FALSE(DecodePayload(MessageType::kPing, b.data() + kHeaderBytes, b.size() - kHeaderBytes).ok());
+  // A non-unit gaze direction.
+  gaze.direction = {0, 0, 2};
+  b = Bytes(gaze);
+  EXPECT_NE(DecodePayload(MessageType::kGaze, b.data() + kHeaderBytes, b.size() - kHeaderBytes)
+                .status()
+                .message()
+                .find("unit"),
+            std::string::npos);
+  // A chunk whose region index is outside its count.
+  RegionChunk chunk;
+  chunk.region_index = 3;
+  chunk.region_count = 2;
+  b = Bytes(chunk);
+  EXPECT_FALSE(
+      DecodePayload(MessageType::kRegionChunk, b.data() + kHeaderBytes, b.size() - kHeaderBytes).ok());
+}
+
+TEST(MessagesTest, ParserReassemblesAByteStream) {
+  std::vector<std::uint8_t> stream;
+  for (const Message& m : {Message(Ping{1, 1}), Message(Bye{"a"}), Message(SetCondition{"F1"})}) {
+    const auto b = Bytes(m);
+    stream.insert(stream.end(), b.begin(), b.end());
+  }
+  MessageParser parser;
+  std::vector<MessageType> got;
+  for (std::uint8_t byte : stream) {  // one byte at a time
+    parser.Append(&byte, 1);
+    for (auto m = parser.Next(); m.ok(); m = parser.Next()) got.push_back(TypeOf(*m));
+  }
+  EXPECT_EQ(got, (std::vector<MessageType>{MessageType::kPing, MessageType::kBye,
+                                           MessageType::kSetCondition}));
+  EXPECT_EQ(parser.buffered(), 0u);
+  MessageParser small(16);
+  const auto big = Bytes(Bye{std::string(100, 'x')});
+  small.Append(big.data(), big.size());
+  EXPECT_EQ(small.Next().status().code(), StatusCode::kResourceExhausted);
+}
+
+// Replays the fuzzer's seed corpus through the same entry the fuzzer uses.
+TEST(MessagesTest, FuzzCorpusReplays) {
+  const std::filesystem::path dir = FR_PROTO_CORPUS_DIR;
+  ASSERT_TRUE(std::filesystem::is_directory(dir)) << dir;
+  int files = 0, messages = 0, errors = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    std::ifstream in(entry.path(), std::ios::binary);
+    const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)),
+                                         std::istreambuf_iterator<char>());
+    MessageParser parser(1u << 20);
+    parser.Append(data.data(), data.size());
+    while (true) {
+      auto m = parser.Next();
+      if (!m.ok()) {
+        errors += m.status().code() != StatusCode::kOutOfRange;
+        break;
+      }
+      ++messages;
+      EXPECT_EQ(Bytes(*m), std::vector<std::uint8_t>(data.begin(), data.begin() + Bytes(*m).size()))
+          << entry.path() << " does not re-encode to itself";
+      break;
+    }
+    ++files;
+  }
+  EXPECT_GE(files, 10);
+  EXPECT_GE(messages, 10);
+  EXPECT_GE(errors, 3);  // bad magic, bad version, oversize
+}
+
+}  // namespace
+}  // namespace fr::proto
