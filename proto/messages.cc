@@ -111,6 +111,7 @@ struct PayloadWriter {
     w.Put(m.fy);
     w.Put(m.cx);
     w.Put(m.cy);
+    PutArray(w, m.initial_view);
     w.PutString(m.condition);
     w.Put(m.stream_count);
     w.Put<std::uint16_t>(static_cast<std::uint16_t>(m.conditions.size()));
@@ -209,6 +210,8 @@ StatusOr<Message> DecodeWelcome(ByteReader& r) {
   FR_GET(r, &m.fy, "Welcome", "fy");
   FR_GET(r, &m.cx, "Welcome", "cx");
   FR_GET(r, &m.cy, "Welcome", "cy");
+  if (!GetArray(r, &m.initial_view)) return Truncated("Welcome", "initial_view");
+  if (!AllFinite(m.initial_view.data(), 16)) return MalformedError("Welcome: non-finite initial_view");
   FR_GET_STRING(r, &m.condition, "Welcome", "condition");
   FR_GET(r, &m.stream_count, "Welcome", "stream_count");
   std::uint16_t n;

@@ -69,6 +69,9 @@ struct Welcome {
   // Intrinsics of the source (width, height, fx, fy, cx, cy).
   std::uint32_t width = 0, height = 0;
   float fx = 0, fy = 0, cx = 0, cy = 0;
+  // The source's first camera pose (T_world_camera, row-major; identity without poses): the
+  // client's default head pose, so a fixed HMD looks at the scene.
+  std::array<float, 16> initial_view{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   std::string condition;               // the condition in force
   std::uint8_t stream_count = 1;       // connections region chunks are spread over
   std::vector<ConditionEntry> conditions;  // the table the server offers

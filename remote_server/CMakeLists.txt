@@ -13,7 +13,12 @@ fr_add_library(remote_server
     sources/synthetic_source.cc
     sources/tum_layout_source.cc
     sources/tum_layout_writer.cc
-  PUBLIC_DEPS fr::core opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+    streaming/connection.cc
+    streaming/frame_encoder.cc
+    streaming/scene_producer.cc
+    streaming/session.cc
+    streaming/stream_server.cc
+  PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB)
 if(OPENNI2_FOUND)
   target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
@@ -26,3 +31,7 @@ endif()
 fr_add_executable(rgbd_log
   SOURCES tools/rgbd_log_main.cc tools/source_cli.cc
   DEPS fr::remote_server CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+fr_add_executable(remote_server
+  SOURCES remote_server_main.cc tools/source_cli.cc
+  DEPS fr::remote_server CLI11::CLI11)

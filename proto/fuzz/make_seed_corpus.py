@@ -26,7 +26,7 @@ seeds = {
     "hello": msg(1, s("client") + struct.pack("<H", 1) + s("F2") + bytes([0, 0]) + s("")),
     "hello_parallel": msg(1, s("c") + struct.pack("<H", 1) + s("5,8,18") + bytes([1, 4]) + s("tok")),
     "welcome": msg(2, struct.pack("<Q", 7) + s("srv") + struct.pack("<qII4f", 5, 640, 480, 525, 525, 319.5, 239.5)
-                   + s("F2") + bytes([1]) + struct.pack("<H", 1) + s("F1") + bytes([3]) + struct.pack("<3f", 5, 8, 18)),
+                   + struct.pack("<16f", *ident) + s("F2") + bytes([1]) + struct.pack("<H", 1) + s("F1") + bytes([3]) + struct.pack("<3f", 5, 8, 18)),
     "gaze": msg(3, struct.pack("<qI3f3f16fB", 1, 2, 0, 0, 0, 0, 0, 1, *ident, 0)),
     "set_condition": msg(4, s("continuous")),
     "chunk": msg(5, struct.pack("<QHHqq5f3fBI", 1, 0, 2, 10, 11, 1, 2, 3, 4, 5, 0.01, 0, 5, 1, 0)),

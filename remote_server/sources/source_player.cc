@@ -55,9 +55,11 @@ StatusOr<RgbdFrame> SourcePlayer::Next() {
     }
     const std::int64_t index = next_index_++;
     ++played_;
+    Pace();  // wait for the frame's slot first, so a frame is delivered as soon as it is read
+    const StageTimer read_timer;
     auto frame = source_->ReadFrame(index);
+    last_read_ms_ = read_timer.ElapsedMs();
     if (frame.ok()) {
-      Pace();
       ++stats_.frames_delivered;
       return frame;
     }

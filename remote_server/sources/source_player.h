@@ -44,6 +44,8 @@ class SourcePlayer {
   StatusOr<RgbdFrame> Next();
 
   const PlaybackStats& stats() const { return stats_; }
+  // Time the last ReadFrame() took (reading and decoding, without the pacing wait), ms.
+  double last_read_ms() const { return last_read_ms_; }
 
  private:
   void Pace();
@@ -57,6 +59,7 @@ class SourcePlayer {
   std::int64_t start_us_ = -1;
   std::int64_t paced_frames_ = 0;
   PlaybackStats stats_;
+  double last_read_ms_ = 0.0;
 };
 
 }  // namespace fr

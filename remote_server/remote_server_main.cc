@@ -1,0 +1,139 @@
+// remote_server: streams a foveated RGB-D scene to user_client over TCP.
+//
+//   remote_server --source synthetic --mode raw --port 7878
+//   remote_server --source icl:/data/livingroom1 --port 0 --port-file /tmp/port
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "core/clock.h"
+#include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/stream_server.h"
+#include "remote_server/tools/source_cli.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+int Fail(const fr::Status& s) {
+  std::fprintf(stderr, "remote_server: %s\n", s.ToString().c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"remote_server: foveated point-cloud streaming server"};
+  std::string source_uri = "synthetic", mode = "raw", codec = "draco", port_file;
+  std::string voxel_distance = "fovea", eccentricity_sample = "inner";
+  double duration_s = 0.0;
+  bool no_loop = false, exit_when_done = false;
+  fr::SourceCli source_cli;
+  source_cli.playback.rate_hz = 0.0;  // the source's own rate
+  fr::StreamServerOptions options;
+  int port = 7878;
+  app.add_option("--source", source_uri,
+                 "source URI: icl:<dir> tum:<dir> 7scenes:<dir> klg:<file> openni2[:uri] synthetic");
+  app.add_option("--mode", mode, "raw: each frame's back-projected cloud (map: reconstruction)");
+  app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
+  app.add_option("--port", port, "TCP port (0 = any free port; see --port-file)");
+  app.add_option("--port-file", port_file, "write the port actually bound to this file");
+  app.add_option("--codec", codec, "region codec: draco | raw | octree");
+  app.add_option("--draco-speed", options.encoder.codec_options.draco_speed, "Draco speed 0..10");
+  app.add_flag("!--no-foveated-quantisation", options.encoder.codec_options.foveated_quantisation,
+               "use --position-bits for every region instead of bits from its voxel size");
+  app.add_option("--position-bits", options.encoder.codec_options.position_bits,
+                 "Draco position bits without foveated quantisation");
+  app.add_option("--condition", options.default_condition, "condition when a client names none");
+  app.add_option("--voxel-distance", voxel_distance,
+                 "fovea (thesis: d0 for all regions) | region (each region's own distance)");
+  app.add_option("--eccentricity-sample", eccentricity_sample, "inner | mid | outer band edge");
+  app.add_option("--acuity-slope", options.encoder.foveation.acuity.slope, "MAR slope m (0.022..0.034)");
+  app.add_option("--auth-token", options.auth_token, "token clients must present");
+  app.add_option("--max-clients", options.max_clients, "simultaneous clients");
+  app.add_option("--pipeline-threads", options.pipeline_threads, "foveation/encoding threads per client");
+  app.add_option("--write-timeout", options.write_timeout_s, "seconds before a non-reading client is dropped");
+  app.add_option("--duration", duration_s, "stop after this many seconds (0 = until SIGINT)");
+  app.add_flag("--no-loop", no_loop, "do not restart a recorded source at its end");
+  app.add_flag("--exit-when-done", exit_when_done, "exit when the source ends (with --no-loop)");
+  float max_depth = 0.0f;
+  int stride = 1;
+  app.add_option("--max-depth", max_depth, "ignore depth beyond this many metres (0 = keep all)");
+  app.add_option("--stride", stride, "back-project every n-th pixel (1 = all)");
+  source_cli.AddTo(&app);
+  CLI11_PARSE(app, argc, argv);
+
+  if (mode != "raw") {
+    return Fail(fr::InvalidArgumentError("--mode " + mode +
+                                         ": only 'raw' is available in this build (map mode "
+                                         "needs the reconstruction module)"));
+  }
+  if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));
+  options.port = static_cast<std::uint16_t>(port);
+  source_cli.playback.loop = !no_loop;
+  if (auto s = source_cli.Finish(); !s.ok()) return Fail(s);
+  auto codec_id = fr::codec::CodecIdFromString(codec);
+  if (!codec_id.ok()) return Fail(codec_id.status());
+  options.encoder.codec = *codec_id;
+  if (auto c = fr::codec::MakeCodec(*codec_id, options.encoder.codec_options); !c.ok()) {
+    return Fail(c.status());
+  }
+  auto vd = fr::foveation::VoxelDistanceFromString(voxel_distance);
+  if (!vd.ok()) return Fail(vd.status());
+  options.encoder.foveation.voxel_distance = *vd;
+  auto es = fr::foveation::EccentricitySampleFromString(eccentricity_sample);
+  if (!es.ok()) return Fail(es.status());
+  options.encoder.foveation.eccentricity_sample = *es;
+  if (auto s = options.Validate(); !s.ok()) return Fail(s);
+
+  auto source = fr::OpenSource(source_uri, source_cli.source);
+  if (!source.ok()) return Fail(source.status());
+  const fr::SourceInfo info = (*source)->info();
+  fr::SceneProducerOptions producer_options;
+  producer_options.playback = source_cli.playback;
+  if (max_depth > 0) producer_options.projection.max_depth_m = max_depth;
+  producer_options.projection.stride = stride;
+  fr::SceneProducer producer(std::move(source).value(), producer_options);
+  fr::StreamServer server(&producer, options);
+  // Capture first, so that every Welcome carries the source's first camera pose.
+  producer.Start();
+  for (int i = 0; i < 1000 && producer.frames_published() == 0 && !producer.finished(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (producer.frames_published() == 0) {
+    return Fail(fr::UnavailableError(info.uri + ": the source delivered no frame"));
+  }
+  if (auto s = server.Start(); !s.ok()) return Fail(s);
+  if (!port_file.empty()) std::ofstream(port_file) << server.port() << "\n";
+  std::fprintf(stderr, "remote_server: %s (%s, %lld frames, %dx%d) on %s:%u, codec %s\n",
+               info.uri.c_str(), info.kind.c_str(), static_cast<long long>(info.frame_count),
+               info.intrinsics.width, info.intrinsics.height, options.bind_address.c_str(),
+               server.port(), codec.c_str());
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const fr::StageTimer uptime;
+  while (!g_stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (duration_s > 0 && uptime.ElapsedMs() > duration_s * 1000) break;
+    if (exit_when_done && producer.finished() && server.active_sessions() == 0) break;
+  }
+  const fr::StreamServerStats stats = server.stats();
+  server.Stop();
+  producer.Stop();
+  const double seconds = uptime.ElapsedMs() / 1000.0;
+  std::fprintf(stderr,
+               "remote_server: %.1f s, %llu frames captured (%lld bad skipped), %llu sessions, "
+               "%llu frames sent, %llu dropped, %.2f MB/s out\n",
+               seconds, static_cast<unsigned long long>(producer.frames_published()),
+               static_cast<long long>(producer.frames_skipped()),
+               static_cast<unsigned long long>(stats.sessions_opened),
+               static_cast<unsigned long long>(stats.frames_sent),
+               static_cast<unsigned long long>(stats.frames_dropped),
+               stats.tx_bytes / 1e6 / std::max(seconds, 1e-3));
+  return 0;
+}

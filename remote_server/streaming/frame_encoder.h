@@ -1,0 +1,53 @@
+// FrameEncoder: one client's per-frame server work — foveate the scene for the client's gaze
+// and condition, then encode every region, regions in parallel — producing the RegionChunks of
+// one frame. One encoder per client pipeline (not thread-safe itself).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "codec/region_codec.h"
+#include "core/parallel_executor.h"
+#include "foveation/foveated_sampler.h"
+#include "proto/messages.h"
+#include "remote_server/streaming/scene_producer.h"
+
+namespace fr {
+
+struct FrameEncoderOptions {
+  foveation::FoveationOptions foveation;
+  codec::CodecId codec = codec::CodecId::kDraco;
+  codec::CodecOptions codec_options;
+  Status Validate() const;
+};
+
+struct EncodedFrame {
+  std::uint64_t frame_id = 0;
+  std::int64_t capture_time_us = 0;
+  std::vector<proto::RegionChunk> chunks;  // send_time_us is stamped when sent
+  std::size_t points = 0;
+  std::size_t payload_bytes = 0;
+};
+
+class FrameEncoder {
+ public:
+  // `executor` (not owned) must outlive the encoder; null = single-threaded. A codec that cannot
+  // be created (e.g. octree without PCL) makes every Encode() return that error.
+  FrameEncoder(const FrameEncoderOptions& options, ParallelExecutor* executor);
+
+  Status Encode(const SceneFrame& scene, const foveation::Gaze& gaze,
+                const foveation::Condition& condition, EncodedFrame* out);
+
+  const foveation::FoveatedFrame& last_foveated() const { return foveated_; }
+
+ private:
+  FrameEncoderOptions options_;
+  ParallelExecutor* executor_;
+  foveation::FoveatedSampler sampler_;
+  std::vector<std::unique_ptr<codec::RegionCodec>> codecs_;  // one per worker
+  foveation::FoveatedFrame foveated_;
+  Status init_status_;
+};
+
+}  // namespace fr

@@ -1,0 +1,87 @@
+#include "remote_server/streaming/scene_producer.h"
+
+#include <cstdio>
+
+#include "core/clock.h"
+
+namespace fr {
+
+SceneProducer::SceneProducer(std::unique_ptr<RgbdSource> source,
+                             const SceneProducerOptions& options)
+    : source_(std::move(source)), options_(options), projector_(source_->info().intrinsics) {}
+
+SceneProducer::~SceneProducer() { Stop(); }
+
+void SceneProducer::Start() {
+  if (thread_.joinable()) return;
+  thread_ = std::thread([this] { Loop(); });
+}
+
+void SceneProducer::Stop() {
+  stop_ = true;
+  WakeAll();
+  if (thread_.joinable()) thread_.join();
+}
+
+void SceneProducer::WakeAll() {
+  { std::lock_guard<std::mutex> lock(mutex_); }
+  cv_.notify_all();
+}
+
+std::shared_ptr<const SceneFrame> SceneProducer::WaitNewer(std::uint64_t after,
+                                                           const std::atomic<bool>& stop) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait(lock, [&] {
+    return stop || finished_ || (latest_ && latest_->frame_id > after);
+  });
+  if (stop || !latest_ || latest_->frame_id <= after) return nullptr;
+  return latest_;
+}
+
+std::shared_ptr<const SceneFrame> SceneProducer::Latest() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return latest_;
+}
+
+std::optional<Eigen::Isometry3d> SceneProducer::first_pose() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return first_pose_;
+}
+
+void SceneProducer::Loop() {
+  SourcePlayer player(source_.get(), options_.playback, [this](const Status& s) {
+    ++skipped_;
+    std::fprintf(stderr, "remote_server: skipped bad frame: %s\n", s.ToString().c_str());
+  });
+  std::uint64_t next_id = 1;
+  while (!stop_) {
+    auto frame = player.Next();
+    if (!frame.ok()) {
+      if (frame.status().code() != StatusCode::kOutOfRange) {
+        std::fprintf(stderr, "remote_server: source stopped: %s\n",
+                     frame.status().ToString().c_str());
+      }
+      break;
+    }
+    auto scene = std::make_shared<SceneFrame>();
+    scene->log_read_ms = static_cast<float>(player.last_read_ms());
+    StageTimer convert_timer;
+    projector_.Project(*frame, options_.projection, &scene->cloud);
+    scene->conversion_ms = static_cast<float>(convert_timer.ElapsedMs());
+    scene->frame_id = next_id++;
+    scene->source_index = frame->index;
+    scene->capture_time_us = SteadyNowMicros();
+    scene->T_world_camera = frame->T_world_camera;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!first_pose_ && frame->T_world_camera) first_pose_ = frame->T_world_camera;
+      latest_ = std::move(scene);
+    }
+    ++published_;
+    cv_.notify_all();
+  }
+  finished_ = true;
+  WakeAll();
+}
+
+}  // namespace fr

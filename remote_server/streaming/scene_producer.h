@@ -1,0 +1,81 @@
+// SceneProducer: the capture side of the server. One thread plays the source (paced), turns each
+// frame into the scene cloud handed to foveation (raw mode: the back-projected cloud, world
+// frame when the source has poses) and publishes the newest scene to every client pipeline.
+// Pipelines that fall behind simply see the newest scene next (no queue).
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include "core/point_cloud.h"
+#include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/rgbd_source.h"
+#include "remote_server/sources/source_player.h"
+
+namespace fr {
+
+struct SceneFrame {
+  std::uint64_t frame_id = 0;         // 1, 2, 3, ... in publication order
+  std::int64_t source_index = 0;      // frame index in the source
+  std::int64_t capture_time_us = 0;   // steady clock, when the frame became available
+  PointCloud cloud;                   // world frame (camera frame without poses)
+  std::optional<Eigen::Isometry3d> T_world_camera;
+  float log_read_ms = 0.0f;           // reading / decoding / rendering the RGB-D frame
+  float conversion_ms = 0.0f;         // back-projection into the scene cloud
+};
+
+struct SceneProducerOptions {
+  PlaybackOptions playback;           // rate, range, loop, bad-frame policy
+  BackProjectionOptions projection;
+};
+
+class SceneProducer {
+ public:
+  // `source` is owned by the producer. Start() launches the capture thread.
+  SceneProducer(std::unique_ptr<RgbdSource> source, const SceneProducerOptions& options);
+  ~SceneProducer();
+
+  void Start();
+  void Stop();
+
+  const SourceInfo& source_info() const { return source_->info(); }
+
+  // Blocks until a scene newer than `after_frame_id` is published, the producer finished, or
+  // `stop` becomes true (checked on every wake-up); returns null in the latter two cases.
+  std::shared_ptr<const SceneFrame> WaitNewer(std::uint64_t after_frame_id,
+                                              const std::atomic<bool>& stop);
+  std::shared_ptr<const SceneFrame> Latest() const;
+  // Wakes every WaitNewer() so that callers re-check their stop flag.
+  void WakeAll();
+
+  bool finished() const { return finished_; }
+  std::uint64_t frames_published() const { return published_; }
+  std::int64_t frames_skipped() const { return skipped_; }
+  // The first delivered frame's camera pose (the client's default view), if any.
+  std::optional<Eigen::Isometry3d> first_pose() const;
+
+ private:
+  void Loop();
+
+  std::unique_ptr<RgbdSource> source_;
+  SceneProducerOptions options_;
+  BackProjector projector_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> finished_{false};
+  std::atomic<std::uint64_t> published_{0};
+  std::atomic<std::int64_t> skipped_{0};
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::shared_ptr<const SceneFrame> latest_;
+  std::optional<Eigen::Isometry3d> first_pose_;
+};
+
+}  // namespace fr

@@ -1,0 +1,22 @@
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(glfw3 3.3 REQUIRED)
+
+fr_add_library(user_client
+  SOURCES
+    client_app.cc
+    client_session.cc
+    client_stats.cc
+    decoder_pool.cc
+    frame_assembler.cc
+    gaze_source.cc
+    render/gl_api.cc
+    render/glfw_context.cc
+    render/osmesa_context.cc
+    render/point_renderer.cc
+  PUBLIC_DEPS fr::core fr::proto fr::codec Boost::headers nlohmann_json::nlohmann_json
+              opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+  PRIVATE_DEPS PkgConfig::OSMESA glfw)
+
+fr_add_executable(user_client
+  SOURCES user_client_main.cc
+  DEPS fr::user_client CLI11::CLI11)

@@ -1,0 +1,193 @@
+#include "user_client/client_app.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/clock.h"
+#include "core/ply_io.h"
+
+namespace fr {
+namespace {
+
+Eigen::Isometry3f InitialHead(const proto::Welcome& w) {
+  Eigen::Matrix4f m;
+  for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = w.initial_view[i];
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.matrix() = m;
+  return T;
+}
+
+}  // namespace
+
+StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
+  if (!o.save_frames_dir.empty()) std::filesystem::create_directories(o.save_frames_dir);
+  if (!o.save_ply_dir.empty()) std::filesystem::create_directories(o.save_ply_dir);
+  FrameAssembler assembler(o.assembly_deadline_ms);
+  ClientSession session(o.session, &assembler);
+  const std::int64_t start_us = SteadyNowMicros();
+  FR_RETURN_IF_ERROR(session.Connect());
+  const Eigen::Isometry3f head = InitialHead(session.welcome());
+
+  // The renderer first (window mode feeds the mouse gaze source), then the gaze source.
+  std::unique_ptr<gl::RenderContext> context;
+  std::unique_ptr<gl::PointRenderer> renderer;
+  std::unique_ptr<GazeSource> gaze;
+  MouseGazeSource* mouse = nullptr;
+  const float aspect = static_cast<float>(o.width) / (o.view.stereo ? 2 : 1) / o.height;
+  if (o.gaze == "mouse") {
+    auto m = std::make_unique<MouseGazeSource>(head, o.view.vertical_fov_deg, aspect);
+    mouse = m.get();
+    gaze = std::move(m);
+  } else {
+    FR_ASSIGN_OR_RETURN(gaze, MakeGazeSource(o.gaze, head));
+  }
+  if (o.render) {
+    if (o.offscreen) {
+      FR_ASSIGN_OR_RETURN(context, gl::CreateOffscreenContext(o.width, o.height));
+    } else {
+      gl::WindowInput input;
+      if (mouse != nullptr) {
+        input.on_cursor = [mouse](float x, float y) { mouse->SetCursor(x, y); };
+        input.on_look = [mouse](float dx, float dy) {
+          Eigen::Isometry3f h = mouse->head();
+          h.linear() = h.linear() * Eigen::AngleAxisf(dx * 0.003f, Eigen::Vector3f::UnitY()).toRotationMatrix() *
+                       Eigen::AngleAxisf(-dy * 0.003f, Eigen::Vector3f::UnitX()).toRotationMatrix();
+          mouse->SetHead(h);
+        };
+        input.on_key = [mouse](int key) {
+          Eigen::Isometry3f h = mouse->head();
+          const float step = 0.02f;
+          Eigen::Vector3f d = Eigen::Vector3f::Zero();
+          if (key == 'W') d.z() += step;
+          if (key == 'S') d.z() -= step;
+          if (key == 'A') d.x() -= step;
+          if (key == 'D') d.x() += step;
+          if (key == 'Q') d.y() -= step;
+          if (key == 'E') d.y() += step;
+          h.translation() += h.linear() * d;
+          mouse->SetHead(h);
+        };
+      }
+      FR_ASSIGN_OR_RETURN(context, gl::CreateWindowContext(o.width, o.height, "user_client", std::move(input)));
+    }
+    FR_ASSIGN_OR_RETURN(renderer, gl::PointRenderer::Create(context.get()));
+  }
+  session.StartGaze(gaze.get());
+
+  DecoderPool decoder(static_cast<std::size_t>(o.decode_threads));
+  ClientReport report;
+  if (context) report.renderer = context->description();
+  std::int64_t last_progress_us = SteadyNowMicros();
+  int rendered = 0;
+  cv::Mat image;
+  while (o.frames == 0 || rendered < o.frames) {
+    if (context && !context->PollEvents()) break;
+    const std::int64_t now = SteadyNowMicros();
+    if (o.max_run_s > 0 && (now - start_us) > o.max_run_s * 1e6) break;
+    if ((now - last_progress_us) > o.timeout_s * 1e6) {
+      report.close_reason = "timed out: no frame for " + std::to_string(o.timeout_s) + " s";
+      break;
+    }
+    auto assembled = assembler.WaitPop(20.0);
+    if (!assembled) {
+      if (session.closed()) {
+        // Drain what is still buffered, then stop.
+        assembled = assembler.Pop(SteadyNowMicros() + static_cast<std::int64_t>(1e9));
+        if (!assembled) break;
+      } else {
+        continue;
+      }
+    }
+    DecodedFrame frame;
+    decoder.Decode(*assembled, &frame);
+    if (o.on_decoded) o.on_decoded(frame);
+    FrameRecord rec;
+    rec.frame_id = frame.frame_id;
+    rec.complete = frame.complete;
+    rec.regions_received = static_cast<int>(frame.regions.size());
+    rec.region_count = frame.region_count;
+    rec.failed_regions = frame.failed_regions();
+    rec.points_per_region.assign(frame.region_count, 0);
+    for (const auto& r : frame.regions) {
+      if (r.index < frame.region_count) rec.points_per_region[r.index] = r.cloud.size();
+    }
+    rec.points = frame.points();
+    rec.payload_bytes = frame.payload_bytes();
+    rec.log_read_ms = frame.server.log_read_ms;
+    rec.conversion_server_ms = frame.server.conversion_ms;
+    rec.partition_ms = frame.server.partition_ms;
+    rec.sampling_ms = frame.server.sampling_ms;
+    rec.encoding_ms = frame.server.encoding_ms;
+    const std::int64_t offset = session.clock_offset_us();
+    rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
+    rec.decoding_ms = frame.decode_ms;
+    if (renderer) {
+      StageTimer convert;
+      std::vector<gl::RenderRegion> regions;
+      for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
+      renderer->Upload(regions);
+      rec.conversion_client_ms = convert.ElapsedMs();
+      StageTimer draw;
+      const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
+      renderer->Draw(g.T_world_head, o.view);
+      context->Present();
+      rec.rendering_ms = draw.ElapsedMs();
+    }
+    const std::int64_t done = SteadyNowMicros();
+    rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
+    rec.rendered_at_s = (done - start_us) * 1e-6;
+    report.frames.push_back(rec);
+    ++rendered;
+    last_progress_us = done;
+    // Saving is outside the measured stages: it is not part of displaying a frame.
+    if (context && !o.save_frames_dir.empty() && (rendered - 1) % std::max(1, o.save_every) == 0) {
+      context->ReadRgb(&image);
+      cv::Mat bgr;
+      cv::cvtColor(image, bgr, cv::COLOR_RGB2BGR);
+      char name[64];
+      std::snprintf(name, sizeof(name), "frame_%06d.png", rendered - 1);
+      cv::imwrite((std::filesystem::path(o.save_frames_dir) / name).string(), bgr);
+    }
+    if (!o.save_ply_dir.empty()) {
+      PointCloud all;
+      for (const auto& r : frame.regions) {
+        all.positions.insert(all.positions.end(), r.cloud.positions.begin(), r.cloud.positions.end());
+        all.colours_rgb.insert(all.colours_rgb.end(), r.cloud.colours_rgb.begin(), r.cloud.colours_rgb.end());
+      }
+      char name[64];
+      std::snprintf(name, sizeof(name), "frame_%06d.ply", rendered - 1);
+      (void)WritePly((std::filesystem::path(o.save_ply_dir) / name).string(), all);
+    }
+    if (o.on_rendered) o.on_rendered(rendered, session);
+  }
+  const std::int64_t end_us = SteadyNowMicros();
+  if (report.close_reason.empty()) report.close_reason = session.closed() ? session.close_reason() : "done";
+  const AssemblerStats astats = assembler.stats();
+  session.Close();
+  ClientSummary& s = report.summary;
+  s = Summarise(report.frames);
+  s.condition = session.welcome().condition;
+  s.stream_mode = proto::StreamModeToString(o.session.hello.stream_mode);
+  s.source = o.source_label;
+  s.frames_dropped = astats.frames_dropped;
+  s.late_chunks = astats.late_chunks;
+  s.wall_s = (end_us - start_us) * 1e-6;
+  s.rx_bytes = session.rx_bytes();
+  s.tx_bytes = session.tx_bytes();
+  s.rx_bytes_per_s = s.rx_bytes / std::max(s.wall_s, 1e-6);
+  s.tx_bytes_per_s = s.tx_bytes / std::max(s.wall_s, 1e-6);
+  s.clock_offset_ms = session.clock_offset_us() / 1000.0;
+  s.best_rtt_ms = session.best_rtt_ms();
+  if (!o.stats_json.empty()) {
+    std::ofstream out(o.stats_json);
+    out << SummaryToJson(s, o.stats_per_frame ? &report.frames : nullptr).dump(2) << "\n";
+    if (!out) return IoError(o.stats_json + ": cannot write statistics");
+  }
+  return report;
+}
+
+}  // namespace fr

@@ -1,0 +1,148 @@
+#include "user_client/client_stats.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+namespace fr {
+
+const std::vector<std::string>& StageNames() {
+  static const std::vector<std::string> kNames = {
+      "log_read", "conversion_server", "partitioning", "sampling", "encoding",
+      "transfer", "decoding",          "conversion_client", "rendering"};
+  return kNames;
+}
+
+Percentiles ComputePercentiles(std::vector<double> v) {
+  Percentiles p;
+  if (v.empty()) return p;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) {
+    const double pos = q * (v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(pos);
+    const double f = pos - i;
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  p.median = at(0.5);
+  p.p95 = at(0.95);
+  double sum = 0;
+  for (double x : v) sum += x;
+  p.mean = sum / v.size();
+  return p;
+}
+
+ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
+  ClientSummary s;
+  s.frames_rendered = frames.size();
+  std::vector<double> e2e, points, bytes;
+  std::map<std::string, std::vector<double>> stages;
+  std::vector<std::vector<double>> per_region;
+  for (const auto& f : frames) {
+    s.frames_partial += !f.complete;
+    s.failed_regions += f.failed_regions;
+    e2e.push_back(f.e2e_ms);
+    points.push_back(static_cast<double>(f.points));
+    bytes.push_back(static_cast<double>(f.payload_bytes));
+    const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms, f.sampling_ms,
+                             f.encoding_ms, f.transfer_ms,          f.decoding_ms,  f.conversion_client_ms,
+                             f.rendering_ms};
+    for (std::size_t i = 0; i < StageNames().size(); ++i) stages[StageNames()[i]].push_back(values[i]);
+    if (per_region.size() < f.points_per_region.size()) per_region.resize(f.points_per_region.size());
+    for (std::size_t r = 0; r < f.points_per_region.size(); ++r) {
+      per_region[r].push_back(static_cast<double>(f.points_per_region[r]));
+    }
+  }
+  s.e2e_ms = ComputePercentiles(e2e);
+  s.points_per_frame = ComputePercentiles(points);
+  s.bytes_per_frame = ComputePercentiles(bytes);
+  for (auto& [name, v] : stages) s.stage_ms[name] = ComputePercentiles(v);
+  for (auto& v : per_region) s.points_per_region_median.push_back(ComputePercentiles(v).median);
+  return s;
+}
+
+nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameRecord>* frames) {
+  nlohmann::json stage_median = nlohmann::json::object(), stage_p95 = nlohmann::json::object();
+  for (const auto& name : StageNames()) {
+    auto it = s.stage_ms.find(name);
+    stage_median[name] = it == s.stage_ms.end() ? 0.0 : it->second.median;
+    stage_p95[name] = it == s.stage_ms.end() ? 0.0 : it->second.p95;
+  }
+  auto pct = [](const Percentiles& p) {
+    return nlohmann::json{{"median", p.median}, {"p95", p.p95}, {"mean", p.mean}};
+  };
+  nlohmann::json j = {{"condition", s.condition},
+                      {"stream_mode", s.stream_mode},
+                      {"source", s.source},
+                      {"frames_rendered", s.frames_rendered},
+                      {"frames_partial", s.frames_partial},
+                      {"frames_dropped", s.frames_dropped},
+                      {"late_chunks", s.late_chunks},
+                      {"failed_regions", s.failed_regions},
+                      {"wall_s", s.wall_s},
+                      {"rx_bytes", s.rx_bytes},
+                      {"tx_bytes", s.tx_bytes},
+                      {"rx_bytes_per_s", s.rx_bytes_per_s},
+                      {"tx_bytes_per_s", s.tx_bytes_per_s},
+                      {"clock_offset_ms", s.clock_offset_ms},
+                      {"best_rtt_ms", s.best_rtt_ms},
+                      {"e2e_ms", pct(s.e2e_ms)},
+                      {"stage_ms", stage_median},
+                      {"stage_ms_p95", stage_p95},
+                      {"points_per_frame", pct(s.points_per_frame)},
+                      {"bytes_per_frame", pct(s.bytes_per_frame)},
+                      {"points_per_region_median", s.points_per_region_median}};
+  if (frames != nullptr) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& f : *frames) {
+      list.push_back({{"frame_id", f.frame_id},
+                      {"complete", f.complete},
+                      {"regions", f.regions_received},
+                      {"points", f.points},
+                      {"bytes", f.payload_bytes},
+                      {"points_per_region", f.points_per_region},
+                      {"e2e_ms", f.e2e_ms},
+                      {"rendered_at_s", f.rendered_at_s},
+                      {"stage_ms",
+                       {{"log_read", f.log_read_ms},
+                        {"conversion_server", f.conversion_server_ms},
+                        {"partitioning", f.partition_ms},
+                        {"sampling", f.sampling_ms},
+                        {"encoding", f.encoding_ms},
+                        {"transfer", f.transfer_ms},
+                        {"decoding", f.decoding_ms},
+                        {"conversion_client", f.conversion_client_ms},
+                        {"rendering", f.rendering_ms}}}});
+    }
+    j["frames"] = list;
+  }
+  return j;
+}
+
+std::string SummaryTable(const ClientSummary& s) {
+  std::ostringstream os;
+  char line[256];
+  std::snprintf(line, sizeof(line), "condition %s, %s streams, source %s\n", s.condition.c_str(),
+                s.stream_mode.c_str(), s.source.c_str());
+  os << line;
+  std::snprintf(line, sizeof(line),
+                "frames rendered %zu (partial %zu, dropped %zu), %.1f s, %.3f MB/s in, %.4f MB/s out\n",
+                s.frames_rendered, s.frames_partial, s.frames_dropped, s.wall_s,
+                s.rx_bytes_per_s / 1e6, s.tx_bytes_per_s / 1e6);
+  os << line;
+  std::snprintf(line, sizeof(line), "points/frame median %.0f, bytes/frame median %.0f\n",
+                s.points_per_frame.median, s.bytes_per_frame.median);
+  os << line;
+  os << "| stage | median ms | p95 ms |\n|---|---|---|\n";
+  for (const auto& name : StageNames()) {
+    auto it = s.stage_ms.find(name);
+    if (it == s.stage_ms.end()) continue;
+    std::snprintf(line, sizeof(line), "| %s | %.2f | %.2f |\n", name.c_str(), it->second.median,
+                  it->second.p95);
+    os << line;
+  }
+  std::snprintf(line, sizeof(line), "| end to end | %.2f | %.2f |\n", s.e2e_ms.median, s.e2e_ms.p95);
+  os << line;
+  return os.str();
+}
+
+}  // namespace fr

@@ -1,0 +1,56 @@
+// Per-frame measurements of the client (thesis Table 3.9 stages, end to end, points, bytes) and
+// their summary: medians, 95th percentiles, bandwidth; printed as a table and written as JSON.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace fr {
+
+struct FrameRecord {
+  std::uint64_t frame_id = 0;
+  bool complete = true;
+  int regions_received = 0, region_count = 0, failed_regions = 0;
+  std::vector<std::size_t> points_per_region;  // by region index (0 where missing)
+  std::size_t points = 0, payload_bytes = 0;
+  // Server stages (ms)
+  double log_read_ms = 0, conversion_server_ms = 0, partition_ms = 0, sampling_ms = 0, encoding_ms = 0;
+  // Network and client stages (ms)
+  double transfer_ms = 0, decoding_ms = 0, conversion_client_ms = 0, rendering_ms = 0;
+  double e2e_ms = 0;  // capture (server clock) -> frame rendered (client clock + offset)
+  double rendered_at_s = 0;  // since the client started
+};
+
+struct Percentiles {
+  double median = 0, p95 = 0, mean = 0;
+};
+Percentiles ComputePercentiles(std::vector<double> values);
+
+struct ClientSummary {
+  std::string condition, stream_mode, source;
+  std::size_t frames_rendered = 0, frames_partial = 0, frames_dropped = 0, late_chunks = 0;
+  std::size_t failed_regions = 0;
+  double wall_s = 0;
+  std::uint64_t rx_bytes = 0, tx_bytes = 0;
+  double rx_bytes_per_s = 0, tx_bytes_per_s = 0;
+  double clock_offset_ms = 0, best_rtt_ms = 0;
+  Percentiles e2e_ms, points_per_frame, bytes_per_frame;
+  std::map<std::string, Percentiles> stage_ms;  // per stage name
+  std::vector<double> points_per_region_median;
+};
+
+ClientSummary Summarise(const std::vector<FrameRecord>& frames);
+// The JSON scripts read: frames_rendered, frames_partial, frames_dropped, e2e_ms{median,p95,
+// mean}, stage_ms{<stage>: median}, stage_ms_p95, rx_bytes_per_s, tx_bytes_per_s,
+// points_per_frame{median,...}, points_per_region_median, ...; with `frames` the per-frame list.
+nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameRecord>* frames);
+std::string SummaryTable(const ClientSummary& s);
+
+// Stage names in the thesis' order (Table 3.9).
+const std::vector<std::string>& StageNames();
+
+}  // namespace fr

@@ -1,0 +1,93 @@
+#include "user_client/decoder_pool.h"
+
+#include <algorithm>
+#include <atomic>
+#include <numeric>
+
+#include "core/clock.h"
+
+namespace fr {
+
+std::size_t DecodedFrame::points() const {
+  std::size_t n = 0;
+  for (const auto& r : regions) n += r.cloud.size();
+  return n;
+}
+
+std::size_t DecodedFrame::payload_bytes() const {
+  std::size_t n = 0;
+  for (const auto& r : regions) n += r.payload_bytes;
+  return n;
+}
+
+int DecodedFrame::failed_regions() const {
+  int n = 0;
+  for (const auto& r : regions) n += !r.status.ok();
+  return n;
+}
+
+DecoderPool::DecoderPool(std::size_t threads, codec::DecodeLimits limits)
+    : executor_(threads), limits_(limits), codecs_(executor_.workers()) {}
+
+codec::RegionCodec* DecoderPool::CodecFor(std::size_t worker, std::uint8_t id) {
+  if (!codec::IsKnownCodecId(id)) return nullptr;
+  auto& slot = codecs_[worker][id];
+  if (!slot) {
+    auto c = codec::MakeCodec(static_cast<codec::CodecId>(id));
+    if (!c.ok()) return nullptr;
+    slot = std::move(c).value();
+  }
+  return slot.get();
+}
+
+void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
+  const StageTimer timer;
+  out->frame_id = frame.frame_id;
+  out->region_count = frame.region_count;
+  out->complete = frame.complete;
+  out->first_rx_us = frame.first_rx_us;
+  out->last_rx_us = frame.last_rx_us;
+  const std::size_t n = frame.chunks.size();
+  out->regions.resize(n);
+  if (n > 0) {
+    out->capture_time_us = frame.chunks[0].capture_time_us;
+    out->send_time_us = frame.chunks[0].send_time_us;
+    out->server = frame.chunks[0].timings;
+  }
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return frame.chunks[a].payload.size() > frame.chunks[b].payload.size();
+  });
+  std::atomic<std::size_t> next{0};
+  executor_.Run(executor_.workers(), [&](std::size_t worker, std::size_t, std::size_t) {
+    for (std::size_t k = next++; k < n; k = next++) {
+      const std::size_t i = order[k];
+      const proto::RegionChunk& c = frame.chunks[i];
+      DecodedRegion& r = out->regions[i];
+      r.index = c.region_index;
+      r.voxel_size_m = c.voxel_size_m;
+      r.eccentricity_lo_deg = c.eccentricity_lo_deg;
+      r.eccentricity_hi_deg = c.eccentricity_hi_deg;
+      r.declared_points = c.point_count;
+      r.payload_bytes = c.payload.size();
+      codec::RegionCodec* codec = CodecFor(worker, c.codec);
+      if (codec == nullptr) {
+        r.status = MalformedError("region " + std::to_string(c.region_index) + ": unknown codec " +
+                                  std::to_string(c.codec));
+        r.cloud.clear();
+        continue;
+      }
+      r.status = codec->Decode(c.payload.data(), c.payload.size(), limits_, &r.cloud);
+      if (r.status.ok() && r.cloud.size() != c.point_count && c.codec != 3) {
+        r.status = MalformedError("region " + std::to_string(c.region_index) + ": decoded " +
+                                  std::to_string(r.cloud.size()) + " points, chunk declared " +
+                                  std::to_string(c.point_count));
+      }
+      if (!r.status.ok()) r.cloud.clear();
+    }
+  });
+  out->decode_ms = timer.ElapsedMs();
+}
+
+}  // namespace fr

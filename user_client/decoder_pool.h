@@ -1,0 +1,54 @@
+// DecoderPool: decodes the regions of one assembled frame in parallel (largest first), each
+// worker with its own codec instances, and checks every region's decoded point count against
+// the count its chunk declared.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <vector>
+
+#include "codec/region_codec.h"
+#include "core/parallel_executor.h"
+#include "user_client/frame_assembler.h"
+
+namespace fr {
+
+struct DecodedRegion {
+  int index = 0;
+  float voxel_size_m = 0.0f;
+  float eccentricity_lo_deg = 0.0f, eccentricity_hi_deg = 0.0f;
+  std::uint32_t declared_points = 0;
+  std::size_t payload_bytes = 0;
+  PointCloud cloud;
+  Status status;  // not OK: the region is left empty
+};
+
+struct DecodedFrame {
+  std::uint64_t frame_id = 0;
+  std::uint16_t region_count = 0;
+  bool complete = false;
+  std::int64_t capture_time_us = 0, send_time_us = 0;  // server clock
+  std::int64_t first_rx_us = 0, last_rx_us = 0;        // client clock
+  proto::ServerTimings server;
+  std::vector<DecodedRegion> regions;  // those that arrived, in region order
+  double decode_ms = 0.0;
+  std::size_t points() const;
+  std::size_t payload_bytes() const;
+  int failed_regions() const;
+};
+
+class DecoderPool {
+ public:
+  explicit DecoderPool(std::size_t threads, codec::DecodeLimits limits = {});
+  void Decode(const AssembledFrame& frame, DecodedFrame* out);
+
+ private:
+  codec::RegionCodec* CodecFor(std::size_t worker, std::uint8_t id);
+
+  ParallelExecutor executor_;
+  codec::DecodeLimits limits_;
+  // [worker][codec id]
+  std::vector<std::array<std::unique_ptr<codec::RegionCodec>, 4>> codecs_;
+};
+
+}  // namespace fr

@@ -1,0 +1,62 @@
+// FrameAssembler: groups region chunks by frame id and hands frames on in order.
+//
+// A frame is ready when all of its regions arrived, or when `deadline_ms` passed since its
+// first chunk (then with what arrived, flagged partial). A ready frame supersedes every older
+// one still waiting (they are dropped), and chunks of frames older than the last one handed on
+// are discarded, so an older frame is never rendered after a newer one. Thread-safe: the
+// network thread adds, the render thread pops. No I/O.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "proto/messages.h"
+
+namespace fr {
+
+struct AssembledFrame {
+  std::uint64_t frame_id = 0;
+  std::uint16_t region_count = 0;
+  std::vector<proto::RegionChunk> chunks;  // in region order; only those that arrived
+  bool complete = false;
+  std::int64_t first_rx_us = 0, last_rx_us = 0;  // client clock
+};
+
+struct AssemblerStats {
+  std::uint64_t frames_complete = 0;
+  std::uint64_t frames_partial = 0;
+  std::uint64_t frames_dropped = 0;  // superseded before they were handed on, or never seen
+  std::uint64_t late_chunks = 0;     // for a frame already handed on or superseded
+};
+
+class FrameAssembler {
+ public:
+  explicit FrameAssembler(double deadline_ms = 100.0) : deadline_us_(deadline_ms * 1000.0) {}
+
+  void Add(proto::RegionChunk chunk, std::int64_t now_us);
+  // The next frame to render, if one is ready at `now_us`.
+  std::optional<AssembledFrame> Pop(std::int64_t now_us);
+  // Waits up to `timeout_ms` for a ready frame (re-checking deadlines as they expire).
+  std::optional<AssembledFrame> WaitPop(double timeout_ms);
+  // Wakes a waiting WaitPop (e.g. when the connection closed).
+  void Interrupt();
+
+  AssemblerStats stats() const;
+
+ private:
+  std::optional<AssembledFrame> PopLocked(std::int64_t now_us);
+
+  double deadline_us_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<std::uint64_t, AssembledFrame> pending_;
+  std::uint64_t last_emitted_ = 0;
+  bool interrupted_ = false;
+  AssemblerStats stats_;
+};
+
+}  // namespace fr

@@ -1,0 +1,172 @@
+#include "user_client/render/point_renderer.h"
+
+#include <cmath>
+#include <cstddef>
+
+namespace fr::gl {
+namespace {
+
+constexpr GLenum kVertexProgramPointSize = 0x8642;
+constexpr GLenum kArrayBuffer = 0x8892, kStreamDraw = 0x88E0;
+constexpr GLenum kVertexShader = 0x8B31, kFragmentShader = 0x8B30;
+constexpr GLenum kCompileStatus = 0x8B81, kLinkStatus = 0x8B82;
+
+const char* kVertexSource = R"(#version 120
+attribute vec3 a_position;
+attribute vec3 a_colour;
+attribute float a_size;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+uniform float u_px_per_unit;
+uniform float u_min_px;
+varying vec3 v_colour;
+void main() {
+  vec4 eye = u_view * vec4(a_position, 1.0);
+  gl_Position = u_proj * eye;
+  float depth = max(-eye.z, 0.01);
+  gl_PointSize = clamp(a_size * u_px_per_unit / depth, u_min_px, 48.0);
+  v_colour = a_colour;
+}
+)";
+
+const char* kFragmentSource = R"(#version 120
+varying vec3 v_colour;
+void main() { gl_FragColor = vec4(v_colour, 1.0); }
+)";
+
+StatusOr<GLuint> Compile(const GlApi& gl, GLenum type, const char* source) {
+  const GLuint s = gl.CreateShader(type);
+  gl.ShaderSource(s, 1, &source, nullptr);
+  gl.CompileShader(s);
+  GLint ok = 0;
+  gl.GetShaderiv(s, kCompileStatus, &ok);
+  if (!ok) {
+    char log[1024] = {0};
+    gl.GetShaderInfoLog(s, sizeof(log), nullptr, log);
+    gl.DeleteShader(s);
+    return InternalError(std::string("shader compilation failed: ") + log);
+  }
+  return s;
+}
+
+}  // namespace
+
+Eigen::Matrix4f ViewMatrixGl(const Eigen::Isometry3f& T_world_eye) {
+  // Camera convention (x right, y down, z forward) to OpenGL eye space (x right, y up, z back).
+  Eigen::Matrix4f cv_to_gl = Eigen::Matrix4f::Identity();
+  cv_to_gl(1, 1) = -1.0f;
+  cv_to_gl(2, 2) = -1.0f;
+  return cv_to_gl * T_world_eye.inverse().matrix();
+}
+
+Eigen::Matrix4f ProjectionGl(float vertical_fov_deg, float aspect, float near_m, float far_m) {
+  const float f = 1.0f / std::tan(vertical_fov_deg * static_cast<float>(M_PI) / 360.0f);
+  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  p(0, 0) = f / aspect;
+  p(1, 1) = f;
+  p(2, 2) = (far_m + near_m) / (near_m - far_m);
+  p(2, 3) = 2.0f * far_m * near_m / (near_m - far_m);
+  p(3, 2) = -1.0f;
+  return p;
+}
+
+StatusOr<std::unique_ptr<PointRenderer>> PointRenderer::Create(RenderContext* context) {
+  auto r = std::unique_ptr<PointRenderer>(new PointRenderer(context));
+  FR_RETURN_IF_ERROR(r->Init());
+  return r;
+}
+
+Status PointRenderer::Init() {
+  const GlApi& gl = context_->api();
+  FR_ASSIGN_OR_RETURN(const GLuint vs, Compile(gl, kVertexShader, kVertexSource));
+  FR_ASSIGN_OR_RETURN(const GLuint fs, Compile(gl, kFragmentShader, kFragmentSource));
+  program_ = gl.CreateProgram();
+  gl.AttachShader(program_, vs);
+  gl.AttachShader(program_, fs);
+  gl.BindAttribLocation(program_, 0, "a_position");
+  gl.BindAttribLocation(program_, 1, "a_colour");
+  gl.BindAttribLocation(program_, 2, "a_size");
+  gl.LinkProgram(program_);
+  gl.DeleteShader(vs);
+  gl.DeleteShader(fs);
+  GLint ok = 0;
+  gl.GetProgramiv(program_, kLinkStatus, &ok);
+  if (!ok) {
+    char log[1024] = {0};
+    gl.GetProgramInfoLog(program_, sizeof(log), nullptr, log);
+    return InternalError(std::string("shader link failed: ") + log);
+  }
+  u_view_ = gl.GetUniformLocation(program_, "u_view");
+  u_proj_ = gl.GetUniformLocation(program_, "u_proj");
+  u_px_ = gl.GetUniformLocation(program_, "u_px_per_unit");
+  u_min_px_ = gl.GetUniformLocation(program_, "u_min_px");
+  gl.GenBuffers(1, &buffer_);
+  return Status::Ok();
+}
+
+PointRenderer::~PointRenderer() {
+  const GlApi& gl = context_->api();
+  if (buffer_ != 0) gl.DeleteBuffers(1, &buffer_);
+  if (program_ != 0) gl.DeleteProgram(program_);
+}
+
+void PointRenderer::Upload(const std::vector<RenderRegion>& regions) {
+  std::size_t n = 0;
+  for (const auto& r : regions) n += r.cloud->size();
+  staging_.resize(n);
+  std::size_t k = 0;
+  for (const auto& r : regions) {
+    const PointCloud& c = *r.cloud;
+    for (std::size_t i = 0; i < c.size(); ++i, ++k) {
+      Vertex& v = staging_[k];
+      v.x = c.positions[i].x(), v.y = c.positions[i].y(), v.z = c.positions[i].z();
+      v.r = c.colours_rgb[i][0], v.g = c.colours_rgb[i][1], v.b = c.colours_rgb[i][2];
+      v.pad = 255;
+      v.size = c.has_radii() ? std::max(r.splat_size_m, 2.0f * c.radii_m[i]) : r.splat_size_m;
+    }
+  }
+  count_ = n;
+  const GlApi& gl = context_->api();
+  gl.BindBuffer(kArrayBuffer, buffer_);
+  gl.BufferData(kArrayBuffer, static_cast<std::ptrdiff_t>(n * sizeof(Vertex)), staging_.data(),
+                kStreamDraw);
+}
+
+void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderViewOptions& o) {
+  const GlApi& gl = context_->api();
+  const int w = context_->width(), h = context_->height();
+  gl.ClearColor(o.background[0], o.background[1], o.background[2], 1.0f);
+  gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  gl.Enable(GL_DEPTH_TEST);
+  gl.Enable(kVertexProgramPointSize);
+  gl.UseProgram(program_);
+  gl.BindBuffer(kArrayBuffer, buffer_);
+  gl.EnableVertexAttribArray(0);
+  gl.EnableVertexAttribArray(1);
+  gl.EnableVertexAttribArray(2);
+  gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                         reinterpret_cast<const void*>(offsetof(Vertex, x)));
+  gl.VertexAttribPointer(1, 3, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(Vertex),
+                         reinterpret_cast<const void*>(offsetof(Vertex, r)));
+  gl.VertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                         reinterpret_cast<const void*>(offsetof(Vertex, size)));
+  const int eyes = o.stereo ? 2 : 1;
+  const int eye_w = w / eyes;
+  const float px_per_unit =
+      static_cast<float>(h) / (2.0f * std::tan(o.vertical_fov_deg * static_cast<float>(M_PI) / 360.0f));
+  gl.Uniform1f(u_px_, px_per_unit);
+  gl.Uniform1f(u_min_px_, o.min_point_px);
+  const Eigen::Matrix4f proj = ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / h, o.near_m, o.far_m);
+  gl.UniformMatrix4fv(u_proj_, 1, GL_FALSE, proj.data());
+  for (int e = 0; e < eyes; ++e) {
+    Eigen::Isometry3f eye = T_world_head;
+    if (o.stereo) eye = T_world_head * Eigen::Translation3f((e == 0 ? -0.5f : 0.5f) * o.ipd_m, 0, 0);
+    const Eigen::Matrix4f view = ViewMatrixGl(eye);
+    gl.UniformMatrix4fv(u_view_, 1, GL_FALSE, view.data());
+    gl.Viewport(e * eye_w, 0, eye_w, h);
+    gl.DrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count_));
+  }
+  gl.UseProgram(0);
+}
+
+}  // namespace fr::gl

@@ -1,0 +1,73 @@
+// user_client: receives the foveated stream, renders it and measures it.
+//
+//   user_client --connect 127.0.0.1:7878 --condition F2 --streams single --offscreen
+//               --frames 100 --stats-json stats.json --save-frames out/
+#include <cstdio>
+
+#include <CLI/CLI.hpp>
+
+#include "user_client/client_app.h"
+
+namespace {
+
+int Fail(const fr::Status& s) {
+  std::fprintf(stderr, "user_client: %s\n", s.ToString().c_str());
+  return 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"user_client: foveated point-cloud streaming client"};
+  fr::ClientAppOptions o;
+  std::string connect = "127.0.0.1:7878", streams = "single";
+  bool window = false, no_render = false;
+  o.session.hello.client_name = "user_client";
+  app.add_option("--connect", connect, "server host:port");
+  app.add_option("--condition", o.session.hello.condition,
+                 "F0, F1, F2, F3, FREF, continuous, or eccentricity bounds '5,8,18,30'");
+  app.add_option("--streams", streams, "single | parallel (one connection per region)");
+  app.add_option("--parallel-streams", o.session.hello.parallel_streams,
+                 "data connections in parallel mode (0 = one per region)");
+  app.add_option("--auth-token", o.session.hello.auth_token, "token the server requires");
+  app.add_option("--gaze", o.gaze,
+                 "fixed[:yaw,pitch] | scanpath[:seed] | csv:<file> | vive:<file> | mouse (window)");
+  app.add_option("--gaze-rate", o.session.gaze_rate_hz, "gaze messages per second (>= 100)");
+  app.add_flag("--offscreen", o.offscreen, "render off-screen through OSMesa (default)");
+  app.add_flag("--window", window, "render in a GLFW window (mouse look, WASD)");
+  app.add_flag("--no-render", no_render, "decode only, no GL");
+  app.add_option("--width", o.width, "render width per eye in pixels (default 1440)");
+  app.add_option("--height", o.height, "render height in pixels (default 1600)");
+  app.add_option("--fov", o.view.vertical_fov_deg, "vertical field of view in degrees (default 110)");
+  app.add_flag("--stereo", o.view.stereo, "side-by-side stereo (width = both eyes)");
+  app.add_option("--min-point-px", o.view.min_point_px, "smallest splat in pixels");
+  app.add_option("--frames", o.frames, "stop after N rendered frames (0 = until the stream ends)");
+  app.add_option("--timeout", o.timeout_s, "give up after this many seconds without a frame");
+  app.add_option("--max-run", o.max_run_s, "stop after this many seconds in any case");
+  app.add_option("--deadline-ms", o.assembly_deadline_ms, "render a frame with missing regions after this");
+  app.add_option("--decode-threads", o.decode_threads, "decoder threads");
+  app.add_option("--save-frames", o.save_frames_dir, "write rendered frames as PNG into this directory");
+  app.add_option("--save-every", o.save_every, "save every n-th rendered frame");
+  app.add_option("--save-ply", o.save_ply_dir, "write received frames as PLY into this directory");
+  app.add_option("--stats-json", o.stats_json, "write the statistics as JSON");
+  CLI11_PARSE(app, argc, argv);
+
+  const auto colon = connect.rfind(':');
+  if (colon == std::string::npos) return Fail(fr::InvalidArgumentError("--connect: expected host:port"));
+  o.session.host = connect.substr(0, colon);
+  const int port = std::atoi(connect.substr(colon + 1).c_str());
+  if (port <= 0 || port > 65535) return Fail(fr::InvalidArgumentError("--connect: bad port"));
+  o.session.port = static_cast<std::uint16_t>(port);
+  auto mode = fr::proto::StreamModeFromString(streams);
+  if (!mode.ok()) return Fail(mode.status());
+  o.session.hello.stream_mode = *mode;
+  if (window) o.offscreen = false;
+  o.render = !no_render;
+  o.source_label = connect;
+  auto report = fr::RunClient(o);
+  if (!report.ok()) return Fail(report.status());
+  std::printf("%s", fr::SummaryTable(report->summary).c_str());
+  if (!report->renderer.empty()) std::printf("renderer: %s\n", report->renderer.c_str());
+  std::printf("stream ended: %s\n", report->close_reason.c_str());
+  return report->summary.frames_rendered > 0 ? 0 : 2;
+}
