@@ -39,3 +39,6 @@ fr_add_test(codec_test
   DEPS fr::codec fr::foveation)
 fr_add_test(proto_test SOURCES proto/messages_test.cc DEPS fr::proto)
 target_compile_definitions(proto_test PRIVATE FR_PROTO_CORPUS_DIR="${PROJECT_SOURCE_DIR}/proto/fuzz/corpus")
+fr_add_test(streaming_test
+  SOURCES integration/streaming_test.cc
+  DEPS fr::remote_server fr::user_client)

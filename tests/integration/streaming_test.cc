@@ -1,0 +1,391 @@
+// Server and client over loopback: what arrives, how it looks, and how the server copes with
+// misbehaving clients. The server runs in-process (port 0); clients use the same code as the
+// user_client binary.
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/clock.h"
+#include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/stream_server.h"
+#include "tests/support/test_support.h"
+#include "user_client/client_app.h"
+
+namespace fr {
+namespace {
+
+class TestServer {
+ public:
+  explicit TestServer(const std::string& uri, double rate_hz = 30.0,
+                      StreamServerOptions options = {}) {
+    auto source = OpenSource(uri);
+    EXPECT_TRUE(source.ok()) << source.status();
+    SceneProducerOptions p;
+    p.playback.rate_hz = rate_hz;
+    p.playback.loop = true;
+    producer_ = std::make_unique<SceneProducer>(std::move(source).value(), p);
+    producer_->Start();
+    for (int i = 0; i < 500 && producer_->frames_published() == 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    server_ = std::make_unique<StreamServer>(producer_.get(), options);
+    const Status s = server_->Start();
+    EXPECT_TRUE(s.ok()) << s;
+  }
+  ~TestServer() {
+    server_->Stop();
+    producer_->Stop();
+  }
+  std::uint16_t port() const { return server_->port(); }
+  StreamServer& server() { return *server_; }
+  SceneProducer& producer() { return *producer_; }
+
+ private:
+  std::unique_ptr<SceneProducer> producer_;
+  std::unique_ptr<StreamServer> server_;
+};
+
+ClientAppOptions SmallClient(std::uint16_t port, const std::string& condition,
+                             proto::StreamMode mode = proto::StreamMode::kSingle) {
+  ClientAppOptions o;
+  o.session.port = port;
+  o.session.hello.client_name = "test";
+  o.session.hello.condition = condition;
+  o.session.hello.stream_mode = mode;
+  o.width = 360;
+  o.height = 400;
+  o.timeout_s = 30.0;
+  o.stats_per_frame = true;
+  return o;
+}
+
+// Fraction of pixels that differ from the renderer's background.
+double CoveredFraction(const cv::Mat& bgr) {
+  int covered = 0;
+  for (int v = 0; v < bgr.rows; ++v) {
+    for (int u = 0; u < bgr.cols; ++u) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(v, u);
+      covered += (std::abs(p[2] - 20) + std::abs(p[1] - 20) + std::abs(p[0] - 26)) > 12;
+    }
+  }
+  return static_cast<double>(covered) / (bgr.rows * bgr.cols);
+}
+
+const char* kSmallScene = "synthetic?width=320&height=240";
+
+class StreamModeTest : public ::testing::TestWithParam<proto::StreamMode> {};
+
+TEST_P(StreamModeTest, SyntheticFramesArriveCompleteAndRender) {
+  TestServer server(kSmallScene);
+  ClientAppOptions o = SmallClient(server.port(), "F2", GetParam());
+  o.frames = 6;
+  o.save_frames_dir = testing::MakeScratchDir("render");
+  int checked = 0;
+  o.on_decoded = [&](const DecodedFrame& f) {
+    EXPECT_TRUE(f.complete);
+    EXPECT_EQ(f.region_count, 5);  // F2: fovea, para, peri, near peripheral, rest
+    EXPECT_EQ(f.failed_regions(), 0);
+    for (const auto& r : f.regions) EXPECT_EQ(r.cloud.size(), r.declared_points) << "region " << r.index;
+    ++checked;
+  };
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 6u);
+  EXPECT_EQ(report->summary.frames_partial, 0u);
+  EXPECT_EQ(checked, 6);
+  EXPECT_GT(report->summary.points_per_frame.median, 1000.0);
+  EXPECT_GT(report->summary.rx_bytes, 10000u);
+  const cv::Mat image = cv::imread(o.save_frames_dir + "/frame_000005.png");
+  ASSERT_FALSE(image.empty());
+  EXPECT_GT(CoveredFraction(image), 0.05) << "the off-screen render is empty";
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, StreamModeTest,
+                         ::testing::Values(proto::StreamMode::kSingle, proto::StreamMode::kParallel),
+                         [](const auto& info) {
+                           return std::string(proto::StreamModeToString(info.param));
+                         });
+
+TEST(StreamingTest, IclNuimFramesArrive) {
+  FR_REQUIRE_DATASET(dir, "icl_nuim_livingroom1");
+  TestServer server("icl:" + dir);
+  for (auto mode : {proto::StreamMode::kSingle, proto::StreamMode::kParallel}) {
+    ClientAppOptions o = SmallClient(server.port(), "F1", mode);
+    o.frames = 4;
+    o.on_decoded = [](const DecodedFrame& f) {
+      EXPECT_TRUE(f.complete);
+      EXPECT_EQ(f.failed_regions(), 0);
+      for (const auto& r : f.regions) EXPECT_EQ(r.cloud.size(), r.declared_points);
+    };
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status();
+    EXPECT_EQ(report->summary.frames_rendered, 4u);
+    EXPECT_GT(report->summary.points_per_frame.median, 20000.0);  // of ~300k valid pixels
+  }
+}
+
+// A static scene seen from a fixed head: inside the foveal cone the F2 render matches FREF's.
+TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
+  TestServer server("synthetic:room-static?width=320&height=240&frames=1");
+  cv::Mat images[2];
+  const char* conditions[2] = {"F2", "FREF"};
+  for (int i = 0; i < 2; ++i) {
+    ClientAppOptions o = SmallClient(server.port(), conditions[i]);
+    o.frames = 3;
+    o.save_frames_dir = testing::MakeScratchDir(conditions[i]);
+    o.save_every = 1;
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status();
+    images[i] = cv::imread(o.save_frames_dir + "/frame_000002.png");
+    ASSERT_FALSE(images[i].empty());
+  }
+  // The gaze looks straight ahead: the fovea is a disc at the image centre of radius
+  // tan(5°) / tan(55°) · h/2 (110° vertical field of view). Compare inside 80 % of it.
+  const int h = images[0].rows, w = images[0].cols;
+  const double r_fovea = std::tan(5 * M_PI / 180) / std::tan(55 * M_PI / 180) * h / 2;
+  double inside = 0, outside = 0;
+  int n_in = 0, n_out = 0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const double r = std::hypot(u - (w - 1) / 2.0, v - (h - 1) / 2.0);
+      const cv::Vec3b a = images[0].at<cv::Vec3b>(v, u), b = images[1].at<cv::Vec3b>(v, u);
+      const double d = (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
+      if (r < 0.8 * r_fovea) {
+        inside += d, ++n_in;
+      } else if (r > 3 * r_fovea) {
+        outside += d, ++n_out;
+      }
+    }
+  }
+  inside /= std::max(n_in, 1);
+  outside /= std::max(n_out, 1);
+  EXPECT_GT(n_in, 50);
+  EXPECT_LT(inside, 3.0) << "foveal difference F2 vs FREF";
+  EXPECT_GT(outside, inside) << "the periphery should differ more than the fovea";
+}
+
+// Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
+// region's points of each frame received after `skip` frames.
+struct FoveaProbe {
+  FrameAssembler assembler{100.0};
+  std::unique_ptr<ClientSession> session;
+  DecoderPool decoder{2};
+  Eigen::Vector3f eye = Eigen::Vector3f::Zero();
+
+  Status Connect(std::uint16_t port, const std::string& condition) {
+    ClientSessionOptions o;
+    o.port = port;
+    o.hello.client_name = "probe";
+    o.hello.condition = condition;
+    session = std::make_unique<ClientSession>(o, &assembler);
+    return session->Connect();
+  }
+  Eigen::Isometry3f Head() const {
+    Eigen::Matrix4f m;
+    for (int i = 0; i < 16; ++i) m(i / 4, i % 4) = session->welcome().initial_view[i];
+    Eigen::Isometry3f T;
+    T.matrix() = m;
+    return T;
+  }
+  // Next frame's fovea direction (unit, world), or nullopt.
+  std::optional<Eigen::Vector3f> NextFoveaDirection() {
+    auto f = assembler.WaitPop(3000);
+    if (!f) return std::nullopt;
+    DecodedFrame d;
+    decoder.Decode(*f, &d);
+    for (const auto& r : d.regions) {
+      if (r.index != 0 || r.cloud.empty()) continue;
+      Eigen::Vector3f mean = Eigen::Vector3f::Zero();
+      for (const auto& p : r.cloud.positions) mean += (p - eye).normalized();
+      return mean.normalized();
+    }
+    return Eigen::Vector3f::Zero();
+  }
+};
+
+double AngleDeg(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0f, 1.0f)) * 180.0 / M_PI;
+}
+
+TEST(StreamingTest, DenseRegionFollowsAGazeJumpWithinAFewFrames) {
+  TestServer server("synthetic:room-static?width=320&height=240&frames=1");
+  FoveaProbe probe;
+  ASSERT_TRUE(probe.Connect(server.port(), "F2").ok());
+  const Eigen::Isometry3f head = probe.Head();
+  probe.eye = head.translation();
+  FixedGazeSource gaze(head, -15.0f, 0.0f);
+  probe.session->StartGaze(&gaze);
+  // Settle on the first direction.
+  std::optional<Eigen::Vector3f> dir;
+  for (int i = 0; i < 8; ++i) dir = probe.NextFoveaDirection();
+  ASSERT_TRUE(dir.has_value());
+  EXPECT_LT(AngleDeg(*dir, gaze.Sample(0).direction), 5.0);
+  gaze.SetAngles(15.0f, 5.0f);  // a 30° saccade
+  const Eigen::Vector3f target = gaze.Sample(0).direction;
+  int frames_until_follow = -1;
+  for (int i = 0; i < 10; ++i) {
+    dir = probe.NextFoveaDirection();
+    ASSERT_TRUE(dir.has_value());
+    if (AngleDeg(*dir, target) < 5.0) {
+      frames_until_follow = i + 1;
+      break;
+    }
+  }
+  EXPECT_GE(frames_until_follow, 1) << "the fovea never moved to the new gaze";
+  EXPECT_LE(frames_until_follow, 4);
+}
+
+TEST(StreamingTest, TwoClientsWithDifferentGazesGetTheirOwnFoveation) {
+  TestServer server("synthetic:room-static?width=320&height=240&frames=1");
+  FoveaProbe left, right;
+  ASSERT_TRUE(left.Connect(server.port(), "F2").ok());
+  ASSERT_TRUE(right.Connect(server.port(), "F1").ok());
+  left.eye = right.eye = left.Head().translation();
+  FixedGazeSource gaze_left(left.Head(), -20.0f, 0.0f), gaze_right(right.Head(), 20.0f, 0.0f);
+  left.session->StartGaze(&gaze_left);
+  right.session->StartGaze(&gaze_right);
+  std::optional<Eigen::Vector3f> l, r;
+  for (int i = 0; i < 8; ++i) {
+    l = left.NextFoveaDirection();
+    r = right.NextFoveaDirection();
+  }
+  ASSERT_TRUE(l && r);
+  EXPECT_LT(AngleDeg(*l, gaze_left.Sample(0).direction), 5.0);
+  EXPECT_LT(AngleDeg(*r, gaze_right.Sample(0).direction), 5.0);
+  EXPECT_GT(AngleDeg(*l, *r), 30.0);
+  EXPECT_EQ(server.server().active_sessions(), 2u);
+}
+
+TEST(StreamingTest, ConditionSwitchesAtRunTime) {
+  TestServer server(kSmallScene);
+  ClientAppOptions o = SmallClient(server.port(), "F2");
+  o.render = false;
+  o.frames = 30;
+  std::vector<int> region_counts;
+  o.on_decoded = [&](const DecodedFrame& f) { region_counts.push_back(f.region_count); };
+  o.on_rendered = [](int rendered, ClientSession& s) {
+    if (rendered == 5) s.SetCondition("F0");
+  };
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  ASSERT_GE(region_counts.size(), 20u);
+  EXPECT_EQ(region_counts.front(), 5);
+  EXPECT_EQ(region_counts.back(), 1);
+}
+
+// A client that sends Hello and then never reads: the server keeps one frame in flight and one
+// waiting, replaces the waiting one, and its queues stay bounded while frames are dropped.
+TEST(StreamingTest, AClientThatStopsReadingDoesNotGrowTheServersMemory) {
+  StreamServerOptions options;
+  options.write_timeout_s = 30.0;
+  TestServer server("synthetic?width=320&height=240", 30.0, options);
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket socket(io);
+  socket.connect({boost::asio::ip::make_address("127.0.0.1"), server.port()});
+  socket.set_option(boost::asio::socket_base::receive_buffer_size(4096));
+  proto::Hello hello;
+  hello.client_name = "stalled";
+  hello.condition = "FREF";
+  std::vector<std::uint8_t> bytes;
+  proto::EncodeMessage(hello, &bytes);
+  boost::asio::write(socket, boost::asio::buffer(bytes));
+  std::size_t worst = 0;
+  for (int i = 0; i < 30; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    worst = std::max(worst, server.server().queued_bytes());
+  }
+  const StreamServerStats stats = server.server().stats();
+  // FREF frames of 76,800 points are ~0.2 MB encoded: two frames' worth bounds the queue.
+  EXPECT_LT(worst, 1u << 20) << "queued bytes grew to " << worst;
+  EXPECT_GT(stats.frames_dropped, 20u);
+  // The server still serves others.
+  ClientAppOptions o = SmallClient(server.port(), "F1");
+  o.render = false;
+  o.frames = 3;
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 3u);
+}
+
+TEST(StreamingTest, MalformedBytesDropThatClientOnly) {
+  TestServer server(kSmallScene);
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket socket(io);
+  socket.connect({boost::asio::ip::make_address("127.0.0.1"), server.port()});
+  const std::string garbage = "GET / HTTP/1.1\r\nHost: x\r\n\r\n";
+  boost::asio::write(socket, boost::asio::buffer(garbage));
+  // The server answers with a Bye naming the problem and closes.
+  std::vector<std::uint8_t> answer(4096);
+  boost::system::error_code ec;
+  std::size_t got = 0;
+  while (!ec && got < answer.size()) {
+    got += socket.read_some(boost::asio::buffer(answer.data() + got, answer.size() - got), ec);
+  }
+  EXPECT_EQ(ec, boost::asio::error::eof);
+  proto::MessageParser parser;
+  parser.Append(answer.data(), got);
+  auto bye = parser.Next();
+  ASSERT_TRUE(bye.ok()) << bye.status();
+  ASSERT_TRUE(std::holds_alternative<proto::Bye>(*bye));
+  EXPECT_NE(std::get<proto::Bye>(*bye).reason.find("bad magic"), std::string::npos);
+  // Others are unaffected.
+  ClientAppOptions o = SmallClient(server.port(), "F3");
+  o.render = false;
+  o.frames = 3;
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 3u);
+}
+
+TEST(StreamingTest, BadConditionAndBadTokenAreRefusedWithAReason) {
+  StreamServerOptions options;
+  options.auth_token = "sesame";
+  TestServer server(kSmallScene, 30.0, options);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.port = server.port();
+  o.hello.auth_token = "wrong";
+  ClientSession wrong(o, &assembler);
+  const Status s = wrong.Connect();
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable);
+  EXPECT_NE(s.message().find("authentication failed"), std::string::npos) << s;
+  o.hello.auth_token = "sesame";
+  o.hello.condition = "F7";
+  ClientSession bad(o, &assembler);
+  const Status c = bad.Connect();
+  EXPECT_NE(c.message().find("F7"), std::string::npos) << c;
+  o.hello.condition = "F1";
+  ClientSession good(o, &assembler);
+  EXPECT_TRUE(good.Connect().ok());
+}
+
+TEST(StreamingTest, StatsJsonHoldsWhatScriptsRead) {
+  TestServer server(kSmallScene);
+  ClientAppOptions o = SmallClient(server.port(), "F1");
+  o.frames = 4;
+  o.stats_json = testing::MakeScratchDir("stats") + "/stats.json";
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  std::ifstream in(o.stats_json);
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* key : {"frames_rendered", "frames_partial", "frames_dropped", "e2e_ms",
+                          "stage_ms", "rx_bytes_per_s", "points_per_frame"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["frames_rendered"], 4);
+  EXPECT_GT(j["e2e_ms"]["median"].get<double>(), 0.0);
+  EXPECT_GT(j["e2e_ms"]["p95"].get<double>(), 0.0);
+  EXPECT_GT(j["points_per_frame"]["median"].get<double>(), 0.0);
+  EXPECT_TRUE(j["stage_ms"].contains("encoding"));
+  EXPECT_TRUE(j["stage_ms"].contains("rendering"));
+  // Bandwidth is the socket's bytes over the wall time.
+  EXPECT_NEAR(j["rx_bytes_per_s"].get<double>(),
+              j["rx_bytes"].get<double>() / j["wall_s"].get<double>(), 1e-6);
+}
+
+}  // namespace
+}  // namespace fr
