@@ -50,9 +50,9 @@ add_subdirectory(codec)
 add_subdirectory(foveation)
 add_subdirectory(remote_server)
 add_subdirectory(user_client)
-if(FR_BUILD_BENCH)
-  add_subdirectory(bench)
-endif()
+# bench/ always builds fr_bench (its library is tested); FR_BUILD_BENCH adds the Google
+# Benchmark micro-benchmarks.
+add_subdirectory(bench)
 if(FR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

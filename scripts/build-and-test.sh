@@ -11,8 +11,9 @@ bash scripts/install-deps.sh
 build_dir=build
 flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo)
 case "${1:-}" in
-  --asan) build_dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=Debug -DFR_SANITIZE_ADDRESS_UNDEFINED=ON -DFR_BUILD_BENCH=OFF) ;;
-  --tsan) build_dir=build-tsan; flags=(-DCMAKE_BUILD_TYPE=Debug -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF) ;;
+  # Sanitizer builds are optimised (-O2 -g): the streaming tests encode real frames.
+  --asan) build_dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_ADDRESS_UNDEFINED=ON -DFR_BUILD_BENCH=OFF) ;;
+  --tsan) build_dir=build-tsan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF) ;;
   "") ;;
   *) echo "usage: $0 [--asan|--tsan]" >&2; exit 2 ;;
 esac

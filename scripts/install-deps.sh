@@ -10,7 +10,7 @@ PACKAGES=(
   libopenni2-dev libglfw3-dev libglm-dev libosmesa6-dev libgl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libnanoflann-dev
-  zlib1g-dev libjpeg-dev libpng-dev
+  zlib1g-dev libjpeg-dev libpng-dev python3 gnuplot-nox
 )
 
 missing=()

@@ -14,7 +14,8 @@ function(fr_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ENV" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE fr_build_flags fr_test_support GTest::gtest_main ${ARG_DEPS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${ARG_ENV}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+    ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp;${ARG_ENV}")
 endfunction()
 
 fr_add_test(core_test
@@ -42,3 +43,6 @@ target_compile_definitions(proto_test PRIVATE FR_PROTO_CORPUS_DIR="${PROJECT_SOU
 fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
   DEPS fr::remote_server fr::user_client)
+fr_add_test(bench_test
+  SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
+  DEPS fr::bench_lib)

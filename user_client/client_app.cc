@@ -30,7 +30,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   ClientSession session(o.session, &assembler);
   const std::int64_t start_us = SteadyNowMicros();
   FR_RETURN_IF_ERROR(session.Connect());
-  const Eigen::Isometry3f head = InitialHead(session.welcome());
+  const Eigen::Isometry3f head = o.head_pose ? *o.head_pose : InitialHead(session.welcome());
 
   // The renderer first (window mode feeds the mouse gaze source), then the gaze source.
   std::unique_ptr<gl::RenderContext> context;
@@ -54,7 +54,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
         input.on_cursor = [mouse](float x, float y) { mouse->SetCursor(x, y); };
         input.on_look = [mouse](float dx, float dy) {
           Eigen::Isometry3f h = mouse->head();
-          h.linear() = h.linear() * Eigen::AngleAxisf(dx * 0.003f, Eigen::Vector3f::UnitY()).toRotationMatrix() *
+          h.linear() = h.linear() *
+                       Eigen::AngleAxisf(dx * 0.003f, Eigen::Vector3f::UnitY()).toRotationMatrix() *
                        Eigen::AngleAxisf(-dy * 0.003f, Eigen::Vector3f::UnitX()).toRotationMatrix();
           mouse->SetHead(h);
         };
@@ -72,7 +73,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
           mouse->SetHead(h);
         };
       }
-      FR_ASSIGN_OR_RETURN(context, gl::CreateWindowContext(o.width, o.height, "user_client", std::move(input)));
+      FR_ASSIGN_OR_RETURN(
+          context, gl::CreateWindowContext(o.width, o.height, "user_client", std::move(input)));
     }
     FR_ASSIGN_OR_RETURN(renderer, gl::PointRenderer::Create(context.get()));
   }
@@ -155,8 +157,10 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     if (!o.save_ply_dir.empty()) {
       PointCloud all;
       for (const auto& r : frame.regions) {
-        all.positions.insert(all.positions.end(), r.cloud.positions.begin(), r.cloud.positions.end());
-        all.colours_rgb.insert(all.colours_rgb.end(), r.cloud.colours_rgb.begin(), r.cloud.colours_rgb.end());
+        all.positions.insert(all.positions.end(), r.cloud.positions.begin(),
+                             r.cloud.positions.end());
+        all.colours_rgb.insert(all.colours_rgb.end(), r.cloud.colours_rgb.begin(),
+                               r.cloud.colours_rgb.end());
       }
       char name[64];
       std::snprintf(name, sizeof(name), "frame_%06d.ply", rendered - 1);
@@ -165,7 +169,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     if (o.on_rendered) o.on_rendered(rendered, session);
   }
   const std::int64_t end_us = SteadyNowMicros();
-  if (report.close_reason.empty()) report.close_reason = session.closed() ? session.close_reason() : "done";
+  if (report.close_reason.empty())
+    report.close_reason = session.closed() ? session.close_reason() : "done";
   const AssemblerStats astats = assembler.stats();
   session.Close();
   ClientSummary& s = report.summary;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,21 +18,24 @@ namespace fr {
 struct ClientAppOptions {
   ClientSessionOptions session;
   std::string gaze = "fixed";  // see gaze_source.h; "mouse" in window mode
-  bool render = true;          // false: decode only (no GL), e.g. for bandwidth runs
-  bool offscreen = true;       // OSMesa; false: a GLFW window
+  // The head pose the gaze source and the view start from; default: Welcome's initial view
+  // (the source's first camera pose).
+  std::optional<Eigen::Isometry3f> head_pose;
+  bool render = true;               // false: decode only (no GL), e.g. for bandwidth runs
+  bool offscreen = true;            // OSMesa; false: a GLFW window
   int width = 1440, height = 1600;  // per eye, HTC Vive Pro Eye
   gl::RenderViewOptions view;
-  int frames = 0;              // stop after this many rendered frames (0 = until the server ends)
-  double timeout_s = 60.0;     // give up when nothing renders for this long
-  double max_run_s = 0.0;      // stop after this long in any case (0 = no limit)
+  int frames = 0;           // stop after this many rendered frames (0 = until the server ends)
+  double timeout_s = 60.0;  // give up when nothing renders for this long
+  double max_run_s = 0.0;   // stop after this long in any case (0 = no limit)
   double assembly_deadline_ms = 100.0;
   int decode_threads = 2;
   std::string save_frames_dir;  // PNG per rendered frame (every save_every-th)
   int save_every = 1;
-  std::string save_ply_dir;     // PLY of every received frame
-  std::string stats_json;       // summary (+ per-frame list) as JSON
+  std::string save_ply_dir;  // PLY of every received frame
+  std::string stats_json;    // summary (+ per-frame list) as JSON
   bool stats_per_frame = true;
-  std::string source_label;     // for the summary only
+  std::string source_label;  // for the summary only
   // Hooks (tests, bench): after each decoded frame, and after each rendered frame.
   std::function<void(const DecodedFrame&)> on_decoded;
   std::function<void(int rendered, ClientSession& session)> on_rendered;

@@ -32,7 +32,9 @@ Status WriteAll(tcp::socket& socket, const proto::Message& m) {
   proto::EncodeMessage(m, &bytes);
   boost::system::error_code ec;
   asio::write(socket, asio::buffer(bytes), ec);
-  if (ec) return IoError("send " + std::string(proto::MessageTypeToString(proto::TypeOf(m))) + ": " + ec.message());
+  if (ec)
+    return IoError("send " + std::string(proto::MessageTypeToString(proto::TypeOf(m))) + ": " +
+                   ec.message());
   return Status::Ok();
 }
 
@@ -41,7 +43,8 @@ StatusOr<proto::Message> ReadOne(tcp::socket& socket, std::uint32_t max_bytes) {
   boost::system::error_code ec;
   asio::read(socket, asio::buffer(header), ec);
   if (ec) return IoError("reading the server's answer: " + ec.message());
-  FR_ASSIGN_OR_RETURN(const proto::Header h, proto::DecodeHeader(header.data(), header.size(), max_bytes));
+  FR_ASSIGN_OR_RETURN(const proto::Header h,
+                      proto::DecodeHeader(header.data(), header.size(), max_bytes));
   std::vector<std::uint8_t> payload(h.payload_bytes);
   asio::read(socket, asio::buffer(payload), ec);
   if (ec) return IoError("reading the server's answer: " + ec.message());
@@ -78,12 +81,12 @@ Status ClientSession::Connect() {
   }
   welcome_ = *welcome;
   streams_.push_back(control);
-  for (std::uint8_t i = 1; i <= welcome_.stream_count && options_.hello.stream_mode ==
-                                                              proto::StreamMode::kParallel;
+  for (std::uint8_t i = 1;
+       i <= welcome_.stream_count && options_.hello.stream_mode == proto::StreamMode::kParallel;
        ++i) {
     FR_ASSIGN_OR_RETURN(auto data, connect_one());
-    FR_RETURN_IF_ERROR(WriteAll(data->socket,
-                                proto::StreamJoin{welcome_.session_id, i, options_.hello.auth_token}));
+    FR_RETURN_IF_ERROR(WriteAll(
+        data->socket, proto::StreamJoin{welcome_.session_id, i, options_.hello.auth_token}));
     streams_.push_back(data);
   }
   for (auto& s : streams_) ReadHeader(s);
@@ -93,26 +96,29 @@ Status ClientSession::Connect() {
 }
 
 void ClientSession::ReadHeader(std::shared_ptr<Stream> stream) {
-  asio::async_read(stream->socket, asio::buffer(stream->header),
-                   [this, stream](boost::system::error_code ec, std::size_t n) {
-    if (closed_) return;
-    if (ec) return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
-    rx_bytes_ += n;
-    auto h = proto::DecodeHeader(stream->header.data(), n, options_.max_incoming_bytes);
-    if (!h.ok()) return Fail("protocol error: " + h.status().message());
-    stream->payload.resize(h->payload_bytes);
-    const proto::MessageType type = h->type;
-    asio::async_read(stream->socket, asio::buffer(stream->payload),
-                     [this, stream, type](boost::system::error_code ec2, std::size_t m) {
-      if (closed_) return;
-      if (ec2) return Fail("server closed mid-message: " + ec2.message());
-      rx_bytes_ += m;
-      auto message = proto::DecodePayload(type, stream->payload.data(), stream->payload.size());
-      if (!message.ok()) return Fail("protocol error: " + message.status().message());
-      OnMessage(std::move(message).value());
-      if (!closed_) ReadHeader(stream);
-    });
-  });
+  asio::async_read(
+      stream->socket, asio::buffer(stream->header),
+      [this, stream](boost::system::error_code ec, std::size_t n) {
+        if (closed_) return;
+        if (ec) return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
+        rx_bytes_ += n;
+        auto h = proto::DecodeHeader(stream->header.data(), n, options_.max_incoming_bytes);
+        if (!h.ok()) return Fail("protocol error: " + h.status().message());
+        stream->payload.resize(h->payload_bytes);
+        const proto::MessageType type = h->type;
+        asio::async_read(stream->socket, asio::buffer(stream->payload),
+                         [this, stream, type](boost::system::error_code ec2, std::size_t m) {
+                           if (closed_) return;
+                           if (ec2) return Fail("server closed mid-message: " + ec2.message());
+                           rx_bytes_ += m;
+                           auto message = proto::DecodePayload(type, stream->payload.data(),
+                                                               stream->payload.size());
+                           if (!message.ok())
+                             return Fail("protocol error: " + message.status().message());
+                           OnMessage(std::move(message).value());
+                           if (!closed_) ReadHeader(stream);
+                         });
+      });
 }
 
 void ClientSession::OnMessage(proto::Message message) {
@@ -126,8 +132,8 @@ void ClientSession::OnMessage(proto::Message message) {
         (now - pong->client_time_us) - (pong->server_send_us - pong->server_receive_us);
     if (rtt >= 0 && rtt < best_rtt_us_) {
       best_rtt_us_ = rtt;
-      clock_offset_us_ = ((pong->server_receive_us - pong->client_time_us) +
-                          (pong->server_send_us - now)) / 2;
+      clock_offset_us_ =
+          ((pong->server_receive_us - pong->client_time_us) + (pong->server_send_us - now)) / 2;
     }
     return;
   }
@@ -156,10 +162,10 @@ void ClientSession::WriteNext() {
   write_queue_.pop_front();
   asio::async_write(streams_[0]->socket, asio::buffer(*bytes),
                     [this, bytes](boost::system::error_code ec, std::size_t n) {
-    if (ec) return Fail("send failed: " + ec.message());
-    tx_bytes_ += n;
-    WriteNext();
-  });
+                      if (ec) return Fail("send failed: " + ec.message());
+                      tx_bytes_ += n;
+                      WriteNext();
+                    });
 }
 
 void ClientSession::StartGaze(const GazeSource* gaze) {
@@ -182,7 +188,8 @@ void ClientSession::GazeTick() {
   for (int i = 0; i < 16; ++i) g.head_pose[i] = m(i / 4, i % 4);
   SendOnControl(g);
   ++gaze_sent_;
-  gaze_timer_.expires_after(std::chrono::microseconds(static_cast<std::int64_t>(1e6 / options_.gaze_rate_hz)));
+  gaze_timer_.expires_after(
+      std::chrono::microseconds(static_cast<std::int64_t>(1e6 / options_.gaze_rate_hz)));
   gaze_timer_.async_wait([this](boost::system::error_code ec) {
     if (!ec) GazeTick();
   });
@@ -191,7 +198,8 @@ void ClientSession::GazeTick() {
 void ClientSession::PingTick() {
   if (closed_ || closing_) return;
   SendOnControl(proto::Ping{SteadyNowMicros(), ++ping_sequence_});
-  ping_timer_.expires_after(std::chrono::microseconds(static_cast<std::int64_t>(options_.ping_interval_s * 1e6)));
+  ping_timer_.expires_after(
+      std::chrono::microseconds(static_cast<std::int64_t>(options_.ping_interval_s * 1e6)));
   ping_timer_.async_wait([this](boost::system::error_code ec) {
     if (!ec) PingTick();
   });
@@ -218,22 +226,24 @@ void ClientSession::Fail(const std::string& reason) {
 }
 
 void ClientSession::Close() {
-  if (closed_ || !io_thread_.joinable()) {
-    Fail("closed by the client");
-    return;
+  if (io_thread_.joinable() && !closed_) {
+    asio::post(io_, [this] {
+      if (closed_ || streams_.empty()) return;
+      // Bye goes out after whatever is queued; WriteNext closes once the queue drains.
+      gaze_timer_.cancel();
+      ping_timer_.cancel();
+      SendOnControl(proto::Bye{"client finished"});
+      closing_ = true;
+      if (!writing_) Fail("closed by the client");
+    });
+    for (int i = 0; i < 200 && !closed_; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  } else if (!io_thread_.joinable()) {
+    Fail("closed by the client");  // never connected: no io thread touches the sockets
   }
-  asio::post(io_, [this] {
-    if (closed_ || streams_.empty()) return;
-    // Bye goes out after whatever is queued; WriteNext closes once the queue drains.
-    gaze_timer_.cancel();
-    ping_timer_.cancel();
-    SendOnControl(proto::Bye{"client finished"});
-    closing_ = true;
-    if (!writing_) Fail("closed by the client");
-  });
-  // Wait for the io thread to have processed it.
-  for (int i = 0; i < 200 && !closed_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   io_.stop();
+  if (io_thread_.joinable() && io_thread_.get_id() != std::this_thread::get_id()) io_thread_.join();
 }
 
 std::string ClientSession::close_reason() const {

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <thread>
 
-#include <boost/asio.hpp>
 #include <gtest/gtest.h>
+#include <boost/asio.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/clock.h"
@@ -89,7 +89,8 @@ TEST_P(StreamModeTest, SyntheticFramesArriveCompleteAndRender) {
     EXPECT_TRUE(f.complete);
     EXPECT_EQ(f.region_count, 5);  // F2: fovea, para, peri, near peripheral, rest
     EXPECT_EQ(f.failed_regions(), 0);
-    for (const auto& r : f.regions) EXPECT_EQ(r.cloud.size(), r.declared_points) << "region " << r.index;
+    for (const auto& r : f.regions)
+      EXPECT_EQ(r.cloud.size(), r.declared_points) << "region " << r.index;
     ++checked;
   };
   auto report = RunClient(o);
@@ -105,7 +106,8 @@ TEST_P(StreamModeTest, SyntheticFramesArriveCompleteAndRender) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, StreamModeTest,
-                         ::testing::Values(proto::StreamMode::kSingle, proto::StreamMode::kParallel),
+                         ::testing::Values(proto::StreamMode::kSingle,
+                                           proto::StreamMode::kParallel),
                          [](const auto& info) {
                            return std::string(proto::StreamModeToString(info.param));
                          });
@@ -153,7 +155,8 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
     for (int u = 0; u < w; ++u) {
       const double r = std::hypot(u - (w - 1) / 2.0, v - (h - 1) / 2.0);
       const cv::Vec3b a = images[0].at<cv::Vec3b>(v, u), b = images[1].at<cv::Vec3b>(v, u);
-      const double d = (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
+      const double d =
+          (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
       if (r < 0.8 * r_fovea) {
         inside += d, ++n_in;
       } else if (r > 3 * r_fovea) {
@@ -172,6 +175,7 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
 // region's points of each frame received after `skip` frames.
 struct FoveaProbe {
   FrameAssembler assembler{100.0};
+  std::unique_ptr<FixedGazeSource> gaze;  // outlives the session (destroyed after it)
   std::unique_ptr<ClientSession> session;
   DecoderPool decoder{2};
   Eigen::Vector3f eye = Eigen::Vector3f::Zero();
@@ -217,7 +221,8 @@ TEST(StreamingTest, DenseRegionFollowsAGazeJumpWithinAFewFrames) {
   ASSERT_TRUE(probe.Connect(server.port(), "F2").ok());
   const Eigen::Isometry3f head = probe.Head();
   probe.eye = head.translation();
-  FixedGazeSource gaze(head, -15.0f, 0.0f);
+  probe.gaze = std::make_unique<FixedGazeSource>(head, -15.0f, 0.0f);
+  FixedGazeSource& gaze = *probe.gaze;
   probe.session->StartGaze(&gaze);
   // Settle on the first direction.
   std::optional<Eigen::Vector3f> dir;
@@ -245,7 +250,10 @@ TEST(StreamingTest, TwoClientsWithDifferentGazesGetTheirOwnFoveation) {
   ASSERT_TRUE(left.Connect(server.port(), "F2").ok());
   ASSERT_TRUE(right.Connect(server.port(), "F1").ok());
   left.eye = right.eye = left.Head().translation();
-  FixedGazeSource gaze_left(left.Head(), -20.0f, 0.0f), gaze_right(right.Head(), 20.0f, 0.0f);
+  left.gaze = std::make_unique<FixedGazeSource>(left.Head(), -20.0f, 0.0f);
+  right.gaze = std::make_unique<FixedGazeSource>(right.Head(), 20.0f, 0.0f);
+  const FixedGazeSource& gaze_left = *left.gaze;
+  const FixedGazeSource& gaze_right = *right.gaze;
   left.session->StartGaze(&gaze_left);
   right.session->StartGaze(&gaze_right);
   std::optional<Eigen::Vector3f> l, r;
@@ -281,7 +289,8 @@ TEST(StreamingTest, ConditionSwitchesAtRunTime) {
 // waiting, replaces the waiting one, and its queues stay bounded while frames are dropped.
 TEST(StreamingTest, AClientThatStopsReadingDoesNotGrowTheServersMemory) {
   StreamServerOptions options;
-  options.write_timeout_s = 30.0;
+  options.write_timeout_s = 60.0;
+  options.encoder.codec = codec::CodecId::kRaw;  // 76,800 points x 15 B: fills socket buffers fast
   TestServer server("synthetic?width=320&height=240", 30.0, options);
   boost::asio::io_context io;
   boost::asio::ip::tcp::socket socket(io);
@@ -293,15 +302,18 @@ TEST(StreamingTest, AClientThatStopsReadingDoesNotGrowTheServersMemory) {
   std::vector<std::uint8_t> bytes;
   proto::EncodeMessage(hello, &bytes);
   boost::asio::write(socket, boost::asio::buffer(bytes));
+  // Until the kernel's buffers are full nothing is dropped; then every new frame replaces the
+  // waiting one. Watch for up to 30 s (sanitizer builds are slow) until 10 frames were dropped.
   std::size_t worst = 0;
-  for (int i = 0; i < 30; ++i) {
+  StreamServerStats stats;
+  for (int i = 0; i < 300 && stats.frames_dropped < 10; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     worst = std::max(worst, server.server().queued_bytes());
+    stats = server.server().stats();
   }
-  const StreamServerStats stats = server.server().stats();
-  // FREF frames of 76,800 points are ~0.2 MB encoded: two frames' worth bounds the queue.
-  EXPECT_LT(worst, 1u << 20) << "queued bytes grew to " << worst;
-  EXPECT_GT(stats.frames_dropped, 20u);
+  const std::size_t frame_bytes = 76800 * 15 + 5 * 100;
+  EXPECT_LE(worst, 2 * frame_bytes) << "queued bytes grew to " << worst;
+  EXPECT_GE(stats.frames_dropped, 10u);
   // The server still serves others.
   ClientAppOptions o = SmallClient(server.port(), "F1");
   o.render = false;

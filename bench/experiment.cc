@@ -1,0 +1,236 @@
+#include "bench/experiment.h"
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "codec/region_codec.h"
+#include "core/clock.h"
+#include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/frame_encoder.h"
+#include "remote_server/streaming/stream_server.h"
+#include "user_client/client_app.h"
+#include "user_client/decoder_pool.h"
+
+namespace fr::bench {
+namespace {
+
+std::string MachineDescription() {
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line, model = "unknown CPU";
+  while (std::getline(cpu, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+}
+
+// Progress line with ETA on stderr.
+class Progress {
+ public:
+  Progress(int total, bool enabled) : total_(total), enabled_(enabled) {}
+  void Step(const std::string& what) {
+    ++done_;
+    if (!enabled_) return;
+    const double elapsed = timer_.ElapsedMs() / 1000.0;
+    const double eta = done_ > 0 ? elapsed / done_ * (total_ - done_) : 0.0;
+    std::fprintf(stderr, "\rfr_bench: %d/%d %-40s elapsed %5.0f s, ETA %5.0f s", done_, total_,
+                 what.c_str(), elapsed, eta);
+    if (done_ == total_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  int total_, done_ = 0;
+  bool enabled_;
+  StageTimer timer_;
+};
+
+}  // namespace
+
+Status ExperimentOptions::Validate() const {
+  if (mode != "raw") {
+    return InvalidArgumentError("--mode " + mode +
+                                ": only 'raw' is available (map mode needs the "
+                                "reconstruction module)");
+  }
+  if (positions < 1 || positions > 100)
+    return InvalidArgumentError("--positions must be in 1..100");
+  if (frames < 2) return InvalidArgumentError("--frames must be >= 2");
+  if (conditions.empty()) return InvalidArgumentError("--conditions is empty");
+  for (const auto& c : conditions) FR_RETURN_IF_ERROR(foveation::ParseCondition(c).status());
+  FR_RETURN_IF_ERROR(proto::StreamModeFromString(streams).status());
+  FR_RETURN_IF_ERROR(codec::CodecIdFromString(codec).status());
+  return Status::Ok();
+}
+
+std::vector<Eigen::Isometry3f> HmdPositions(const Eigen::Isometry3f& first_camera,
+                                            const Eigen::Vector3f& centre, int n,
+                                            std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> scale(0.6f, 1.4f), yaw(-25.0f, 25.0f), pitch(-10.0f, 10.0f);
+  const Eigen::Vector3f down = first_camera.linear().col(1);
+  const Eigen::Vector3f to_camera = first_camera.translation() - centre;
+  const float distance = std::max(0.5f, to_camera.norm());
+  const Eigen::Vector3f back = to_camera.norm() > 1e-3f
+                                   ? Eigen::Vector3f(to_camera.normalized())
+                                   : Eigen::Vector3f(-first_camera.linear().col(2));
+  std::vector<Eigen::Isometry3f> out;
+  for (int i = 0; i < n; ++i) {
+    const float s = i == 0 ? 1.0f : scale(rng);
+    const float a = i == 0 ? 0.0f : yaw(rng), e = i == 0 ? 0.0f : pitch(rng);
+    const Eigen::Vector3f right = first_camera.linear().col(0);
+    const Eigen::Vector3f dir =
+        (Eigen::AngleAxisf(a * static_cast<float>(M_PI) / 180.0f, down) *
+         Eigen::AngleAxisf(e * static_cast<float>(M_PI) / 180.0f, right) * back)
+            .normalized();
+    Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+    T.translation() = centre + dir * distance * s;
+    const Eigen::Vector3f z = (centre - T.translation()).normalized();
+    const Eigen::Vector3f x = down.cross(z).normalized();
+    T.linear().col(0) = x;
+    T.linear().col(1) = z.cross(x);
+    T.linear().col(2) = z;
+    out.push_back(T);
+  }
+  return out;
+}
+
+StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
+  FR_RETURN_IF_ERROR(o.Validate());
+  ExperimentResult result;
+  result.options = o;
+  result.machine = MachineDescription();
+  FR_ASSIGN_OR_RETURN(const codec::CodecId codec_id, codec::CodecIdFromString(o.codec));
+
+  // Scene centre and first pose from frame 0.
+  FR_ASSIGN_OR_RETURN(auto probe_source, OpenSource(o.source));
+  const std::int64_t source_frames = probe_source->info().frame_count;
+  FR_ASSIGN_OR_RETURN(RgbdFrame first, probe_source->ReadFrame(0));
+  BackProjector projector(first.intrinsics);
+  PointCloud first_cloud;
+  projector.Project(first, {}, &first_cloud);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& p : first_cloud.positions) sum += p.cast<double>();
+  const Eigen::Vector3f centre = first_cloud.empty()
+                                     ? Eigen::Vector3f(0, 0, 2)
+                                     : Eigen::Vector3f((sum / first_cloud.size()).cast<float>());
+  const Eigen::Isometry3f first_pose = first.T_world_camera
+                                           ? Eigen::Isometry3f(first.T_world_camera->cast<float>())
+                                           : Eigen::Isometry3f::Identity();
+  result.head_poses = HmdPositions(first_pose, centre, o.positions, o.seed);
+
+  Progress progress(o.positions * static_cast<int>(o.conditions.size()) + o.positions, o.progress);
+  for (int p = 0; p < o.positions; ++p) {
+    const std::string gaze =
+        o.gaze_csv.empty() ? "scanpath:" + std::to_string(o.seed + p) : "csv:" + o.gaze_csv;
+    for (const std::string& condition : o.conditions) {
+      FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
+      SceneProducerOptions producer_options;
+      producer_options.playback.rate_hz = o.rate_hz;
+      producer_options.playback.frame_count = o.frames;
+      producer_options.playback.loop = true;  // shorter sources repeat until `frames` were played
+      SceneProducer producer(std::move(source), producer_options);
+      StreamServerOptions server_options;
+      server_options.encoder.codec = codec_id;
+      StreamServer server(&producer, server_options);
+      producer.Start();
+      for (int i = 0; i < 500 && producer.frames_published() == 0 && !producer.finished(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      FR_RETURN_IF_ERROR(server.Start());
+      ClientAppOptions client;
+      client.session.port = server.port();
+      client.session.hello.client_name = "fr_bench";
+      client.session.hello.condition = condition;
+      client.session.hello.stream_mode = *proto::StreamModeFromString(o.streams);
+      client.gaze = gaze;
+      client.head_pose = result.head_poses[p];
+      client.render = o.render;
+      client.width = o.width;
+      client.height = o.height;
+      client.frames = 0;  // until the server's end of stream
+      client.timeout_s = 30.0;
+      client.source_label = o.source;
+      auto report = RunClient(client);
+      server.Stop();
+      producer.Stop();
+      if (!report.ok())
+        return report.status().WithContext(condition + " at position " + std::to_string(p));
+      ConditionRun run;
+      run.condition = condition;
+      run.position = p;
+      run.summary = report->summary;
+      run.frames = std::move(report->frames);
+      result.runs.push_back(std::move(run));
+      progress.Step(condition + " position " + std::to_string(p + 1));
+    }
+
+    // Quality on sampled frames: the server's foveation + codec, the client's decoder.
+    auto scanpath = MakeGazeSource(gaze, result.head_poses[p]);
+    FR_RETURN_IF_ERROR(scanpath.status());
+    FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
+    const std::int64_t usable =
+        source_frames > 0 ? std::min<std::int64_t>(source_frames, o.frames) : o.frames;
+    const int samples = std::max(1, o.quality_samples);
+    ParallelExecutor pool(2);
+    DecoderPool decoder(2);
+    for (int k = 0; k < samples; ++k) {
+      const std::int64_t index = usable * (2 * k + 1) / (2 * samples);
+      auto rgbd = source->ReadFrame(index);
+      if (!rgbd.ok()) continue;  // a bad frame is reported by the stream runs already
+      SceneFrame scene;
+      scene.frame_id = static_cast<std::uint64_t>(index + 1);
+      projector.Project(*rgbd, {}, &scene.cloud);
+      const GazeSample g = (*scanpath)->Sample(index / 30.0);
+      foveation::Gaze gaze_f;
+      gaze_f.origin_m = g.origin_m;
+      gaze_f.direction = g.direction;
+      for (const std::string& condition : o.conditions) {
+        FrameEncoderOptions encoder_options;
+        encoder_options.codec = codec_id;
+        FrameEncoder encoder(encoder_options, &pool);
+        EncodedFrame encoded;
+        FR_RETURN_IF_ERROR(
+            encoder.Encode(scene, gaze_f, *foveation::ParseCondition(condition), &encoded));
+        AssembledFrame assembled;
+        assembled.frame_id = encoded.frame_id;
+        assembled.region_count = static_cast<std::uint16_t>(encoded.chunks.size());
+        assembled.chunks = encoded.chunks;
+        assembled.complete = true;
+        DecodedFrame decoded;
+        decoder.Decode(assembled, &decoded);
+        PointCloud test;
+        double voxel_sum = 0;
+        int voxel_regions = 0;
+        for (const auto& r : decoded.regions) {
+          test.positions.insert(test.positions.end(), r.cloud.positions.begin(),
+                                r.cloud.positions.end());
+          test.colours_rgb.insert(test.colours_rgb.end(), r.cloud.colours_rgb.begin(),
+                                  r.cloud.colours_rgb.end());
+          if (r.voxel_size_m > 0) voxel_sum += r.voxel_size_m, ++voxel_regions;
+        }
+        QualitySample q;
+        q.condition = condition;
+        q.position = p;
+        q.source_frame = index;
+        q.points = test.size();
+        q.reference_points = scene.cloud.size();
+        // R: the mean voxel size across the condition's regions (thesis §3.5.3); FREF has none,
+        // so it uses 1 cm.
+        q.voxel_mean_m = voxel_regions > 0 ? voxel_sum / voxel_regions : 0.01;
+        foveation::QualityOptions qo;
+        qo.density_radius_m = q.voxel_mean_m;
+        q.quality = foveation::CompareClouds(scene.cloud, test, gaze_f, qo);
+        result.quality.push_back(q);
+      }
+    }
+    progress.Step("quality position " + std::to_string(p + 1));
+  }
+  return result;
+}
+
+}  // namespace fr::bench

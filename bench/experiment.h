@@ -1,0 +1,74 @@
+// The thesis' experiment protocol (§3.6) over the real server and client code: for each of N
+// seeded HMD positions around the scene and each condition, the same source frames are streamed
+// over loopback TCP from a StreamServer to RunClient (the code the two binaries run), with the
+// same seeded scanpath gaze; per-frame records are kept for the tables and statistics.
+//
+// Quality is measured next to the stream on sampled frames: the server's own foveation and
+// codec path (FrameEncoder) at that frame's position and gaze, decoded by the client's decoder,
+// compared with FREF of the same frame and position. The network does not change content, so
+// this compares exactly what a client would render.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "core/status.h"
+#include "foveation/metrics.h"
+#include "user_client/client_stats.h"
+
+namespace fr::bench {
+
+struct ExperimentOptions {
+  std::string source = "synthetic";
+  std::vector<std::string> conditions = {"F0", "F1", "F2", "F3", "FREF"};
+  int positions = 5;
+  int frames = 400;  // per position and condition (thesis: 400 raw)
+  std::string mode = "raw";
+  std::string streams = "single";
+  std::uint32_t seed = 1;
+  std::string gaze_csv;  // empty: synthetic scanpath seeded per position
+  bool render = true;    // off-screen rendering at the HMD resolution
+  int width = 1440, height = 1600;
+  int quality_samples = 4;  // frames per position for the quality metrics
+  double rate_hz = 0.0;     // source rate (0 = nominal)
+  std::string codec = "draco";
+  bool progress = true;
+  Status Validate() const;
+};
+
+struct ConditionRun {
+  std::string condition;
+  int position = 0;
+  ClientSummary summary;
+  std::vector<FrameRecord> frames;
+};
+
+struct QualitySample {
+  std::string condition;
+  int position = 0;
+  std::int64_t source_frame = 0;
+  foveation::QualityReport quality;
+  std::size_t points = 0, reference_points = 0;
+  double voxel_mean_m = 0.0;  // R for the density metrics
+};
+
+struct ExperimentResult {
+  ExperimentOptions options;
+  std::vector<Eigen::Isometry3f> head_poses;
+  std::vector<ConditionRun> runs;
+  std::vector<QualitySample> quality;
+  std::string machine;
+};
+
+StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& options);
+
+// N seeded HMD poses at 0.6–1.4x the first camera's distance from the scene centre, within
+// ±25° azimuth and ±10° elevation of its viewing direction, looking at the centre.
+std::vector<Eigen::Isometry3f> HmdPositions(const Eigen::Isometry3f& first_camera,
+                                            const Eigen::Vector3f& scene_centre, int n,
+                                            std::uint32_t seed);
+
+}  // namespace fr::bench

@@ -1,0 +1,65 @@
+// fr_bench: the thesis' experiments as one command.
+//
+//   fr_bench --source icl:../shared/datasets/icl_nuim_livingroom1 --conditions F0,F1,F2,F3,FREF
+//            --positions 5 --frames 400 --mode raw --streams single --seed 1 --out out/bench
+//   fr_bench --quick --out out/quick            (a short smoke run on the synthetic scene)
+#include <cstdio>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "bench/report.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fr_bench: latency, bandwidth, points, density and PSNR tables per condition"};
+  fr::bench::ExperimentOptions o;
+  std::string conditions = "F0,F1,F2,F3,FREF", out = "out/fr_bench";
+  bool quick = false, no_render = false, no_plots = false;
+  app.add_option("--source", o.source, "source URI (see remote_server --help)");
+  app.add_option("--conditions", conditions, "comma-separated conditions");
+  app.add_option("--positions", o.positions, "randomised HMD positions (thesis: 5)");
+  app.add_option("--frames", o.frames, "frames per position and condition (thesis: 400 raw)");
+  app.add_option("--mode", o.mode, "raw (map: with the reconstruction module)");
+  app.add_option("--streams", o.streams, "single | parallel");
+  app.add_option("--seed", o.seed, "seed of positions and scanpaths");
+  app.add_option("--gaze", o.gaze_csv, "gaze CSV instead of the synthetic scanpath");
+  app.add_option("--codec", o.codec, "draco | raw | octree");
+  app.add_option("--rate", o.rate_hz, "source rate in Hz (0 = nominal)");
+  app.add_option("--quality-samples", o.quality_samples,
+                 "frames per position for the PSNR metrics");
+  app.add_option("--width", o.width, "render width");
+  app.add_option("--height", o.height, "render height");
+  app.add_flag("--no-render", no_render, "decode only (no off-screen rendering)");
+  app.add_flag("--no-plots", no_plots, "skip the gnuplot PNGs");
+  app.add_flag("--quick", quick,
+               "smoke run: 1 position, 12 frames, 1 quality sample, 360x400 render");
+  app.add_option("--out", out, "output directory for CSV, JSON, Markdown and PNG");
+  CLI11_PARSE(app, argc, argv);
+  std::stringstream ss(conditions);
+  o.conditions.clear();
+  for (std::string c; std::getline(ss, c, ',');) {
+    if (!c.empty()) o.conditions.push_back(c);
+  }
+  if (quick) {
+    o.positions = 1;
+    o.frames = 12;
+    o.quality_samples = 1;
+    o.width = 360;
+    o.height = 400;
+  }
+  o.render = !no_render;
+  auto result = fr::bench::RunExperiment(o);
+  if (!result.ok()) {
+    std::fprintf(stderr, "fr_bench: %s\n", result.status().ToString().c_str());
+    return 1;
+  }
+  const fr::bench::Report report = fr::bench::BuildReport(*result);
+  std::printf("%s", report.markdown.c_str());
+  const fr::Status s = fr::bench::WriteReport(*result, report, out, !no_plots);
+  if (!s.ok()) {
+    std::fprintf(stderr, "fr_bench: %s\n", s.ToString().c_str());
+    return 1;
+  }
+  std::printf("tables, JSON and plots written to %s\n", out.c_str());
+  return 0;
+}

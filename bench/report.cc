@@ -1,0 +1,388 @@
+#include "bench/report.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "bench/statistics.h"
+
+namespace fr::bench {
+namespace {
+
+namespace fs = std::filesystem;
+
+double Finite(double v) { return std::isfinite(v) ? v : 0.0; }
+
+std::string Fmt(double v, int digits = 1) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, Finite(v));
+  return buf;
+}
+
+std::string MeanSd(const Describe& d, int digits = 1) {
+  return Fmt(d.mean, digits) + " ± " + Fmt(d.sd, digits);
+}
+
+double Reduction(double value, double reference) {
+  return reference > 0 ? 100.0 * (reference - value) / reference : 0.0;
+}
+
+struct Table {
+  std::string name, title;
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  std::string Markdown() const {
+    std::ostringstream os;
+    os << "### " << title << "\n\n|";
+    for (const auto& h : header) os << " " << h << " |";
+    os << "\n|";
+    for (std::size_t i = 0; i < header.size(); ++i) os << "---|";
+    os << "\n";
+    for (const auto& r : rows) {
+      os << "|";
+      for (const auto& c : r) os << " " << c << " |";
+      os << "\n";
+    }
+    return os.str() + "\n";
+  }
+  std::string Csv() const {
+    std::ostringstream os;
+    auto cell = [](const std::string& s) {
+      return s.find(',') != std::string::npos ? "\"" + s + "\"" : s;
+    };
+    for (std::size_t i = 0; i < header.size(); ++i) os << (i ? "," : "") << cell(header[i]);
+    os << "\n";
+    for (const auto& r : rows) {
+      for (std::size_t i = 0; i < r.size(); ++i) os << (i ? "," : "") << cell(r[i]);
+      os << "\n";
+    }
+    return os.str();
+  }
+};
+
+// Per condition: every frame of every position pooled, and per-position bandwidth.
+struct ConditionData {
+  std::vector<double> e2e, bytes, points, mbps;
+  std::map<std::string, std::vector<double>> stages;
+  std::vector<double> vd_psnr, p2p, d1, d2, luma, foveal_d1, foveal_d2, weighted_d1, density,
+      ref_density;
+  std::size_t frames = 0, partial = 0, dropped = 0;
+};
+
+std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
+  std::map<std::string, ConditionData> data;
+  for (const auto& run : r.runs) {
+    ConditionData& d = data[run.condition];
+    d.mbps.push_back(run.summary.rx_bytes_per_s / 1e6);
+    d.frames += run.summary.frames_rendered;
+    d.partial += run.summary.frames_partial;
+    d.dropped += run.summary.frames_dropped;
+    for (const auto& f : run.frames) {
+      d.e2e.push_back(f.e2e_ms);
+      d.bytes.push_back(static_cast<double>(f.payload_bytes));
+      d.points.push_back(static_cast<double>(f.points));
+      const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
+                               f.sampling_ms, f.encoding_ms,          f.transfer_ms,
+                               f.decoding_ms, f.conversion_client_ms, f.rendering_ms};
+      for (std::size_t i = 0; i < StageNames().size(); ++i)
+        d.stages[StageNames()[i]].push_back(values[i]);
+    }
+  }
+  for (const auto& q : r.quality) {
+    ConditionData& d = data[q.condition];
+    d.vd_psnr.push_back(q.quality.vd_psnr_db);
+    d.p2p.push_back(q.quality.point_to_point_db);
+    d.d1.push_back(q.quality.mpeg.d1_db);
+    d.d2.push_back(q.quality.mpeg.d2_db);
+    d.luma.push_back(q.quality.mpeg.luma_db);
+    d.weighted_d1.push_back(q.quality.weighted_d1_db);
+    if (q.quality.foveal_mpeg) {
+      d.foveal_d1.push_back(q.quality.foveal_mpeg->d1_db);
+      d.foveal_d2.push_back(q.quality.foveal_mpeg->d2_db);
+    }
+    d.density.push_back(q.quality.mean_density_test);
+    d.ref_density.push_back(q.quality.mean_density_reference);
+  }
+  return data;
+}
+
+nlohmann::json DescribeJson(const Describe& d) {
+  return {{"mean", Finite(d.mean)},
+          {"sd", Finite(d.sd)},
+          {"median", Finite(d.median)},
+          {"p95", Finite(d.p95)},
+          {"n", d.n}};
+}
+
+}  // namespace
+
+Report BuildReport(const ExperimentResult& r) {
+  const auto data = Collect(r);
+  const auto& conditions = r.options.conditions;
+  const bool has_ref = data.count("FREF") > 0;
+  const ConditionData* ref = has_ref ? &data.at("FREF") : nullptr;
+  std::vector<Table> tables;
+
+  {
+    Table t{"bandwidth_latency",
+            "Bandwidth and end-to-end latency per condition (Table 3.4 / 3.5 shape)",
+            {"condition", "MB/s (mean ± sd over positions)", "bandwidth reduction vs FREF %",
+             "latency ms (mean ± sd)", "median ms", "p95 ms", "latency reduction vs FREF %",
+             "frames", "partial", "dropped"},
+            {}};
+    for (const auto& c : conditions) {
+      const ConditionData& d = data.at(c);
+      const Describe bw = Summarise(d.mbps), lat = Summarise(d.e2e);
+      t.rows.push_back(
+          {c, MeanSd(bw, 3), ref ? Fmt(Reduction(bw.mean, Summarise(ref->mbps).mean)) : "-",
+           MeanSd(lat), Fmt(lat.median), Fmt(lat.p95),
+           ref ? Fmt(Reduction(lat.mean, Summarise(ref->e2e).mean)) : "-", std::to_string(d.frames),
+           std::to_string(d.partial), std::to_string(d.dropped)});
+    }
+    tables.push_back(t);
+  }
+  {
+    Table t{"stage_latency",
+            "Stage latencies in ms, mean ± sd over frames (Table 3.9 shape)",
+            {"stage"},
+            {}};
+    for (const auto& c : conditions) t.header.push_back(c);
+    for (const auto& stage : StageNames()) {
+      std::vector<std::string> row = {stage};
+      for (const auto& c : conditions)
+        row.push_back(MeanSd(Summarise(data.at(c).stages.at(stage)), 2));
+      t.rows.push_back(row);
+    }
+    std::vector<std::string> total = {"sum of stages"}, e2e = {"end to end"};
+    for (const auto& c : conditions) {
+      double sum = 0;
+      for (const auto& stage : StageNames()) sum += Summarise(data.at(c).stages.at(stage)).mean;
+      total.push_back(Fmt(sum, 2));
+      e2e.push_back(MeanSd(Summarise(data.at(c).e2e), 2));
+    }
+    t.rows.push_back(total);
+    t.rows.push_back(e2e);
+    tables.push_back(t);
+  }
+  {
+    Table t{"points_density",
+            "Points per frame and mean volumetric density (Tables 3.7, 3.8 shape)",
+            {"condition", "points / frame (mean ± sd)", "points reduction vs FREF %",
+             "bytes / frame (mean)", "density pts/m³ (mean)", "density of FREF at same R",
+             "density reduction %"},
+            {}};
+    for (const auto& c : conditions) {
+      const ConditionData& d = data.at(c);
+      const Describe pts = Summarise(d.points), dens = Summarise(d.density),
+                     rdens = Summarise(d.ref_density);
+      t.rows.push_back({c, MeanSd(pts, 0),
+                        ref ? Fmt(Reduction(pts.mean, Summarise(ref->points).mean)) : "-",
+                        Fmt(Summarise(d.bytes).mean, 0), Fmt(dens.mean, 0), Fmt(rdens.mean, 0),
+                        Fmt(Reduction(dens.mean, rdens.mean))});
+    }
+    tables.push_back(t);
+  }
+  {
+    Table t{"quality",
+            "Quality against FREF of the same frame and position (dB, mean ± sd)",
+            {"condition", "VD-PSNR (thesis)", "point-to-point PSNR", "MPEG D1", "MPEG D2", "luma",
+             "foveal D1", "foveal D2", "acuity-weighted D1"},
+            {}};
+    for (const auto& c : conditions) {
+      const ConditionData& d = data.at(c);
+      t.rows.push_back({c, MeanSd(Summarise(d.vd_psnr)), MeanSd(Summarise(d.p2p)),
+                        MeanSd(Summarise(d.d1)), MeanSd(Summarise(d.d2)), MeanSd(Summarise(d.luma)),
+                        MeanSd(Summarise(d.foveal_d1)), MeanSd(Summarise(d.foveal_d2)),
+                        MeanSd(Summarise(d.weighted_d1))});
+    }
+    tables.push_back(t);
+  }
+  {
+    Table t{"t_tests",
+            "Welch's t-tests between conditions (per-frame samples; two-sided p)",
+            {"pair", "latency t", "latency df", "latency p", "bytes/frame t", "bytes/frame p"},
+            {}};
+    for (std::size_t i = 0; i < conditions.size(); ++i) {
+      for (std::size_t j = i + 1; j < conditions.size(); ++j) {
+        const ConditionData& a = data.at(conditions[i]);
+        const ConditionData& b = data.at(conditions[j]);
+        const TTest lat = WelchTTest(a.e2e, b.e2e), bytes = WelchTTest(a.bytes, b.bytes);
+        auto p = [](const TTest& tt) {
+          if (!tt.valid) return std::string("-");
+          char buf[32];
+          std::snprintf(buf, sizeof(buf), "%.3g", tt.p);
+          return std::string(buf);
+        };
+        t.rows.push_back({conditions[i] + " vs " + conditions[j], Fmt(lat.t, 2), Fmt(lat.df, 1),
+                          p(lat), Fmt(bytes.t, 2), p(bytes)});
+      }
+    }
+    tables.push_back(t);
+  }
+
+  Report report;
+  std::ostringstream md;
+  md << "## fr_bench: " << r.options.source << " (" << r.options.mode << ", " << r.options.streams
+     << " streams, " << r.options.positions << " positions x " << r.options.frames
+     << " frames, seed " << r.options.seed << ")\n\nMachine: " << r.machine << "\n\n";
+  for (const auto& t : tables) md << t.Markdown();
+  report.markdown = md.str();
+
+  nlohmann::json& j = report.json;
+  j["source"] = r.options.source;
+  j["mode"] = r.options.mode;
+  j["streams"] = r.options.streams;
+  j["positions"] = r.options.positions;
+  j["frames"] = r.options.frames;
+  j["seed"] = r.options.seed;
+  j["machine"] = r.machine;
+  j["conditions"] = nlohmann::json::object();
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    nlohmann::json cj;
+    cj["bandwidth_mb_s"] = DescribeJson(Summarise(d.mbps));
+    cj["e2e_ms"] = DescribeJson(Summarise(d.e2e));
+    cj["points_per_frame"] = DescribeJson(Summarise(d.points));
+    cj["bytes_per_frame"] = DescribeJson(Summarise(d.bytes));
+    cj["frames_rendered"] = d.frames;
+    cj["frames_partial"] = d.partial;
+    cj["frames_dropped"] = d.dropped;
+    for (const auto& stage : StageNames())
+      cj["stage_ms"][stage] = DescribeJson(Summarise(d.stages.at(stage)));
+    cj["quality_db"] = {{"vd_psnr", DescribeJson(Summarise(d.vd_psnr))},
+                        {"point_to_point", DescribeJson(Summarise(d.p2p))},
+                        {"d1", DescribeJson(Summarise(d.d1))},
+                        {"d2", DescribeJson(Summarise(d.d2))},
+                        {"luma", DescribeJson(Summarise(d.luma))},
+                        {"foveal_d1", DescribeJson(Summarise(d.foveal_d1))},
+                        {"foveal_d2", DescribeJson(Summarise(d.foveal_d2))},
+                        {"weighted_d1", DescribeJson(Summarise(d.weighted_d1))}};
+    cj["density"] = {{"test", DescribeJson(Summarise(d.density))},
+                     {"reference", DescribeJson(Summarise(d.ref_density))}};
+    if (ref) {
+      cj["reduction_vs_fref_percent"] = {
+          {"bandwidth", Finite(Reduction(Summarise(d.mbps).mean, Summarise(ref->mbps).mean))},
+          {"latency", Finite(Reduction(Summarise(d.e2e).mean, Summarise(ref->e2e).mean))},
+          {"points", Finite(Reduction(Summarise(d.points).mean, Summarise(ref->points).mean))}};
+    }
+    j["conditions"][c] = cj;
+  }
+  j["tables"] = nlohmann::json::object();
+  for (const auto& t : tables)
+    j["tables"][t.name] = {{"title", t.title}, {"header", t.header}, {"rows", t.rows}};
+  return report;
+}
+
+Status WriteReport(const ExperimentResult& r, const Report& report, const std::string& dir,
+                   bool plots) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return IoError(dir + ": " + ec.message());
+  auto write = [&](const std::string& name, const std::string& text) -> Status {
+    std::ofstream out(fs::path(dir) / name);
+    out << text;
+    if (!out) return IoError((fs::path(dir) / name).string() + ": cannot write");
+    return Status::Ok();
+  };
+  FR_RETURN_IF_ERROR(write("report.md", report.markdown));
+  FR_RETURN_IF_ERROR(write("report.json", report.json.dump(2) + "\n"));
+  for (const auto& [name, t] : report.json["tables"].items()) {
+    std::ostringstream csv;
+    const auto& header = t["header"];
+    for (std::size_t i = 0; i < header.size(); ++i)
+      csv << (i ? "," : "") << "\"" << header[i].get<std::string>() << "\"";
+    csv << "\n";
+    for (const auto& row : t["rows"]) {
+      for (std::size_t i = 0; i < row.size(); ++i)
+        csv << (i ? "," : "") << "\"" << row[i].get<std::string>() << "\"";
+      csv << "\n";
+    }
+    FR_RETURN_IF_ERROR(write(name + ".csv", csv.str()));
+  }
+  if (!plots) return Status::Ok();
+
+  // Data files for the plots (position 0 for the time series).
+  const auto& conditions = r.options.conditions;
+  std::ostringstream series_gp, latency_gp;
+  for (const auto& c : conditions) {
+    std::ostringstream dat;
+    dat << "# t_s mb_per_s e2e_ms frame\n";
+    for (const auto& run : r.runs) {
+      if (run.condition != c || run.position != 0) continue;
+      // Bandwidth over a sliding second of received payload.
+      for (std::size_t i = 0; i < run.frames.size(); ++i) {
+        double bytes = 0;
+        const double t = run.frames[i].rendered_at_s;
+        for (std::size_t k = i + 1; k-- > 0 && run.frames[k].rendered_at_s > t - 1.0;)
+          bytes += run.frames[k].payload_bytes;
+        dat << t << " " << bytes / 1e6 << " " << run.frames[i].e2e_ms << " " << i << "\n";
+      }
+    }
+    FR_RETURN_IF_ERROR(write("series_" + c + ".dat", dat.str()));
+  }
+  std::ostringstream stages_dat, rq_dat;
+  stages_dat << "condition";
+  for (const auto& s : StageNames()) stages_dat << " " << s;
+  stages_dat << "\n";
+  for (const auto& c : conditions) {
+    const auto& cj = report.json["conditions"][c];
+    stages_dat << c;
+    for (const auto& s : StageNames()) stages_dat << " " << cj["stage_ms"][s]["mean"].get<double>();
+    stages_dat << "\n";
+    rq_dat << c << " " << cj["bandwidth_mb_s"]["mean"].get<double>() << " "
+           << cj["quality_db"]["d1"]["mean"].get<double>() << " "
+           << cj["quality_db"]["vd_psnr"]["mean"].get<double>() << "\n";
+  }
+  FR_RETURN_IF_ERROR(write("stages.dat", stages_dat.str()));
+  FR_RETURN_IF_ERROR(write("rate_quality.dat", rq_dat.str()));
+  auto plot_lines = [&](int column, const std::string& ylabel) {
+    std::ostringstream p;
+    for (std::size_t i = 0; i < conditions.size(); ++i) {
+      p << (i ? ", " : "plot ") << "'series_" << conditions[i] << ".dat' using 1:" << column
+        << " with lines lw 2 title '" << conditions[i] << "'";
+    }
+    return "set xlabel 'time (s)'\nset ylabel '" + ylabel + "'\nset grid\n" + p.str() + "\n";
+  };
+  const std::string head =
+      "set terminal pngcairo size 1000,600 font ',11'\nset key outside right\n";
+  FR_RETURN_IF_ERROR(write(
+      "bandwidth.gp",
+      head +
+          "set output 'bandwidth.png'\nset title 'Bandwidth over time (1 s window, position 1)'\n" +
+          plot_lines(2, "MB/s received")));
+  FR_RETURN_IF_ERROR(write(
+      "latency.gp",
+      head + "set output 'latency.png'\nset title 'End-to-end latency per frame (position 1)'\n" +
+          plot_lines(3, "end to end (ms)")));
+  std::ostringstream stages_gp;
+  stages_gp << head << "set output 'stages.png'\nset title 'Stage latencies per condition (mean)'\n"
+            << "set style data histograms\nset style histogram rowstacked\nset style fill solid "
+               "0.8 border -1\n"
+            << "set boxwidth 0.7\nset ylabel 'ms'\nset grid y\nplot ";
+  for (std::size_t s = 0; s < StageNames().size(); ++s) {
+    stages_gp << (s ? ", " : "") << "'stages.dat' using " << s + 2 << (s == 0 ? ":xtic(1)" : "")
+              << " title columnheader(" << s + 2 << ")";
+  }
+  stages_gp << "\n";
+  FR_RETURN_IF_ERROR(write("stages.gp", stages_gp.str()));
+  FR_RETURN_IF_ERROR(
+      write("rate_quality.gp", head + "set output 'rate_quality.png'\nset title 'Rate-quality per "
+                                      "condition'\nset xlabel 'MB/s received'\n"
+                                      "set ylabel 'MPEG D1 PSNR vs FREF (dB)'\nset grid\nplot "
+                                      "'rate_quality.dat' using 2:3 with points pt 7 ps 2 notitle, "
+                                      "'' using 2:3:1 with labels offset 1.5,1 notitle\n"));
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+    std::fprintf(stderr, "fr_bench: gnuplot not found; plot scripts left in %s\n", dir.c_str());
+    return Status::Ok();
+  }
+  for (const char* gp : {"bandwidth.gp", "latency.gp", "stages.gp", "rate_quality.gp"}) {
+    const std::string cmd = "cd '" + dir + "' && gnuplot " + gp + " 2> /dev/null";
+    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "fr_bench: gnuplot failed on %s\n", gp);
+  }
+  return Status::Ok();
+}
+
+}  // namespace fr::bench
