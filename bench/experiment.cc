@@ -52,11 +52,7 @@ class Progress {
 }  // namespace
 
 Status ExperimentOptions::Validate() const {
-  if (mode != "raw") {
-    return InvalidArgumentError("--mode " + mode +
-                                ": only 'raw' is available (map mode needs the "
-                                "reconstruction module)");
-  }
+  FR_RETURN_IF_ERROR(SceneModeFromString(mode).status().WithContext("--mode"));
   if (positions < 1 || positions > 100)
     return InvalidArgumentError("--positions must be in 1..100");
   if (frames < 2) return InvalidArgumentError("--frames must be >= 2");
@@ -133,6 +129,11 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       producer_options.playback.rate_hz = o.rate_hz;
       producer_options.playback.frame_count = o.frames;
       producer_options.playback.loop = true;  // shorter sources repeat until `frames` were played
+      // Map mode: the map grows from the first frame for every condition and position (the
+      // thesis streamed ElasticFusion's growing map); ground-truth poses where the source has them.
+      producer_options.scene = *SceneModeFromString(o.mode);
+      producer_options.fusion.pose =
+          first.T_world_camera ? recon::PoseMode::kGroundTruth : recon::PoseMode::kTrack;
       SceneProducer producer(std::move(source), producer_options);
       StreamServerOptions server_options;
       server_options.encoder.codec = codec_id;

@@ -85,11 +85,31 @@ void BM_Foveate(benchmark::State& state, const char* condition_name) {
   state.counters["points_out"] = static_cast<double>(out.points_out());
   state.counters["regions"] = static_cast<double>(out.regions.size());
 }
-BENCHMARK_CAPTURE(BM_Foveate, F0, "F0")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Foveate, F1, "F1")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Foveate, F2, "F2")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Foveate, F3, "F3")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_Foveate, continuous, "continuous")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F0, "F0")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F1, "F1")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F2, "F2")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, F3, "F3")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_Foveate, continuous, "continuous")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 double FarPeripheralLeafM() {
   const Frame& f = TheFrame();
@@ -108,7 +128,8 @@ void BM_PclVoxelGridFarLeaf(benchmark::State& state) {
   for (std::size_t i = 0; i < f.cloud.size(); ++i) {
     auto& p = (*input)[i];
     p.x = f.cloud.positions[i].x(), p.y = f.cloud.positions[i].y(), p.z = f.cloud.positions[i].z();
-    p.r = f.cloud.colours_rgb[i][0], p.g = f.cloud.colours_rgb[i][1], p.b = f.cloud.colours_rgb[i][2];
+    p.r = f.cloud.colours_rgb[i][0], p.g = f.cloud.colours_rgb[i][1],
+    p.b = f.cloud.colours_rgb[i][2];
   }
   const float leaf = static_cast<float>(FarPeripheralLeafM());
   pcl::PointCloud<pcl::PointXYZRGB> output;

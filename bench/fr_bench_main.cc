@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
   app.add_option("--conditions", conditions, "comma-separated conditions");
   app.add_option("--positions", o.positions, "randomised HMD positions (thesis: 5)");
   app.add_option("--frames", o.frames, "frames per position and condition (thesis: 400 raw)");
-  app.add_option("--mode", o.mode, "raw (map: with the reconstruction module)");
+  app.add_option("--mode", o.mode, "raw (each frame's cloud) | map (the growing surfel map)");
   app.add_option("--streams", o.streams, "single | parallel");
   app.add_option("--seed", o.seed, "seed of positions and scanpaths");
   app.add_option("--gaze", o.gaze_csv, "gaze CSV instead of the synthetic scanpath");

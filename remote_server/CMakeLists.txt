@@ -1,5 +1,12 @@
 fr_add_library(remote_server
   SOURCES
+    reconstruction/frame_pyramid.cc
+    reconstruction/frame_to_model_tracker.cc
+    reconstruction/opencv_odometry.cc
+    reconstruction/reconstruction_run.cc
+    reconstruction/surfel_fusion.cc
+    reconstruction/surfel_map.cc
+    reconstruction/trajectory_metrics.cc
     sources/back_projection.cc
     sources/internal/dataset_io.cc
     sources/klg_log.cc
@@ -19,7 +26,7 @@ fr_add_library(remote_server
     streaming/session.cc
     streaming/stream_server.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
-  PRIVATE_DEPS ZLIB::ZLIB)
+  PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd)
 if(OPENNI2_FOUND)
   target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
   target_compile_definitions(fr_remote_server PRIVATE FR_HAVE_OPENNI2=1)

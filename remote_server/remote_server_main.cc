@@ -36,9 +36,21 @@ int main(int argc, char** argv) {
   source_cli.playback.rate_hz = 0.0;  // the source's own rate
   fr::StreamServerOptions options;
   int port = 7878;
-  app.add_option("--source", source_uri,
-                 "source URI: icl:<dir> tum:<dir> 7scenes:<dir> klg:<file> openni2[:uri] synthetic");
-  app.add_option("--mode", mode, "raw: each frame's back-projected cloud (map: reconstruction)");
+  app.add_option(
+      "--source", source_uri,
+      "source URI: icl:<dir> tum:<dir> 7scenes:<dir> klg:<file> openni2[:uri] synthetic");
+  app.add_option(
+      "--mode", mode,
+      "raw: each frame's back-projected cloud | map: the surfel map reconstructed so far");
+  std::string pose_mode = "track";
+  bool map_all = false;
+  fr::SceneProducerOptions producer_options;
+  app.add_option("--pose", pose_mode,
+                 "map mode: track (frame-to-model ICP + RGB) | gt (source poses)");
+  app.add_flag("--map-all", map_all, "map mode: stream unstable surfels too");
+  std::string tracker = "opencv";
+  app.add_option("--tracker", tracker, "map mode with --pose track: opencv | model");
+  app.add_option("--max-surfels", producer_options.fusion.map.max_surfels, "map mode: surfel cap");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
   app.add_option("--port", port, "TCP port (0 = any free port; see --port-file)");
   app.add_option("--port-file", port_file, "write the port actually bound to this file");
@@ -52,11 +64,14 @@ int main(int argc, char** argv) {
   app.add_option("--voxel-distance", voxel_distance,
                  "fovea (thesis: d0 for all regions) | region (each region's own distance)");
   app.add_option("--eccentricity-sample", eccentricity_sample, "inner | mid | outer band edge");
-  app.add_option("--acuity-slope", options.encoder.foveation.acuity.slope, "MAR slope m (0.022..0.034)");
+  app.add_option("--acuity-slope", options.encoder.foveation.acuity.slope,
+                 "MAR slope m (0.022..0.034)");
   app.add_option("--auth-token", options.auth_token, "token clients must present");
   app.add_option("--max-clients", options.max_clients, "simultaneous clients");
-  app.add_option("--pipeline-threads", options.pipeline_threads, "foveation/encoding threads per client");
-  app.add_option("--write-timeout", options.write_timeout_s, "seconds before a non-reading client is dropped");
+  app.add_option("--pipeline-threads", options.pipeline_threads,
+                 "foveation/encoding threads per client");
+  app.add_option("--write-timeout", options.write_timeout_s,
+                 "seconds before a non-reading client is dropped");
   app.add_option("--duration", duration_s, "stop after this many seconds (0 = until SIGINT)");
   app.add_flag("--no-loop", no_loop, "do not restart a recorded source at its end");
   app.add_flag("--exit-when-done", exit_when_done, "exit when the source ends (with --no-loop)");
@@ -67,11 +82,16 @@ int main(int argc, char** argv) {
   source_cli.AddTo(&app);
   CLI11_PARSE(app, argc, argv);
 
-  if (mode != "raw") {
-    return Fail(fr::InvalidArgumentError("--mode " + mode +
-                                         ": only 'raw' is available in this build (map mode "
-                                         "needs the reconstruction module)"));
-  }
+  auto scene_mode = fr::SceneModeFromString(mode);
+  if (!scene_mode.ok()) return Fail(scene_mode.status().WithContext("--mode"));
+  producer_options.scene = *scene_mode;
+  auto pose = fr::recon::PoseModeFromString(pose_mode);
+  if (!pose.ok()) return Fail(pose.status().WithContext("--pose"));
+  producer_options.fusion.pose = *pose;
+  auto backend = fr::recon::TrackerBackendFromString(tracker);
+  if (!backend.ok()) return Fail(backend.status().WithContext("--tracker"));
+  producer_options.fusion.tracker_backend = *backend;
+  producer_options.map_stable_only = !map_all;
   if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));
   options.port = static_cast<std::uint16_t>(port);
   source_cli.playback.loop = !no_loop;
@@ -93,7 +113,6 @@ int main(int argc, char** argv) {
   auto source = fr::OpenSource(source_uri, source_cli.source);
   if (!source.ok()) return Fail(source.status());
   const fr::SourceInfo info = (*source)->info();
-  fr::SceneProducerOptions producer_options;
   producer_options.playback = source_cli.playback;
   if (max_depth > 0) producer_options.projection.max_depth_m = max_depth;
   producer_options.projection.stride = stride;

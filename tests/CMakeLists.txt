@@ -14,8 +14,13 @@ function(fr_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ENV" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE fr_build_flags fr_test_support GTest::gtest_main ${ARG_DEPS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-    ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp;${ARG_ENV}")
+  # One ENVIRONMENT value only: gtest_discover_tests splits a list into separate properties.
+  if(ARG_ENV)
+    set(env "${ARG_ENV}")
+  else()
+    set(env "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ENVIRONMENT "${env}")
 endfunction()
 
 fr_add_test(core_test
@@ -46,3 +51,6 @@ fr_add_test(streaming_test
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
   DEPS fr::bench_lib)
+fr_add_test(reconstruction_test
+  SOURCES reconstruction/reconstruction_test.cc
+  DEPS fr::remote_server fr::foveation)

@@ -8,7 +8,10 @@ namespace fr {
 
 SceneProducer::SceneProducer(std::unique_ptr<RgbdSource> source,
                              const SceneProducerOptions& options)
-    : source_(std::move(source)), options_(options), projector_(source_->info().intrinsics) {}
+    : source_(std::move(source)), options_(options), projector_(source_->info().intrinsics) {
+  if (options_.scene == SceneMode::kMap)
+    fusion_ = std::make_unique<recon::SurfelFusion>(options_.fusion);
+}
 
 SceneProducer::~SceneProducer() { Stop(); }
 
@@ -31,9 +34,7 @@ void SceneProducer::WakeAll() {
 std::shared_ptr<const SceneFrame> SceneProducer::WaitNewer(std::uint64_t after,
                                                            const std::atomic<bool>& stop) {
   std::unique_lock<std::mutex> lock(mutex_);
-  cv_.wait(lock, [&] {
-    return stop || finished_ || (latest_ && latest_->frame_id > after);
-  });
+  cv_.wait(lock, [&] { return stop || finished_ || (latest_ && latest_->frame_id > after); });
   if (stop || !latest_ || latest_->frame_id <= after) return nullptr;
   return latest_;
 }
@@ -46,6 +47,12 @@ std::shared_ptr<const SceneFrame> SceneProducer::Latest() const {
 std::optional<Eigen::Isometry3d> SceneProducer::first_pose() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return first_pose_;
+}
+
+StatusOr<SceneMode> SceneModeFromString(const std::string& s) {
+  if (s == "raw") return SceneMode::kRaw;
+  if (s == "map") return SceneMode::kMap;
+  return InvalidArgumentError("scene mode '" + s + "': expected 'raw' or 'map'");
 }
 
 void SceneProducer::Loop() {
@@ -66,7 +73,28 @@ void SceneProducer::Loop() {
     auto scene = std::make_shared<SceneFrame>();
     scene->log_read_ms = static_cast<float>(player.last_read_ms());
     StageTimer convert_timer;
-    projector_.Project(*frame, options_.projection, &scene->cloud);
+    if (options_.scene == SceneMode::kMap) {
+      auto fused = fusion_->Process(*frame);
+      if (!fused.ok()) {
+        ++skipped_;
+        std::fprintf(stderr, "remote_server: frame %lld not fused: %s\n",
+                     static_cast<long long>(frame->index), fused.status().ToString().c_str());
+        continue;
+      }
+      if (fused->lost) {
+        ++lost_;
+        scene->tracking_lost = true;
+        std::fprintf(
+            stderr, "remote_server: tracking lost at frame %lld (%s); pose kept, frame not fused\n",
+            static_cast<long long>(frame->index), fused->lost_reason.c_str());
+      }
+      // Until the first surfels become stable (about ten frames), the unstable map is all there is.
+      const bool stable_only = options_.map_stable_only && fusion_->map().stable_count() > 0;
+      scene->cloud = fusion_->map().ExtractCloud(stable_only);
+      frame->T_world_camera = fused->T_world_camera.cast<double>();
+    } else {
+      projector_.Project(*frame, options_.projection, &scene->cloud);
+    }
     scene->conversion_ms = static_cast<float>(convert_timer.ElapsedMs());
     scene->frame_id = next_id++;
     scene->source_index = frame->index;

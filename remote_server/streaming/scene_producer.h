@@ -1,6 +1,8 @@
 // SceneProducer: the capture side of the server. One thread plays the source (paced), turns each
-// frame into the scene cloud handed to foveation (raw mode: the back-projected cloud, world
-// frame when the source has poses) and publishes the newest scene to every client pipeline.
+// frame into the scene cloud handed to foveation and publishes the newest scene to every client
+// pipeline. Raw mode: the frame's back-projected cloud (world frame when the source has poses).
+// Map mode: the frame is tracked and fused into the surfel map (SurfelFusion) and the scene is
+// the current global map — stable surfels by default — with each surfel's radius.
 // Pipelines that fall behind simply see the newest scene next (no queue).
 #pragma once
 
@@ -15,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "core/point_cloud.h"
+#include "remote_server/reconstruction/surfel_fusion.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_player.h"
@@ -22,18 +25,25 @@
 namespace fr {
 
 struct SceneFrame {
-  std::uint64_t frame_id = 0;         // 1, 2, 3, ... in publication order
-  std::int64_t source_index = 0;      // frame index in the source
-  std::int64_t capture_time_us = 0;   // steady clock, when the frame became available
-  PointCloud cloud;                   // world frame (camera frame without poses)
+  std::uint64_t frame_id = 0;        // 1, 2, 3, ... in publication order
+  std::int64_t source_index = 0;     // frame index in the source
+  std::int64_t capture_time_us = 0;  // steady clock, when the frame became available
+  PointCloud cloud;                  // world frame (camera frame without poses)
   std::optional<Eigen::Isometry3d> T_world_camera;
-  float log_read_ms = 0.0f;           // reading / decoding / rendering the RGB-D frame
-  float conversion_ms = 0.0f;         // back-projection into the scene cloud
+  float log_read_ms = 0.0f;    // reading / decoding / rendering the RGB-D frame
+  float conversion_ms = 0.0f;  // back-projection (raw) or tracking + fusion + map (map)
+  bool tracking_lost = false;  // map mode: this frame was not fused
 };
 
+enum class SceneMode { kRaw, kMap };
+StatusOr<SceneMode> SceneModeFromString(const std::string& s);  // "raw" | "map"
+
 struct SceneProducerOptions {
-  PlaybackOptions playback;           // rate, range, loop, bad-frame policy
+  PlaybackOptions playback;  // rate, range, loop, bad-frame policy
   BackProjectionOptions projection;
+  SceneMode scene = SceneMode::kRaw;
+  recon::SurfelFusionOptions fusion;  // map mode
+  bool map_stable_only = true;        // map mode: stream only stable surfels
 };
 
 class SceneProducer {
@@ -58,6 +68,7 @@ class SceneProducer {
   bool finished() const { return finished_; }
   std::uint64_t frames_published() const { return published_; }
   std::int64_t frames_skipped() const { return skipped_; }
+  std::int64_t frames_lost() const { return lost_; }
   // The first delivered frame's camera pose (the client's default view), if any.
   std::optional<Eigen::Isometry3d> first_pose() const;
 
@@ -72,6 +83,8 @@ class SceneProducer {
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> published_{0};
   std::atomic<std::int64_t> skipped_{0};
+  std::atomic<std::int64_t> lost_{0};
+  std::unique_ptr<recon::SurfelFusion> fusion_;  // map mode
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::shared_ptr<const SceneFrame> latest_;

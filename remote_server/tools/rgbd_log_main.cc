@@ -4,13 +4,17 @@
 //   rgbd_log convert <uri> <out.klg>      record any source as an ElasticFusion .klg log
 //   rgbd_log export <uri> <dir>           write any source in the ICL-NUIM / TUM layout
 //   rgbd_log cloud <uri> --frame N <out.ply>   back-projected coloured cloud (world frame if posed)
+//   rgbd_log fuse <uri> <out.ply> [--pose track|gt] [--compare-opencv] [--json F]
+//                                         surfel fusion: the map as PLY, ATE/RPE, fps, memory
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "core/ply_io.h"
+#include "remote_server/reconstruction/reconstruction_run.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/klg_log.h"
 #include "remote_server/sources/source_factory.h"
@@ -141,8 +145,114 @@ int RunCloud(const std::string& uri, std::int64_t frame_index, const std::string
   const fr::Status s = fr::WritePly(out, cloud);
   if (!s.ok()) return Fail(s);
   std::printf("wrote %zu points of frame %lld (%s frame) to %s\n", cloud.size(),
-              static_cast<long long>(frame_index),
-              frame->T_world_camera ? "world" : "camera", out.c_str());
+              static_cast<long long>(frame_index), frame->T_world_camera ? "world" : "camera",
+              out.c_str());
+  return 0;
+}
+
+nlohmann::json ErrorJson(const fr::recon::TrajectoryError& e) {
+  return {{"poses", e.poses},
+          {"ate_rmse_m", e.ate_rmse_m},
+          {"ate_mean_m", e.ate_mean_m},
+          {"ate_median_m", e.ate_median_m},
+          {"ate_max_m", e.ate_max_m},
+          {"rpe_translation_rmse_m", e.rpe_translation_rmse_m},
+          {"rpe_rotation_rmse_deg", e.rpe_rotation_rmse_deg}};
+}
+
+int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli& cli,
+            const std::string& pose, bool all, bool compare_opencv, const std::string& json_out,
+            const std::string& trajectory_out, float rgb_weight, const std::string& tracker) {
+  auto source = fr::OpenSource(uri, cli.source);
+  if (!source.ok()) return Fail(source.status());
+  fr::recon::ReconstructionRunOptions o;
+  auto mode = fr::recon::PoseModeFromString(pose);
+  if (!mode.ok()) return Fail(mode.status().WithContext("--pose"));
+  o.fusion.pose = *mode;
+  auto backend = fr::recon::TrackerBackendFromString(tracker);
+  if (!backend.ok()) return Fail(backend.status().WithContext("--tracker"));
+  o.fusion.tracker_backend = *backend;
+  o.fusion.tracker.rgb_weight = rgb_weight;
+  o.fusion.tracker.use_rgb = rgb_weight > 0.0f;
+  o.first = cli.playback.first_frame;
+  o.count = cli.playback.frame_count > 0 ? cli.playback.frame_count : 0;
+  o.compare_opencv = compare_opencv;
+  o.progress = [](std::int64_t done, std::int64_t total) {
+    std::fprintf(stderr, "\rrgbd_log fuse: %lld/%lld", static_cast<long long>(done),
+                 static_cast<long long>(total));
+    if (done == total) std::fprintf(stderr, "\n");
+  };
+  fr::recon::SurfelFusion fusion(o.fusion);
+  auto run = fr::recon::RunReconstruction(source->get(), &fusion, o);
+  if (!run.ok()) return Fail(run.status());
+  const fr::PointCloud map = fusion.map().ExtractCloud(!all);
+  if (const fr::Status s = fr::WritePly(out, map); !s.ok()) return Fail(s);
+  std::printf("%s: %zu frames, %lld lost, %lld unreadable; pose %s, tracker %s\n", uri.c_str(),
+              run->frames.size(), static_cast<long long>(run->lost),
+              static_cast<long long>(run->bad_frames), pose.c_str(), tracker.c_str());
+  std::printf("map: %zu surfels (%zu stable), %.1f MB (%.0f bytes/surfel); wrote %zu to %s\n",
+              run->surfels, run->stable_surfels, run->memory_bytes / 1e6,
+              static_cast<double>(sizeof(fr::recon::Surfel)), map.size(), out.c_str());
+  std::printf(
+      "speed: %.1f frames/s (tracking + fusion); median ms: pyramid %.1f, predict %.1f, track "
+      "%.1f, "
+      "fuse %.1f, total %.1f\n",
+      run->fps, run->median.pyramid_ms, run->median.predict_ms, run->median.track_ms,
+      run->median.fuse_ms, run->median.total_ms);
+  if (run->error) {
+    std::printf(
+        "trajectory vs source poses: ATE RMSE %.2f cm (median %.2f, max %.2f), RPE %.2f cm / %.3f "
+        "deg per frame\n",
+        100 * run->error->ate_rmse_m, 100 * run->error->ate_median_m, 100 * run->error->ate_max_m,
+        100 * run->error->rpe_translation_rmse_m, run->error->rpe_rotation_rmse_deg);
+  } else {
+    std::printf("trajectory: the source has no poses for every frame, no ATE\n");
+  }
+  if (run->opencv_error) {
+    std::printf(
+        "OpenCV RgbdICPOdometry (frame-to-frame): ATE RMSE %.2f cm, RPE %.2f cm / %.3f deg, %.1f "
+        "frames/s, %lld failures\n",
+        100 * run->opencv_error->ate_rmse_m, 100 * run->opencv_error->rpe_translation_rmse_m,
+        run->opencv_error->rpe_rotation_rmse_deg, run->opencv_fps,
+        static_cast<long long>(run->opencv_failures));
+  }
+  if (!trajectory_out.empty()) {
+    // TUM format: timestamp tx ty tz qx qy qz qw (timestamp = source frame index / 30 s).
+    std::FILE* f = std::fopen(trajectory_out.c_str(), "w");
+    if (f == nullptr) return Fail(fr::IoError(trajectory_out + ": cannot write"));
+    for (std::size_t i = 0; i < run->estimate.size(); ++i) {
+      const Eigen::Quaterniond q(run->estimate[i].linear());
+      const Eigen::Vector3d t = run->estimate[i].translation();
+      std::fprintf(f, "%.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n", run->frames[i] / 30.0, t.x(),
+                   t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+    }
+    std::fclose(f);
+  }
+  if (!json_out.empty()) {
+    nlohmann::json j = {{"source", uri},
+                        {"pose", pose},
+                        {"frames", run->frames.size()},
+                        {"lost", run->lost},
+                        {"bad_frames", run->bad_frames},
+                        {"fps", run->fps},
+                        {"median_ms",
+                         {{"pyramid", run->median.pyramid_ms},
+                          {"predict", run->median.predict_ms},
+                          {"track", run->median.track_ms},
+                          {"fuse", run->median.fuse_ms},
+                          {"total", run->median.total_ms}}},
+                        {"surfels", run->surfels},
+                        {"stable_surfels", run->stable_surfels},
+                        {"memory_bytes", run->memory_bytes},
+                        {"bytes_per_surfel", sizeof(fr::recon::Surfel)}};
+    if (run->error) j["trajectory"] = ErrorJson(*run->error);
+    if (run->opencv_error) {
+      j["opencv"] = ErrorJson(*run->opencv_error);
+      j["opencv"]["fps"] = run->opencv_fps;
+      j["opencv"]["failures"] = run->opencv_failures;
+    }
+    std::ofstream(json_out) << j.dump(2) << "\n";
+  }
   return 0;
 }
 
@@ -178,11 +288,31 @@ int main(int argc, char** argv) {
   cloud->add_option("out", out, "output .ply file")->required();
   cli.AddTo(cloud, false);
 
+  auto* fuse = app.add_subcommand("fuse", "reconstruct a surfel map; print ATE/RPE, speed, memory");
+  std::string pose = "track", json_out, trajectory_out;
+  bool all = false, compare_opencv = false;
+  fuse->add_option("uri", uri, "source URI")->required();
+  fuse->add_option("out", out, "output .ply file (the map)")->required();
+  fuse->add_option("--pose", pose, "track (frame-to-model ICP + RGB) | gt (the source's poses)");
+  fuse->add_flag("--all", all, "write unstable surfels too");
+  std::string tracker = "opencv";
+  fuse->add_option("--tracker", tracker,
+                   "opencv (RgbdICPOdometry, default) | model (frame-to-model ICP + RGB)");
+  float rgb_weight = fr::recon::TrackerOptions().rgb_weight;
+  fuse->add_option("--rgb-weight", rgb_weight, "weight of the photometric term (0 = ICP only)");
+  fuse->add_flag("--compare-opencv", compare_opencv, "also run OpenCV's RgbdICPOdometry");
+  fuse->add_option("--json", json_out, "write the figures as JSON");
+  fuse->add_option("--trajectory", trajectory_out, "write the estimated poses (TUM format)");
+  cli.AddTo(fuse);
+
   CLI11_PARSE(app, argc, argv);
   const fr::Status s = cli.Finish();
   if (!s.ok()) return Fail(s);
   if (*info) return RunInfo(uri, cli, json, scan);
   if (*convert) return RunConvertOrExport(uri, out, cli, true);
   if (*exporter) return RunConvertOrExport(uri, out, cli, false);
+  if (*fuse)
+    return RunFuse(uri, out, cli, pose, all, compare_opencv, json_out, trajectory_out, rgb_weight,
+                   tracker);
   return RunCloud(uri, frame_index, out, cli);
 }

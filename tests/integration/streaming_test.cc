@@ -137,12 +137,14 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
   const char* conditions[2] = {"F2", "FREF"};
   for (int i = 0; i < 2; ++i) {
     ClientAppOptions o = SmallClient(server.port(), conditions[i]);
-    o.frames = 3;
+    // The last of several frames: the first may still be foveated for the server's default gaze
+    // when the client's first Gaze message arrives late (sanitizer builds are slow).
+    o.frames = 8;
     o.save_frames_dir = testing::MakeScratchDir(conditions[i]);
     o.save_every = 1;
     auto report = RunClient(o);
     ASSERT_TRUE(report.ok()) << report.status();
-    images[i] = cv::imread(o.save_frames_dir + "/frame_000002.png");
+    images[i] = cv::imread(o.save_frames_dir + "/frame_000007.png");
     ASSERT_FALSE(images[i].empty());
   }
   // The gaze looks straight ahead: the fovea is a disc at the image centre of radius

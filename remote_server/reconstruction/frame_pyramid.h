@@ -1,0 +1,52 @@
+// FramePyramid: one RGB-D frame as the tracker and the surfel map need it — per level a vertex
+// map and a normal map in the camera frame, an intensity image and its gradients, with the
+// intrinsics of that level. Level 0 is the input resolution; each further level halves it.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/camera_intrinsics.h"
+
+namespace fr::recon {
+
+struct PyramidLevel {
+  CameraIntrinsics intrinsics;
+  cv::Mat vertex;          // CV_32FC3, camera frame, metres; z == 0 marks an invalid pixel
+  cv::Mat normal;          // CV_32FC3, unit, facing the camera; zero where undefined
+  cv::Mat intensity;       // CV_32FC1, BT.601 luma in [0, 1]
+  cv::Mat grad_x, grad_y;  // CV_32FC1, d intensity / d pixel (Sobel / 8)
+};
+
+struct FramePyramid {
+  std::vector<PyramidLevel> levels;
+};
+
+struct FramePyramidOptions {
+  int levels = 3;
+  // Depths beyond this are treated as invalid (Kinect-class noise grows with z², and far
+  // surfels would dominate the map with poorly measured geometry).
+  float max_depth_m = 4.0f;
+  // 2×2 depth averaging only merges depths within this of the block's first valid depth, so
+  // coarse levels do not invent surfaces across depth edges.
+  float downsample_depth_tolerance_m = 0.03f;
+  // Neighbours further apart than this fraction of their depth are not a surface (no normal).
+  float normal_max_relative_jump = 0.05f;
+};
+
+// `depth_m` CV_32FC1 (0 = invalid), `rgb` CV_8UC3 (may be empty: intensity 0).
+FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
+                               const CameraIntrinsics& intrinsics,
+                               const FramePyramidOptions& options = {});
+
+// Normals by central differences of the vertex map (cross product of the horizontal and
+// vertical tangents), oriented towards the camera. Border and invalid pixels get zero.
+void ComputeNormalMap(const cv::Mat& vertex, float max_relative_jump, cv::Mat* normal);
+
+// Intensity gradients (Sobel, scaled to intensity per pixel).
+void ComputeGradients(const cv::Mat& intensity, cv::Mat* grad_x, cv::Mat* grad_y);
+
+CameraIntrinsics HalveIntrinsics(const CameraIntrinsics& k);
+
+}  // namespace fr::recon

@@ -1,0 +1,210 @@
+#include "remote_server/reconstruction/frame_to_model_tracker.h"
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+namespace fr::recon {
+namespace {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+
+struct Accumulator {
+  Mat6 H = Mat6::Zero();
+  Vec6 g = Vec6::Zero();
+  double icp_sq = 0.0;
+  std::size_t icp_inliers = 0, valid = 0;
+  void Add(const Eigen::Matrix<float, 6, 1>& J, float r, float weight) {
+    const Vec6 Jd = J.cast<double>();
+    H.selfadjointView<Eigen::Upper>().rankUpdate(Jd, weight);
+    g += Jd * (static_cast<double>(weight) * r);
+  }
+  void Merge(const Accumulator& o) {
+    H += o.H;
+    g += o.g;
+    icp_sq += o.icp_sq;
+    icp_inliers += o.icp_inliers;
+    valid += o.valid;
+  }
+};
+
+float Huber(float r, float k) { return std::fabs(r) <= k ? 1.0f : k / std::fabs(r); }
+
+float Bilinear(const cv::Mat& img, float x, float y) {
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float ax = x - x0, ay = y - y0;
+  const float* r0 = img.ptr<float>(y0);
+  const float* r1 = img.ptr<float>(y0 + 1);
+  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
+         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
+}
+
+// Exponential map used as the retraction: rotation from the axis-angle part, translation
+// added directly (consistent with the Jacobian [I, -[p]x] at the identity).
+Eigen::Isometry3f Increment(const Vec6& x) {
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  const Eigen::Vector3f w = x.tail<3>().cast<float>();
+  const float angle = w.norm();
+  if (angle > 1e-12f) T.linear() = Eigen::AngleAxisf(angle, w / angle).toRotationMatrix();
+  T.translation() = x.head<3>().cast<float>();
+  return T;
+}
+
+struct ModelLevel {
+  CameraIntrinsics k;
+  cv::Mat intensity, grad_x, grad_y, valid;  // valid: CV_8U, model vertex present
+};
+
+std::vector<ModelLevel> ModelIntensityPyramid(const ModelPrediction& m, int levels) {
+  std::vector<ModelLevel> out(levels);
+  cv::Mat valid = m.index >= 0;
+  cv::Mat intensity = m.intensity;
+  CameraIntrinsics k = m.intrinsics;
+  for (int l = 0; l < levels; ++l) {
+    if (l > 0) {
+      cv::Mat half, half_valid;
+      cv::resize(intensity, half, cv::Size(intensity.cols / 2, intensity.rows / 2), 0, 0,
+                 cv::INTER_AREA);
+      cv::resize(valid, half_valid, half.size(), 0, 0, cv::INTER_AREA);
+      intensity = half;
+      valid = half_valid == 255;  // every contributing pixel valid
+      k = HalveIntrinsics(k);
+    }
+    out[l].k = k;
+    out[l].intensity = intensity;
+    ComputeGradients(intensity, &out[l].grad_x, &out[l].grad_y);
+    cv::erode(valid, out[l].valid,
+              cv::Mat());  // gradients across the model's border are not texture
+  }
+  return out;
+}
+
+}  // namespace
+
+FrameToModelTracker::FrameToModelTracker(const TrackerOptions& options, ParallelExecutor* pool)
+    : options_(options), pool_(pool) {}
+
+TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPrediction& model,
+                                       const Eigen::Isometry3f& T_wm,
+                                       const Eigen::Isometry3f& initial) {
+  TrackResult result;
+  const int levels = std::min<int>(static_cast<int>(frame.levels.size()),
+                                   static_cast<int>(options_.iterations.size()));
+  const std::vector<ModelLevel> model_levels = ModelIntensityPyramid(model, levels);
+  const CameraIntrinsics& mk = model.intrinsics;
+  const float mfx = static_cast<float>(mk.fx), mfy = static_cast<float>(mk.fy);
+  const float mcx = static_cast<float>(mk.cx), mcy = static_cast<float>(mk.cy);
+  const float cos_normal = std::cos(options_.max_normal_deg * static_cast<float>(M_PI) / 180.0f);
+  const float inv_icp_sigma2 = 1.0f / (options_.icp_sigma_m * options_.icp_sigma_m);
+  const float rgb_scale = options_.rgb_weight / (options_.rgb_sigma * options_.rgb_sigma);
+  const std::size_t workers = pool_ != nullptr ? pool_->workers() : 1;
+
+  // T_rel maps the frame's camera into the model's camera.
+  Eigen::Isometry3f T_rel = T_wm.inverse() * initial;
+  Accumulator last;
+  for (int level = levels - 1; level >= 0; --level) {
+    const PyramidLevel& f = frame.levels[level];
+    const ModelLevel& ml = model_levels[level];
+    const float lfx = static_cast<float>(ml.k.fx), lfy = static_cast<float>(ml.k.fy);
+    const float lcx = static_cast<float>(ml.k.cx), lcy = static_cast<float>(ml.k.cy);
+    // Coarse levels accept larger residuals: the first guess may be centimetres off.
+    const float gate = options_.max_distance_m * (level == 0 ? 1.0f : 1.5f);
+    for (int it = 0; it < options_.iterations[level]; ++it) {
+      std::vector<Accumulator> acc(workers);
+      const Eigen::Matrix3f R = T_rel.linear();
+      const Eigen::Vector3f t = T_rel.translation();
+      const auto body = [&](std::size_t w, std::size_t begin, std::size_t end) {
+        Accumulator& a = acc[w];
+        for (int v = static_cast<int>(begin); v < static_cast<int>(end); ++v) {
+          const cv::Vec3f* vert = f.vertex.ptr<cv::Vec3f>(v);
+          const cv::Vec3f* norm = f.normal.ptr<cv::Vec3f>(v);
+          const float* inten = f.intensity.ptr<float>(v);
+          for (int u = 0; u < f.vertex.cols; ++u) {
+            if (vert[u][2] <= 0.0f) continue;
+            ++a.valid;
+            const Eigen::Vector3f p = R * Eigen::Vector3f(vert[u][0], vert[u][1], vert[u][2]) + t;
+            if (p.z() <= 0.0f) continue;
+            const float iz = 1.0f / p.z();
+            // ICP: projective association in the full-resolution model maps.
+            const int mu = static_cast<int>(std::lround(mfx * p.x() * iz + mcx));
+            const int mv = static_cast<int>(std::lround(mfy * p.y() * iz + mcy));
+            if (mu >= 0 && mv >= 0 && mu < mk.width && mv < mk.height && norm[u][2] != 0.0f) {
+              const cv::Vec3f& qv = model.vertex.at<cv::Vec3f>(mv, mu);
+              const cv::Vec3f& qn = model.normal.at<cv::Vec3f>(mv, mu);
+              if (qv[2] > 0.0f) {
+                const Eigen::Vector3f q(qv[0], qv[1], qv[2]), n(qn[0], qn[1], qn[2]);
+                const Eigen::Vector3f np = R * Eigen::Vector3f(norm[u][0], norm[u][1], norm[u][2]);
+                if ((p - q).norm() < gate && np.dot(n) > cos_normal) {
+                  const float r = n.dot(p - q);
+                  Eigen::Matrix<float, 6, 1> J;
+                  J.head<3>() = n;
+                  J.tail<3>() = p.cross(n);
+                  a.Add(J, r, Huber(r, options_.icp_sigma_m) * inv_icp_sigma2);
+                  a.icp_sq += r * r;
+                  ++a.icp_inliers;
+                }
+              }
+            }
+            if (!options_.use_rgb || options_.rgb_weight <= 0.0f) continue;
+            // Photometric: the frame's intensity against the model's at the projected point.
+            const float x = lfx * p.x() * iz + lcx, y = lfy * p.y() * iz + lcy;
+            if (x < 1.0f || y < 1.0f || x >= ml.intensity.cols - 2 || y >= ml.intensity.rows - 2)
+              continue;
+            const int xi = static_cast<int>(x + 0.5f), yi = static_cast<int>(y + 0.5f);
+            if (!ml.valid.at<std::uint8_t>(yi, xi)) continue;
+            const float gx = Bilinear(ml.grad_x, x, y), gy = Bilinear(ml.grad_y, x, y);
+            if (gx * gx + gy * gy < options_.min_gradient * options_.min_gradient) continue;
+            const float r = Bilinear(ml.intensity, x, y) - inten[u];
+            // d(intensity)/d(p) = grad · dπ/dp; then dp/dξ = [I, -[p]x].
+            const Eigen::Vector3f dIdp(gx * lfx * iz, gy * lfy * iz,
+                                       -(gx * lfx * p.x() + gy * lfy * p.y()) * iz * iz);
+            Eigen::Matrix<float, 6, 1> J;
+            J.head<3>() = dIdp;
+            J.tail<3>() = p.cross(dIdp);
+            a.Add(J, r, Huber(r, options_.rgb_sigma) * rgb_scale);
+          }
+        }
+      };
+      if (pool_ != nullptr) {
+        pool_->Run(static_cast<std::size_t>(f.vertex.rows), body);
+      } else {
+        body(0, 0, static_cast<std::size_t>(f.vertex.rows));
+      }
+      Accumulator total;
+      for (const auto& a : acc) total.Merge(a);
+      last = total;
+      ++result.iterations;
+      if (total.icp_inliers < 6) break;
+      const Mat6 H = total.H.selfadjointView<Eigen::Upper>();
+      const Vec6 dx = H.ldlt().solve(-total.g);
+      if (!dx.allFinite()) break;
+      T_rel = Increment(dx) * T_rel;
+      if (dx.norm() < 1e-6) break;
+    }
+  }
+
+  result.T_world_camera = T_wm * T_rel;
+  result.inlier_fraction =
+      last.valid > 0 ? static_cast<float>(last.icp_inliers) / last.valid : 0.0f;
+  result.icp_rmse_m =
+      last.icp_inliers > 0 ? static_cast<float>(std::sqrt(last.icp_sq / last.icp_inliers)) : 0.0f;
+  const Eigen::Isometry3f motion = initial.inverse() * result.T_world_camera;
+  const float rotation_deg =
+      Eigen::AngleAxisf(motion.linear()).angle() * 180.0f / static_cast<float>(M_PI);
+  if (!result.T_world_camera.matrix().allFinite()) {
+    result.reason = "the solution diverged";
+  } else if (result.inlier_fraction < options_.min_inlier_fraction) {
+    result.reason = "only " + std::to_string(static_cast<int>(100 * result.inlier_fraction)) +
+                    "% of the frame's pixels match the map";
+  } else if (motion.translation().norm() > options_.max_translation_m) {
+    result.reason = "the estimate jumps " + std::to_string(motion.translation().norm()) + " m";
+  } else if (rotation_deg > options_.max_rotation_deg) {
+    result.reason = "the estimate turns " + std::to_string(rotation_deg) + " deg";
+  } else {
+    result.ok = true;
+  }
+  return result;
+}
+
+}  // namespace fr::recon

@@ -1,0 +1,68 @@
+// FrameToModelTracker: the camera pose of a new frame by minimising
+//     E = E_icp + w_rgb · E_rgb
+// (ElasticFusion's joint term, w_rgb = 0.1): E_icp is point-to-plane ICP of the frame's vertices
+// against the map's predicted vertex/normal maps (projective association), E_rgb the photometric
+// error of the frame's intensities against the map's predicted intensity image. Gauss–Newton on
+// se(3) with a left-multiplied increment, coarse to fine over the frame pyramid, Huber-weighted,
+// both cores.
+//
+// Residual scaling: ICP residuals are divided by icp_sigma_m and photometric ones by rgb_sigma
+// before w_rgb applies, so that "0.1" weighs two dimensionless terms (metres and intensity
+// units otherwise make any fixed weight meaningless).
+//
+// Loss: a frame is "lost" when, at the finest level, too few of its valid pixels find an ICP
+// inlier, or the estimate jumps further than a camera can move between frames; the caller then
+// keeps the previous pose and does not fuse the frame.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "core/parallel_executor.h"
+#include "remote_server/reconstruction/frame_pyramid.h"
+#include "remote_server/reconstruction/surfel_map.h"
+
+namespace fr::recon {
+
+struct TrackerOptions {
+  std::vector<int> iterations = {10, 5, 4};  // per pyramid level, finest first
+  float rgb_weight = 0.1f;
+  bool use_rgb = true;
+  float icp_sigma_m = 0.01f;
+  float rgb_sigma = 0.05f;
+  float max_distance_m = 0.1f;  // ICP association gate
+  float max_normal_deg = 30.0f;
+  float min_gradient = 0.01f;  // photometric term only where the model image has texture
+  float min_inlier_fraction = 0.25f;
+  float max_translation_m = 0.30f;  // per frame
+  float max_rotation_deg = 30.0f;
+};
+
+struct TrackResult {
+  Eigen::Isometry3f T_world_camera = Eigen::Isometry3f::Identity();
+  bool ok = false;
+  std::string reason;  // why the frame is lost
+  float inlier_fraction = 0.0f;
+  float icp_rmse_m = 0.0f;
+  int iterations = 0;
+};
+
+class FrameToModelTracker {
+ public:
+  explicit FrameToModelTracker(const TrackerOptions& options = {},
+                               ParallelExecutor* pool = nullptr);
+
+  // `model` was predicted at `T_world_model`; `initial` is the first guess of the frame's pose.
+  TrackResult Track(const FramePyramid& frame, const ModelPrediction& model,
+                    const Eigen::Isometry3f& T_world_model, const Eigen::Isometry3f& initial);
+
+  const TrackerOptions& options() const { return options_; }
+
+ private:
+  TrackerOptions options_;
+  ParallelExecutor* pool_;
+};
+
+}  // namespace fr::recon

@@ -1,0 +1,93 @@
+#include "remote_server/reconstruction/reconstruction_run.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "core/clock.h"
+#include "remote_server/reconstruction/opencv_odometry.h"
+
+namespace fr::recon {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* fusion,
+                                              const ReconstructionRunOptions& o) {
+  ReconstructionRun run;
+  const std::int64_t available = source->info().frame_count;
+  std::int64_t end = o.count > 0 ? o.first + o.count : available;
+  if (available > 0) end = std::min(end, available);
+  if (end <= o.first) {
+    return InvalidArgumentError("no frames to reconstruct in [" + std::to_string(o.first) + ", " +
+                                std::to_string(end) + ") of " + source->info().uri);
+  }
+  std::optional<OpenCvOdometry> opencv;
+  if (o.compare_opencv) opencv.emplace(source->info().intrinsics, o.fusion.pyramid.max_depth_m);
+  std::vector<double> pyr, pred, track, fuse, total, opencv_ms;
+  bool all_truth = true;
+  std::vector<Eigen::Isometry3d> opencv_estimate;
+  for (std::int64_t i = o.first; i < end; ++i) {
+    auto frame = source->ReadFrame(i);
+    if (!frame.ok()) {
+      std::fprintf(stderr, "reconstruction: skipped frame %lld: %s\n", static_cast<long long>(i),
+                   frame.status().ToString().c_str());
+      ++run.bad_frames;
+      continue;
+    }
+    auto r = fusion->Process(*frame);
+    if (!r.ok()) return r.status();
+    if (r->lost) {
+      ++run.lost;
+      std::fprintf(stderr, "reconstruction: tracking lost at frame %lld: %s\n",
+                   static_cast<long long>(i), r->lost_reason.c_str());
+    }
+    run.frames.push_back(i);
+    run.estimate.push_back(r->T_world_camera.cast<double>());
+    if (frame->T_world_camera)
+      run.truth.push_back(*frame->T_world_camera);
+    else
+      all_truth = false;
+    pyr.push_back(r->pyramid_ms);
+    pred.push_back(r->predict_ms);
+    track.push_back(r->track_ms);
+    fuse.push_back(r->fuse_ms);
+    total.push_back(r->total_ms());
+    if (opencv) {
+      if (run.frames.size() == 1) opencv->SetPose(run.estimate.front());
+      StageTimer timer;
+      if (!opencv->Step(*frame)) ++run.opencv_failures;
+      opencv_ms.push_back(timer.ElapsedMs());
+      opencv_estimate.push_back(opencv->pose());
+    }
+    if (o.progress) o.progress(i - o.first + 1, end - o.first);
+  }
+  double sum = 0;
+  for (double t : total) sum += t;
+  run.fps = sum > 0 ? 1000.0 * total.size() / sum : 0.0;
+  run.median = {Median(pyr), Median(pred), Median(track), Median(fuse), Median(total)};
+  run.surfels = fusion->map().size();
+  run.stable_surfels = fusion->map().stable_count();
+  run.memory_bytes = fusion->map().memory_bytes();
+  if (all_truth && run.truth.size() >= 3) {
+    FR_ASSIGN_OR_RETURN(TrajectoryError e, CompareTrajectories(run.estimate, run.truth));
+    run.error = e;
+    if (opencv) {
+      FR_ASSIGN_OR_RETURN(TrajectoryError oe, CompareTrajectories(opencv_estimate, run.truth));
+      run.opencv_error = oe;
+    }
+  } else {
+    run.truth.clear();
+  }
+  double osum = 0;
+  for (double t : opencv_ms) osum += t;
+  run.opencv_fps = osum > 0 ? 1000.0 * opencv_ms.size() / osum : 0.0;
+  return run;
+}
+
+}  // namespace fr::recon

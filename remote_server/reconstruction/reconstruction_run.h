@@ -1,0 +1,51 @@
+// RunReconstruction: SurfelFusion over a whole source, with what a user of a SLAM system asks
+// for — trajectory error against the source's poses (ATE/RPE), frames per second and the
+// time of each stage, the map's size and memory — and, for comparison in the same run,
+// OpenCV contrib's frame-to-frame cv::rgbd::RgbdICPOdometry on the same frames.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "remote_server/reconstruction/surfel_fusion.h"
+#include "remote_server/reconstruction/trajectory_metrics.h"
+#include "remote_server/sources/rgbd_source.h"
+
+namespace fr::recon {
+
+struct ReconstructionRunOptions {
+  SurfelFusionOptions fusion;
+  std::int64_t first = 0;
+  std::int64_t count = 0;  // 0 = to the end of the source
+  bool compare_opencv = false;
+  std::function<void(std::int64_t done, std::int64_t total)> progress;
+};
+
+struct StageMedians {
+  double pyramid_ms = 0, predict_ms = 0, track_ms = 0, fuse_ms = 0, total_ms = 0;
+};
+
+struct ReconstructionRun {
+  std::vector<std::int64_t> frames;         // source indices processed
+  std::vector<Eigen::Isometry3d> estimate;  // one per processed frame
+  std::vector<Eigen::Isometry3d> truth;     // same length when every frame has a pose
+  std::optional<TrajectoryError> error;     // when the source has poses
+  std::int64_t lost = 0, bad_frames = 0;
+  double fps = 0;  // tracking + fusion only (not reading)
+  StageMedians median;
+  std::size_t surfels = 0, stable_surfels = 0, memory_bytes = 0;
+  // OpenCV's RgbdICPOdometry on the same frames (when requested).
+  std::optional<TrajectoryError> opencv_error;
+  double opencv_fps = 0;
+  std::int64_t opencv_failures = 0;
+};
+
+// Processes frames [first, first + count) of `source` into `fusion` (created by the caller so
+// that it can write the map afterwards).
+StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* fusion,
+                                              const ReconstructionRunOptions& options);
+
+}  // namespace fr::recon

@@ -1,0 +1,125 @@
+#include "remote_server/reconstruction/surfel_fusion.h"
+
+#include "core/clock.h"
+
+namespace fr::recon {
+
+StatusOr<PoseMode> PoseModeFromString(const std::string& s) {
+  if (s == "track") return PoseMode::kTrack;
+  if (s == "gt") return PoseMode::kGroundTruth;
+  return InvalidArgumentError("pose mode '" + s + "': expected 'track' or 'gt'");
+}
+
+StatusOr<TrackerBackend> TrackerBackendFromString(const std::string& s) {
+  if (s == "opencv") return TrackerBackend::kOpenCv;
+  if (s == "model") return TrackerBackend::kFrameToModel;
+  return InvalidArgumentError("tracker '" + s + "': expected 'opencv' or 'model'");
+}
+
+SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor* pool)
+    : options_(options),
+      owned_pool_(pool == nullptr ? std::make_unique<ParallelExecutor>() : nullptr),
+      pool_(pool != nullptr ? pool : owned_pool_.get()),
+      map_(options.map, pool_),
+      tracker_(options.tracker, pool_) {}
+
+StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
+  FusionFrameResult r;
+  r.source_index = frame.index;
+  if (frame.depth_m.empty() || frame.depth_m.type() != CV_32FC1) {
+    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+                                ": no CV_32FC1 depth image");
+  }
+  if (!frame.rgb.empty() &&
+      (frame.rgb.type() != CV_8UC3 || frame.rgb.size() != frame.depth_m.size())) {
+    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+                                ": colour image does not match depth");
+  }
+  const bool has_gt = frame.T_world_camera.has_value();
+  if (options_.pose == PoseMode::kGroundTruth && !has_gt) {
+    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+                                " has no ground-truth pose (pose mode 'gt')");
+  }
+  StageTimer timer;
+  CameraIntrinsics k = frame.intrinsics;
+  k.width = frame.width();
+  k.height = frame.height();
+  const FramePyramid pyramid = BuildFramePyramid(frame.depth_m, frame.rgb, k, options_.pyramid);
+  r.pyramid_ms = timer.ElapsedMs();
+
+  Eigen::Isometry3f pose = pose_;
+  if (options_.pose == PoseMode::kGroundTruth) {
+    pose = frame.T_world_camera->cast<float>();
+  } else if (time_ == 0 || map_.size() == 0) {
+    if (time_ == 0 && has_gt && options_.anchor_at_first_ground_truth)
+      pose = frame.T_world_camera->cast<float>();
+    if (options_.tracker_backend == TrackerBackend::kOpenCv) {
+      odometry_ = std::make_unique<OpenCvOdometry>(k, options_.pyramid.max_depth_m);
+      odometry_->SetPose(pose.cast<double>());
+      odometry_->Step(frame);  // the reference frame
+    }
+  } else if (options_.tracker_backend == TrackerBackend::kOpenCv) {
+    StageTimer track_timer;
+    const bool ok = odometry_->Step(frame);
+    r.track_ms = track_timer.ElapsedMs();
+    const Eigen::Isometry3f estimate = odometry_->pose().cast<float>();
+    const Eigen::Isometry3f motion = pose_.inverse() * estimate;
+    const float turn =
+        Eigen::AngleAxisf(motion.linear()).angle() * 180.0f / static_cast<float>(M_PI);
+    std::string reason;
+    if (!ok) {
+      reason = "OpenCV odometry found no solution";
+    } else if (!estimate.matrix().allFinite()) {
+      reason = "the solution diverged";
+    } else if (motion.translation().norm() > options_.tracker.max_translation_m) {
+      reason = "the estimate jumps " + std::to_string(motion.translation().norm()) + " m";
+    } else if (turn > options_.tracker.max_rotation_deg) {
+      reason = "the estimate turns " + std::to_string(turn) + " deg";
+    }
+    if (!reason.empty()) {
+      r.lost = true;
+      r.lost_reason = reason;
+      r.T_world_camera = pose_;
+      odometry_->SetPose(pose_.cast<double>());  // the next frame continues from the kept pose
+      ++lost_;
+      ++time_;
+      return r;
+    }
+    pose = estimate;
+  } else {
+    // The map is rendered at the first guess (constant velocity), so the solver starts from the
+    // identity relative to its prediction. Starting from a relative offset instead (rendering at
+    // the previous pose) was measured to amplify small pose errors about threefold per frame on
+    // the synthetic room (tests/reconstruction: tracking from identity).
+    const Eigen::Isometry3f guess = pose_ * velocity_;
+    StageTimer predict_timer;
+    map_.Predict(guess, k, /*stable_only=*/false, options_.prediction_splat_px, &prediction_);
+    r.predict_ms = predict_timer.ElapsedMs();
+    StageTimer track_timer;
+    const TrackResult t = tracker_.Track(pyramid, prediction_, guess, guess);
+    r.track_ms = track_timer.ElapsedMs();
+    r.inlier_fraction = t.inlier_fraction;
+    if (!t.ok) {
+      r.lost = true;
+      r.lost_reason = t.reason;
+      r.T_world_camera = pose_;
+      velocity_ = Eigen::Isometry3f::Identity();
+      ++lost_;
+      ++time_;
+      return r;
+    }
+    pose = t.T_world_camera;
+  }
+  velocity_ = pose_.inverse() * pose;
+  if (time_ == 0) velocity_ = Eigen::Isometry3f::Identity();
+  pose_ = pose;
+  r.T_world_camera = pose;
+  StageTimer fuse_timer;
+  r.fuse = map_.Fuse(pyramid.levels[0], frame.rgb, pose, time_);
+  r.fuse_ms = fuse_timer.ElapsedMs();
+  ++fused_;
+  ++time_;
+  return r;
+}
+
+}  // namespace fr::recon

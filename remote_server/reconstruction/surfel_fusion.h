@@ -1,0 +1,81 @@
+// SurfelFusion: the reconstruction pipeline of the remote site — each RGB-D frame is tracked
+// against the surfel map (or placed at its ground-truth pose) and fused into it.
+//
+// Pose modes: kTrack estimates every pose with FrameToModelTracker (the first frame anchors the
+// map at the source's ground-truth pose when it has one, else at the identity, so that map and
+// raw mode share a world frame); kGroundTruth uses the source's poses (the thesis' experiments)
+// and reports a frame without one as an error. A lost frame keeps the previous pose and is not
+// fused, so a bad frame cannot corrupt the map.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "core/parallel_executor.h"
+#include "core/status.h"
+#include "remote_server/reconstruction/frame_pyramid.h"
+#include "remote_server/reconstruction/frame_to_model_tracker.h"
+#include "remote_server/reconstruction/opencv_odometry.h"
+#include "remote_server/reconstruction/surfel_map.h"
+#include "remote_server/sources/rgbd_frame.h"
+
+namespace fr::recon {
+
+enum class PoseMode { kTrack, kGroundTruth };
+StatusOr<PoseMode> PoseModeFromString(const std::string& s);  // "track" | "gt"
+
+// kOpenCv: OpenCV contrib's frame-to-frame RgbdICPOdometry (the default: it measured better,
+// docs/reconstruction.md). kFrameToModel: ICP + photometric against the surfel map's prediction.
+enum class TrackerBackend { kOpenCv, kFrameToModel };
+StatusOr<TrackerBackend> TrackerBackendFromString(const std::string& s);  // "opencv" | "model"
+
+struct SurfelFusionOptions {
+  PoseMode pose = PoseMode::kTrack;
+  TrackerBackend tracker_backend = TrackerBackend::kOpenCv;
+  FramePyramidOptions pyramid;
+  SurfelMapOptions map;
+  TrackerOptions tracker;
+  int prediction_splat_px = 2;  // half-width of the surfel splats in the tracking prediction
+  bool anchor_at_first_ground_truth = true;
+};
+
+struct FusionFrameResult {
+  std::int64_t source_index = 0;
+  Eigen::Isometry3f T_world_camera = Eigen::Isometry3f::Identity();
+  bool lost = false;  // tracking failed: pose kept, frame not fused
+  std::string lost_reason;
+  float inlier_fraction = 0.0f;
+  FuseStats fuse;
+  double pyramid_ms = 0.0, predict_ms = 0.0, track_ms = 0.0, fuse_ms = 0.0;
+  double total_ms() const { return pyramid_ms + predict_ms + track_ms + fuse_ms; }
+};
+
+class SurfelFusion {
+ public:
+  explicit SurfelFusion(const SurfelFusionOptions& options = {}, ParallelExecutor* pool = nullptr);
+
+  StatusOr<FusionFrameResult> Process(const RgbdFrame& frame);
+
+  const SurfelMap& map() const { return map_; }
+  std::int64_t frames_fused() const { return fused_; }
+  std::int64_t frames_lost() const { return lost_; }
+  const Eigen::Isometry3f& current_pose() const { return pose_; }
+
+ private:
+  SurfelFusionOptions options_;
+  std::unique_ptr<ParallelExecutor> owned_pool_;
+  ParallelExecutor* pool_;
+  SurfelMap map_;
+  FrameToModelTracker tracker_;
+  ModelPrediction prediction_;
+  std::unique_ptr<OpenCvOdometry> odometry_;
+  Eigen::Isometry3f pose_ = Eigen::Isometry3f::Identity();
+  Eigen::Isometry3f velocity_ = Eigen::Isometry3f::Identity();  // last frame-to-frame motion
+  std::int32_t time_ = 0;
+  std::int64_t fused_ = 0, lost_ = 0;
+};
+
+}  // namespace fr::recon

@@ -1,0 +1,273 @@
+// Surfel fusion and tracking on the synthetic scene (exact ground truth) and, when present, on
+// the real datasets.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "foveation/metrics.h"
+#include "remote_server/reconstruction/frame_pyramid.h"
+#include "remote_server/reconstruction/reconstruction_run.h"
+#include "remote_server/reconstruction/surfel_fusion.h"
+#include "remote_server/reconstruction/surfel_map.h"
+#include "remote_server/reconstruction/trajectory_metrics.h"
+#include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/source_factory.h"
+#include "tests/support/test_support.h"
+
+namespace fr::recon {
+namespace {
+
+RgbdFrame SyntheticFrame(std::int64_t index, const char* uri = "synthetic:room-static") {
+  auto source = OpenSource(uri);
+  EXPECT_TRUE(source.ok());
+  auto frame = (*source)->ReadFrame(index);
+  EXPECT_TRUE(frame.ok());
+  return std::move(*frame);
+}
+
+// A textured plane z = distance in front of a camera at `T_wc` (world plane fixed by the first
+// call).
+RgbdFrame PlaneFrame(const Eigen::Isometry3d& T_wc, const Eigen::Vector4d& plane_world) {
+  RgbdFrame f;
+  f.intrinsics = CameraIntrinsics{};
+  f.depth_m = cv::Mat(480, 640, CV_32FC1, cv::Scalar(0));
+  f.rgb = cv::Mat(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  const Eigen::Vector3d n = plane_world.head<3>();
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const Eigen::Vector3d ray_c((u - 319.5) / 525.0, (v - 239.5) / 525.0, 1.0);
+      const Eigen::Vector3d o = T_wc.translation(), d = T_wc.linear() * ray_c;
+      const double t = -(n.dot(o) + plane_world[3]) / n.dot(d);  // world distance along d (z = t)
+      if (t > 0) f.depth_m.at<float>(v, u) = static_cast<float>(t);
+    }
+  }
+  f.T_world_camera = T_wc;
+  return f;
+}
+
+TEST(FramePyramidTest, VerticesAndNormalsOfAPlane) {
+  const RgbdFrame f = PlaneFrame(Eigen::Isometry3d::Identity(), Eigen::Vector4d(0, 0, 1, -2));
+  const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+  ASSERT_EQ(p.levels.size(), 3u);
+  EXPECT_EQ(p.levels[2].vertex.cols, 160);
+  for (const auto& l : p.levels) {
+    const cv::Vec3f v = l.vertex.at<cv::Vec3f>(l.vertex.rows / 2, l.vertex.cols / 2);
+    const cv::Vec3f n = l.normal.at<cv::Vec3f>(l.vertex.rows / 2, l.vertex.cols / 2);
+    EXPECT_NEAR(v[2], 2.0f, 1e-5);
+    EXPECT_NEAR(n[2], -1.0f, 1e-4);  // facing the camera
+    // Back-projection with the level's intrinsics lands on the same plane everywhere.
+    const cv::Vec3f corner = l.vertex.at<cv::Vec3f>(3, 3);
+    EXPECT_NEAR(corner[2], 2.0f, 1e-5);
+  }
+}
+
+TEST(SurfelMapTest, FusingTheSameFrameTwiceKeepsTheCountAndRaisesConfidence) {
+  const RgbdFrame f = SyntheticFrame(0);
+  const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+  SurfelMap map;
+  const Eigen::Isometry3f T = f.T_world_camera->cast<float>();
+  map.Fuse(p.levels[0], f.rgb, T, 0);
+  const std::size_t n = map.size();
+  ASSERT_GT(n, 100000u);
+  double c0 = 0;
+  for (const auto& s : map.surfels()) c0 += s.confidence;
+  const FuseStats st = map.Fuse(p.levels[0], f.rgb, T, 1);
+  EXPECT_EQ(map.size(), n);
+  EXPECT_EQ(st.added, 0u);
+  EXPECT_EQ(st.fused, n);
+  double c1 = 0;
+  for (const auto& s : map.surfels()) c1 += s.confidence;
+  EXPECT_NEAR(c1, 2 * c0, 1e-3 * c0);
+}
+
+TEST(SurfelMapTest, APlaneSeenFromTwoPosesFusesIntoOneLayer) {
+  const Eigen::Vector4d plane(0, 0, 1, -2.5);  // z = 2.5 m in the world
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity(), b = Eigen::Isometry3d::Identity();
+  b.translation() = Eigen::Vector3d(0.07, -0.03, 0.1);
+  b.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  SurfelMap map;
+  for (int i = 0; i < 2; ++i) {
+    const RgbdFrame f = PlaneFrame(i == 0 ? a : b, plane);
+    const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+    map.Fuse(p.levels[0], f.rgb, f.T_world_camera->cast<float>(), i);
+    if (i == 0) {
+      ASSERT_GT(map.size(), 250000u);
+    }
+  }
+  // The second view overlaps the first almost entirely: a doubled layer would nearly double
+  // the count; only the newly seen strip may add surfels.
+  const std::size_t first = 640 * 480 - 2 * 640 - 2 * 478;  // pixels with a normal
+  EXPECT_LT(map.size(), first * 13 / 10) << map.size();
+  for (const auto& s : map.surfels()) ASSERT_NEAR(s.position.z(), 2.5f, 1e-3f);
+}
+
+TEST(SurfelMapTest, UnstableSurfelsAreRemovedAfterTheWindow) {
+  SurfelMapOptions o;
+  o.unstable_window = 5;
+  SurfelMap map(o);
+  const RgbdFrame f = SyntheticFrame(0);
+  const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+  map.Fuse(p.levels[0], f.rgb, f.T_world_camera->cast<float>(), 0);
+  ASSERT_GT(map.size(), 0u);
+  EXPECT_EQ(map.stable_count(), 0u);
+  // Frames without depth confirm nothing.
+  PyramidLevel empty = p.levels[0];
+  empty.vertex = cv::Mat(empty.vertex.size(), CV_32FC3, cv::Scalar::all(0));
+  for (int t = 1; t <= 5; ++t) map.Fuse(empty, f.rgb, f.T_world_camera->cast<float>(), t);
+  EXPECT_GT(map.size(), 0u) << "removed before the window ended";
+  map.Fuse(empty, f.rgb, f.T_world_camera->cast<float>(), 6);
+  EXPECT_EQ(map.size(), 0u);
+}
+
+TEST(SurfelMapTest, MemoryCapEvictsUnstableSurfelsFirst) {
+  SurfelMapOptions o;
+  o.max_surfels = 50000;
+  SurfelMap map(o);
+  const RgbdFrame f = SyntheticFrame(0);
+  const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+  const FuseStats st = map.Fuse(p.levels[0], f.rgb, f.T_world_camera->cast<float>(), 0);
+  EXPECT_EQ(map.size(), 50000u);
+  EXPECT_GT(st.rejected_full, 0u);
+}
+
+TEST(SurfelFusionTest, GroundTruthMapOfTwoFramesMatchesTheBackProjectedClouds) {
+  SurfelFusionOptions o;
+  o.pose = PoseMode::kGroundTruth;
+  SurfelFusion fusion(o);
+  PointCloud clouds;
+  for (int i = 0; i < 2; ++i) {
+    const RgbdFrame f = SyntheticFrame(i * 5);
+    ASSERT_TRUE(fusion.Process(f).ok());
+    BackProjector projector(f.intrinsics);
+    PointCloud c;
+    BackProjectionOptions bo;
+    bo.max_depth_m = o.pyramid.max_depth_m;
+    projector.Project(f, bo, &c);
+    clouds.positions.insert(clouds.positions.end(), c.positions.begin(), c.positions.end());
+  }
+  const PointCloud map = fusion.map().ExtractCloud(false);
+  ASSERT_GT(map.size(), 100000u);
+  // Every surfel lies on the measured surfaces: nearest back-projected point within 5 mm.
+  foveation::PointKdTree index(clouds.positions);
+  std::size_t far = 0;
+  for (std::size_t i = 0; i < map.size(); i += 7) {
+    std::uint32_t nearest = 0;
+    float d2 = 0;
+    ASSERT_TRUE(index.Nearest(map.positions[i], &nearest, &d2));
+    if (d2 > 0.005f * 0.005f) ++far;
+  }
+  EXPECT_LT(far, map.size() / 7 / 100) << far;
+}
+
+TEST(SurfelFusionTest, GroundTruthModeReportsAFrameWithoutAPose) {
+  SurfelFusionOptions o;
+  o.pose = PoseMode::kGroundTruth;
+  SurfelFusion fusion(o);
+  RgbdFrame f = SyntheticFrame(0);
+  f.T_world_camera.reset();
+  const auto r = fusion.Process(f);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().ToString().find("ground-truth"), std::string::npos);
+}
+
+TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
+  auto source = OpenSource("synthetic:room-static?frames=60");
+  ASSERT_TRUE(source.ok());
+  SurfelFusionOptions o;
+  o.anchor_at_first_ground_truth = false;  // start at the identity
+  SurfelFusion fusion(o);
+  ReconstructionRunOptions ro;
+  ro.fusion = o;
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  EXPECT_EQ(run->lost, 0);
+  EXPECT_LT(run->error->ate_rmse_m, 0.02) << "ATE " << run->error->ate_rmse_m;
+}
+
+TEST(FrameToModelTrackerTest, RecoversTheNextPoseFromAPerturbedStart) {
+  const RgbdFrame f0 = SyntheticFrame(0), f1 = SyntheticFrame(1);
+  const FramePyramid p0 = BuildFramePyramid(f0.depth_m, f0.rgb, f0.intrinsics);
+  const FramePyramid p1 = BuildFramePyramid(f1.depth_m, f1.rgb, f1.intrinsics);
+  const Eigen::Isometry3f T0 = f0.T_world_camera->cast<float>(),
+                          T1 = f1.T_world_camera->cast<float>();
+  SurfelMap map;
+  map.Fuse(p0.levels[0], f0.rgb, T0, 0);
+  ModelPrediction prediction;
+  map.Predict(T0, p1.levels[0].intrinsics, false, 2, &prediction);
+  FrameToModelTracker tracker;
+  for (int axis = 0; axis < 3; ++axis) {
+    Eigen::Isometry3f start = T0;
+    start.linear() = start.linear() * Eigen::AngleAxisf(0.5f * static_cast<float>(M_PI) / 180.0f,
+                                                        Eigen::Vector3f::Unit(axis))
+                                          .toRotationMatrix();
+    start.translation() += 0.01f * Eigen::Vector3f::Unit((axis + 1) % 3);
+    const TrackResult r = tracker.Track(p1, prediction, T0, start);
+    ASSERT_TRUE(r.ok) << r.reason;
+    EXPECT_LT((r.T_world_camera.translation() - T1.translation()).norm(), 1e-3f) << "axis " << axis;
+    EXPECT_LT(Eigen::AngleAxisf(r.T_world_camera.linear().transpose() * T1.linear()).angle(),
+              1e-3f);
+    EXPECT_GT(r.inlier_fraction, 0.9f);
+  }
+}
+
+TEST(SurfelFusionTest, ALostFrameKeepsThePoseAndLeavesTheMapAlone) {
+  SurfelFusion fusion;
+  const RgbdFrame f0 = SyntheticFrame(0);
+  ASSERT_TRUE(fusion.Process(f0).ok());
+  const std::size_t n = fusion.map().size();
+  // A frame of a different place (a plane far from the room's surfaces).
+  RgbdFrame bad = PlaneFrame(*f0.T_world_camera, Eigen::Vector4d(0, 0, 1, -100));
+  bad.depth_m.setTo(cv::Scalar(0.6f));
+  auto r = fusion.Process(bad);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->lost);
+  EXPECT_FALSE(r->lost_reason.empty());
+  EXPECT_EQ(fusion.map().size(), n);
+  EXPECT_TRUE(r->T_world_camera.isApprox(f0.T_world_camera->cast<float>(), 1e-5f));
+  EXPECT_EQ(fusion.frames_lost(), 1);
+}
+
+TEST(TrajectoryMetricsTest, AteIsInvariantToARigidOffsetAndRpeSeesDrift) {
+  std::vector<Eigen::Isometry3d> truth, moved, drift;
+  Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();
+  offset.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  offset.translation() = Eigen::Vector3d(3, -1, 2);
+  for (int i = 0; i < 50; ++i) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0.1 * i, 0.02 * i * i / 50.0, std::sin(i * 0.1));
+    T.linear() = Eigen::AngleAxisd(0.05 * i, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    truth.push_back(T);
+    moved.push_back(offset * T);
+    Eigen::Isometry3d D = T;
+    D.translation().x() += 0.001 * i;  // 1 mm per frame of drift
+    drift.push_back(D);
+  }
+  auto e = CompareTrajectories(moved, truth);
+  ASSERT_TRUE(e.ok());
+  EXPECT_LT(e->ate_rmse_m, 1e-9);
+  EXPECT_LT(e->rpe_translation_rmse_m, 1e-9);
+  auto d = CompareTrajectories(drift, truth);
+  ASSERT_TRUE(d.ok());
+  EXPECT_NEAR(d->rpe_translation_rmse_m, 0.001, 1e-6);
+  EXPECT_GT(d->ate_rmse_m, 0.001);
+  EXPECT_FALSE(CompareTrajectories(drift, {truth.begin(), truth.begin() + 10}).ok());
+}
+
+TEST(RealDataReconstructionTest, SevenScenesKitchenTracksWithinBound) {
+  FR_REQUIRE_DATASET(dir, "7scenes_redkitchen");
+  auto source = OpenSource("7scenes:" + dir);
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  ReconstructionRunOptions ro;
+  ro.count = 100;
+  SurfelFusion fusion(ro.fusion);
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  // The bound stated in docs/reconstruction.md for frames 0–99.
+  EXPECT_LT(run->error->ate_rmse_m, 0.05) << "ATE " << run->error->ate_rmse_m;
+}
+
+}  // namespace
+}  // namespace fr::recon
