@@ -44,7 +44,13 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
   CameraIntrinsics k = frame.intrinsics;
   k.width = frame.width();
   k.height = frame.height();
-  const FramePyramid pyramid = BuildFramePyramid(frame.depth_m, frame.rgb, k, options_.pyramid);
+  // Only the frame-to-model tracker uses the coarse levels; fusion needs level 0 alone.
+  FramePyramidOptions pyramid_options = options_.pyramid;
+  if (options_.pose == PoseMode::kGroundTruth ||
+      options_.tracker_backend == TrackerBackend::kOpenCv) {
+    pyramid_options.levels = 1;
+  }
+  const FramePyramid pyramid = BuildFramePyramid(frame.depth_m, frame.rgb, k, pyramid_options);
   r.pyramid_ms = timer.ElapsedMs();
 
   Eigen::Isometry3f pose = pose_;
