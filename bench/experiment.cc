@@ -8,6 +8,7 @@
 
 #include "codec/region_codec.h"
 #include "core/clock.h"
+#include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/frame_encoder.h"
 #include "remote_server/streaming/stream_server.h"
@@ -61,6 +62,14 @@ Status ExperimentOptions::Validate() const {
   FR_RETURN_IF_ERROR(proto::StreamModeFromString(streams).status());
   FR_RETURN_IF_ERROR(codec::CodecIdFromString(codec).status());
   return Status::Ok();
+}
+
+bool ExperimentOptions::uses_objects() const {
+  for (const auto& c : conditions) {
+    auto parsed = foveation::ParseCondition(c);
+    if (parsed.ok() && parsed->objects != foveation::ObjectSelection::kNone) return true;
+  }
+  return false;
 }
 
 std::vector<Eigen::Isometry3f> HmdPositions(const Eigen::Isometry3f& first_camera,
@@ -135,6 +144,12 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       producer_options.fusion.pose =
           first.T_world_camera ? recon::PoseMode::kGroundTruth : recon::PoseMode::kTrack;
       SceneProducer producer(std::move(source), producer_options);
+      if (o.uses_objects()) {
+        objects::ObjectPipelineOptions object_options;
+        object_options.detector.model_path = o.detector_model;
+        FR_ASSIGN_OR_RETURN(auto pipeline, objects::ObjectPipeline::Create(object_options));
+        producer.SetObjectPipeline(std::move(pipeline));
+      }
       StreamServerOptions server_options;
       server_options.encoder.codec = codec_id;
       StreamServer server(&producer, server_options);
@@ -179,13 +194,27 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
     const int samples = std::max(1, o.quality_samples);
     ParallelExecutor pool(2);
     DecoderPool decoder(2);
+    // The object layer of the sampled frames: the same pipeline, detecting on each sampled frame.
+    std::unique_ptr<objects::ObjectPipeline> sample_objects;
+    if (o.uses_objects()) {
+      objects::ObjectPipelineOptions object_options;
+      object_options.detector.model_path = o.detector_model;
+      object_options.synchronous_detection = true;
+      FR_ASSIGN_OR_RETURN(sample_objects, objects::ObjectPipeline::Create(object_options));
+    }
+    std::vector<std::uint32_t> pixels;
     for (int k = 0; k < samples; ++k) {
       const std::int64_t index = usable * (2 * k + 1) / (2 * samples);
       auto rgbd = source->ReadFrame(index);
       if (!rgbd.ok()) continue;  // a bad frame is reported by the stream runs already
       SceneFrame scene;
       scene.frame_id = static_cast<std::uint64_t>(index + 1);
-      projector.Project(*rgbd, {}, &scene.cloud);
+      projector.Project(*rgbd, {}, &scene.cloud, &pixels);
+      if (sample_objects != nullptr) {
+        FR_ASSIGN_OR_RETURN(const objects::FrameObjects fo, sample_objects->Process(*rgbd));
+        scene.objects =
+            std::make_shared<objects::SceneObjects>(objects::MakeSceneObjects(fo, pixels));
+      }
       const GazeSample g = (*scanpath)->Sample(index / 30.0);
       foveation::Gaze gaze_f;
       gaze_f.origin_m = g.origin_m;

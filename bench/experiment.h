@@ -35,7 +35,12 @@ struct ExperimentOptions {
   int quality_samples = 4;  // frames per position for the quality metrics
   double rate_hz = 0.0;     // source rate (0 = nominal)
   std::string codec = "draco";
+  // Object-level conditions (REF, SEMA, ... MERG_FOV): the detector the server's object layer
+  // uses (a Darknet directory or .onnx; empty = geometric segments only).
+  std::string detector_model;
   bool progress = true;
+  // True when any condition is object-level (the server then runs its object layer).
+  bool uses_objects() const;
   Status Validate() const;
 };
 

@@ -19,6 +19,7 @@
 #include "codec/region_codec.h"
 #include "core/parallel_executor.h"
 #include "foveation/foveated_sampler.h"
+#include "remote_server/objects/object_pipeline.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/source_factory.h"
 
@@ -199,6 +200,39 @@ void BM_FoveateAndEncodeF2(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(total);
 }
 BENCHMARK(BM_FoveateAndEncodeF2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The object layer's per-frame cost on the same frame: the geometric segmentation alone (edge map
+// + opening + connected components; the hot path rewritten with row pointers for it), and the
+// whole pipeline without a detector (smoothing, normals, segmentation, merging, ids).
+void BM_GeometricSegmentation(benchmark::State& state) {
+  const std::string dir = std::string(FR_DATASETS_DIR) + "/icl_nuim_livingroom1";
+  auto source = OpenSource(std::filesystem::is_directory(dir) ? "icl:" + dir : "synthetic");
+  if (!source.ok()) std::abort();
+  auto rgbd = (*source)->ReadFrame(0);
+  if (!rgbd.ok()) std::abort();
+  recon::FramePyramidOptions po;
+  po.levels = 1;
+  po.max_depth_m = 10.0f;
+  CameraIntrinsics k = rgbd->intrinsics;
+  k.width = rgbd->width();
+  k.height = rgbd->height();
+  const auto level = recon::BuildFramePyramid(rgbd->depth_m, cv::Mat(), k, po).levels[0];
+  objects::GeometricSegmenter segmenter;
+  for (auto _ : state) benchmark::DoNotOptimize(segmenter.Segment(level));
+}
+BENCHMARK(BM_GeometricSegmentation)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_ObjectPipelineGeometricOnly(benchmark::State& state) {
+  const std::string dir = std::string(FR_DATASETS_DIR) + "/icl_nuim_livingroom1";
+  auto source = OpenSource(std::filesystem::is_directory(dir) ? "icl:" + dir : "synthetic");
+  if (!source.ok()) std::abort();
+  auto rgbd = (*source)->ReadFrame(0);
+  if (!rgbd.ok()) std::abort();
+  auto pipeline = objects::ObjectPipeline::Create({});
+  if (!pipeline.ok()) std::abort();
+  for (auto _ : state) benchmark::DoNotOptimize((*pipeline)->Process(*rgbd));
+}
+BENCHMARK(BM_ObjectPipelineGeometricOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace fr

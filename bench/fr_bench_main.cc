@@ -3,6 +3,9 @@
 //   fr_bench --source icl:../shared/datasets/icl_nuim_livingroom1 --conditions F0,F1,F2,F3,FREF
 //            --positions 5 --frames 400 --mode raw --streams single --seed 1 --out out/bench
 //   fr_bench --quick --out out/quick            (a short smoke run on the synthetic scene)
+//   fr_bench --source icl:../shared/datasets/icl_nuim_livingroom1
+//            --conditions REF,SEMA,GEOM,MERG,FOV,SEMA_FOV,GEOM_FOV,MERG_FOV
+//            --detector-model ../shared/models/yolo-fastest-1.1-xl   (thesis Tables 4.1–4.8)
 #include <cstdio>
 #include <sstream>
 
@@ -34,6 +37,9 @@ int main(int argc, char** argv) {
   app.add_flag("--quick", quick,
                "smoke run: 1 position, 12 frames, 1 quality sample, 360x400 render");
   app.add_option("--out", out, "output directory for CSV, JSON, Markdown and PNG");
+  app.add_option("--detector-model", o.detector_model,
+                 "object-level conditions: COCO detector (Darknet directory or .onnx); none = "
+                 "geometric segments only (SEMA then streams nothing)");
   CLI11_PARSE(app, argc, argv);
   std::stringstream ss(conditions);
   o.conditions.clear();
@@ -48,6 +54,10 @@ int main(int argc, char** argv) {
     o.height = 400;
   }
   o.render = !no_render;
+  if (o.uses_objects() && o.detector_model.empty()) {
+    std::fprintf(stderr,
+                 "fr_bench: no --detector-model: semantic objects will be missing (SEMA empty)\n");
+  }
   auto result = fr::bench::RunExperiment(o);
   if (!result.ok()) {
     std::fprintf(stderr, "fr_bench: %s\n", result.status().ToString().c_str());

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "bench/statistics.h"
@@ -66,6 +67,9 @@ struct Table {
 // Per condition: every frame of every position pooled, and per-position bandwidth.
 struct ConditionData {
   std::vector<double> e2e, bytes, points, mbps;
+  std::vector<double> frame_mbps;     // per frame: its bytes at the run's frame rate
+  std::vector<double> objects_frame;  // per frame: objects received (object-level conditions)
+  std::map<std::string, std::size_t> classes;  // semantic class -> frames it was received in
   std::map<std::string, std::vector<double>> stages;
   std::vector<double> vd_psnr, p2p, d1, d2, luma, foveal_d1, foveal_d2, weighted_d1, density,
       ref_density;
@@ -80,7 +84,17 @@ std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
     d.frames += run.summary.frames_rendered;
     d.partial += run.summary.frames_partial;
     d.dropped += run.summary.frames_dropped;
+    const double fps =
+        run.summary.wall_s > 0 ? run.summary.frames_rendered / run.summary.wall_s : 0;
     for (const auto& f : run.frames) {
+      d.frame_mbps.push_back(static_cast<double>(f.payload_bytes) * fps / 1e6);
+      if (!f.objects.empty()) {
+        d.objects_frame.push_back(static_cast<double>(f.objects.size()));
+        std::set<std::string> names;
+        for (const auto& o : f.objects)
+          if (o.kind == 1 && !o.class_name.empty()) names.insert(o.class_name);
+        for (const auto& n : names) ++d.classes[n];
+      }
       d.e2e.push_back(f.e2e_ms);
       d.bytes.push_back(static_cast<double>(f.payload_bytes));
       d.points.push_back(static_cast<double>(f.points));
@@ -122,15 +136,18 @@ nlohmann::json DescribeJson(const Describe& d) {
 Report BuildReport(const ExperimentResult& r) {
   const auto data = Collect(r);
   const auto& conditions = r.options.conditions;
-  const bool has_ref = data.count("FREF") > 0;
-  const ConditionData* ref = has_ref ? &data.at("FREF") : nullptr;
+  // The reference of the reductions: FREF, or the object-level REF (the same untouched cloud).
+  const std::string ref_name = data.count("FREF") ? "FREF" : data.count("REF") ? "REF" : "";
+  const ConditionData* ref = ref_name.empty() ? nullptr : &data.at(ref_name);
   std::vector<Table> tables;
 
   {
     Table t{"bandwidth_latency",
             "Bandwidth and end-to-end latency per condition (Table 3.4 / 3.5 shape)",
-            {"condition", "MB/s (mean ± sd over positions)", "bandwidth reduction vs FREF %",
-             "latency ms (mean ± sd)", "median ms", "p95 ms", "latency reduction vs FREF %",
+            {"condition", "MB/s (mean ± sd over positions)",
+             "bandwidth reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
+             "latency ms (mean ± sd)", "median ms", "p95 ms",
+             "latency reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
              "frames", "partial", "dropped"},
             {}};
     for (const auto& c : conditions) {
@@ -170,7 +187,8 @@ Report BuildReport(const ExperimentResult& r) {
   {
     Table t{"points_density",
             "Points per frame and mean volumetric density (Tables 3.7, 3.8 shape)",
-            {"condition", "points / frame (mean ± sd)", "points reduction vs FREF %",
+            {"condition", "points / frame (mean ± sd)",
+             "points reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
              "bytes / frame (mean)", "density pts/m³ (mean)", "density of FREF at same R",
              "density reduction %"},
             {}};
@@ -221,6 +239,58 @@ Report BuildReport(const ExperimentResult& r) {
       }
     }
     tables.push_back(t);
+  }
+
+  // Object level (thesis Tables 4.1–4.8): each condition set against its reference, pairwise
+  // Welch t-tests on per-frame bandwidth and latency, as the thesis' two-way t-test tables.
+  const std::vector<std::vector<std::string>> sets = {{"REF", "SEMA", "GEOM", "MERG"},
+                                                      {"FOV", "SEMA_FOV", "GEOM_FOV", "MERG_FOV"}};
+  for (std::size_t si = 0; si < sets.size(); ++si) {
+    std::vector<std::string> present;
+    for (const auto& c : sets[si])
+      if (data.count(c)) present.push_back(c);
+    if (present.size() < 2) continue;
+    const std::string set_name = si == 0 ? "set one (no foveation)" : "set two (foveated)";
+    for (int metric = 0; metric < 2; ++metric) {
+      const bool bw = metric == 0;
+      Table t{
+          std::string(bw ? "object_bandwidth_" : "object_latency_") + (si == 0 ? "set1" : "set2"),
+          std::string(bw ? "Bandwidth (MB/s per frame)" : "End-to-end latency (ms)") +
+              ", object conditions " + set_name + ": two-way Welch t-tests (Tables 4.1–4.8 shape)",
+          {"P1", "P2", "mean P1", "mean P2", "diff", "reduction %", "t", "df", "p"},
+          {}};
+      for (std::size_t i = 0; i < present.size(); ++i) {
+        for (std::size_t j = i + 1; j < present.size(); ++j) {
+          const auto& a = bw ? data.at(present[i]).frame_mbps : data.at(present[i]).e2e;
+          const auto& b = bw ? data.at(present[j]).frame_mbps : data.at(present[j]).e2e;
+          const double ma = Summarise(a).mean, mb = Summarise(b).mean;
+          const TTest tt = WelchTTest(a, b);
+          char p[32];
+          std::snprintf(p, sizeof(p), "%.3g", tt.p);
+          t.rows.push_back({present[i], present[j], Fmt(ma, bw ? 3 : 2), Fmt(mb, bw ? 3 : 2),
+                            Fmt(ma - mb, bw ? 3 : 2), Fmt(Reduction(mb, ma)),
+                            tt.valid ? Fmt(tt.t, 2) : "-", tt.valid ? Fmt(tt.df, 1) : "-",
+                            tt.valid ? std::string(p) : "-"});
+        }
+      }
+      tables.push_back(t);
+    }
+  }
+  {
+    Table t{"objects",
+            "Objects received per frame and the semantic classes seen (frames)",
+            {"condition", "objects / frame (mean ± sd)", "semantic classes (frames received)"},
+            {}};
+    for (const auto& c : conditions) {
+      const ConditionData& d = data.at(c);
+      if (d.objects_frame.empty()) continue;
+      std::string classes;
+      for (const auto& [name, frames] : d.classes) {
+        classes += (classes.empty() ? "" : ", ") + name + " (" + std::to_string(frames) + ")";
+      }
+      t.rows.push_back({c, MeanSd(Summarise(d.objects_frame), 1), classes.empty() ? "-" : classes});
+    }
+    if (!t.rows.empty()) tables.push_back(t);
   }
 
   Report report;

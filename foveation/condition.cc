@@ -64,6 +64,19 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
     c.bounds_deg = {5, 8, 18, 30, 60};
   } else if (upper == "FREF") {
     c.kind = ConditionKind::kReference;
+  } else if (upper == "REF" || upper == "FOV" || upper == "SEMA" || upper == "GEOM" ||
+             upper == "MERG" || upper == "SEMA_FOV" || upper == "GEOM_FOV" || upper == "MERG_FOV") {
+    const bool fov = upper == "FOV" || upper.size() > 4;
+    const std::string base = upper.substr(0, 4);
+    c.objects = base == "SEMA"   ? ObjectSelection::kSemantic
+                : base == "GEOM" ? ObjectSelection::kGeometric
+                : base == "MERG" ? ObjectSelection::kMerged
+                                 : ObjectSelection::kAll;
+    if (fov) {
+      c.bounds_deg = {5, 8, 18, 30, 60};  // six regions (§4.5.1.2)
+    } else {
+      c.kind = ConditionKind::kReference;
+    }
   } else if (upper == "CONTINUOUS") {
     c.name = "continuous";
     c.kind = ConditionKind::kContinuous;
@@ -78,8 +91,10 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
       const double v = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0') {
         return InvalidArgumentError("condition '" + text +
-                                    "': not F0..F3, FREF, continuous or a list of bounds "
-                                    "('" + token + "' is not a number)");
+                                    "': not F0..F3, FREF, continuous, an object condition (REF, "
+                                    "SEMA, GEOM, MERG, FOV, *_FOV) or a list of bounds "
+                                    "('" +
+                                    token + "' is not a number)");
       }
       c.bounds_deg.push_back(v);
     }
@@ -93,6 +108,10 @@ std::vector<Condition> ThesisConditions() {
   std::vector<Condition> out;
   for (const char* n : {"F0", "F1", "F2", "F3", "FREF"}) out.push_back(*ParseCondition(n));
   return out;
+}
+
+std::vector<std::string> ObjectConditionNames() {
+  return {"REF", "SEMA", "GEOM", "MERG", "FOV", "SEMA_FOV", "GEOM_FOV", "MERG_FOV"};
 }
 
 }  // namespace fr::foveation

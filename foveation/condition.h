@@ -8,6 +8,14 @@
 //   continuous  fovea {5} untouched, every other point thinned to its own acuity spacing
 //   custom "5,8,18,30" — any increasing list of bounds in (0, 90) degrees
 //
+// Object level (thesis §4.5.1; they need the server's object layer):
+//   REF  the untouched raw cloud (as FREF)       FOV       F3 bounds on the raw cloud
+//   SEMA semantic instances only, untouched      SEMA_FOV  semantic instances, F3 per object
+//   GEOM geometric-segment points, untouched     GEOM_FOV  geometric segments, F3 per object
+//   MERG merged instances, untouched             MERG_FOV  merged instances, F3 per object
+// With _FOV, each object is partitioned on its own (Algorithm 2) and only foreground objects
+// may take the fovea's density.
+//
 // Region i of a banded condition covers eccentricities (bounds[i-1], bounds[i]] (bounds[-1] = 0);
 // the last region ("rest") covers everything beyond bounds.back() and is always sampled with
 // the far-peripheral MAR (its eccentricity range taken as [max(60, bounds.back()), 110]).
@@ -32,9 +40,13 @@ enum class ConditionKind {
 inline constexpr double kFarPeripheryInnerDeg = 60.0;
 inline constexpr double kVisualFieldLimitDeg = 110.0;
 
+// Which points an object-level condition streams (kNone: not an object-level condition).
+enum class ObjectSelection { kNone, kAll, kSemantic, kGeometric, kMerged };
+
 struct Condition {
   std::string name;
   ConditionKind kind = ConditionKind::kBanded;
+  ObjectSelection objects = ObjectSelection::kNone;
   std::vector<double> bounds_deg;  // increasing, in (0, 90); empty for F0 / FREF
 
   // Regions this condition produces: bounds + 1 for banded; 1 for F0 and FREF; continuous
@@ -49,5 +61,7 @@ struct Condition {
 StatusOr<Condition> ParseCondition(const std::string& text);
 // F0, F1, F2, F3, FREF in the thesis' order.
 std::vector<Condition> ThesisConditions();
+// REF, SEMA, GEOM, MERG, FOV, SEMA_FOV, GEOM_FOV, MERG_FOV (thesis §4.5.1 order).
+std::vector<std::string> ObjectConditionNames();
 
 }  // namespace fr::foveation

@@ -108,10 +108,10 @@ std::size_t FoveatedFrame::points_out() const {
 }
 
 struct FoveatedSampler::Scratch {
-  std::vector<std::uint8_t> labels;     // region (banded) or group (continuous) per point
+  std::vector<std::uint8_t> labels;  // region (banded) or group (continuous) per point
   std::vector<std::size_t> counts;
-  std::vector<std::uint32_t> order;     // point indices grouped by label
-  std::vector<std::size_t> offsets;     // group g: order[offsets[g], offsets[g+1])
+  std::vector<std::uint32_t> order;       // point indices grouped by label
+  std::vector<std::size_t> offsets;       // group g: order[offsets[g], offsets[g+1])
   std::vector<Eigen::Vector3d> centroid;  // per group, mean position (valid when non-empty)
   std::vector<Eigen::Vector3f> bbox_min, bbox_max;
   std::array<internal::VoxelAccumulator, 8> accumulators;
@@ -274,8 +274,28 @@ void FoveatedSampler::Run(const PointCloud& cloud, const Gaze& gaze, const Condi
   }
 }
 
-void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
+void FoveatedSampler::RunObject(const PointCloud& cloud, const Gaze& gaze,
+                                const Condition& condition, const ObjectOverrides& overrides,
                                 FoveatedFrame* out) {
+  if (condition.kind != ConditionKind::kBanded) {
+    Run(cloud, gaze, condition, out);
+    return;
+  }
+  out->partition_ms = out->sampling_ms = 0.0;
+  out->d0_is_fallback = false;
+  RunBanded(cloud, gaze, condition, out, &overrides);
+}
+
+double FoveatedSampler::FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze) {
+  static const std::vector<double> kFoveaOnly = {5.0};
+  partitioner_.Partition(cloud, gaze, kFoveaOnly, options_.partition, &scratch_->labels);
+  GroupByLabel(cloud, 2);
+  bool fallback = false;
+  return FoveaDistance(cloud, gaze, &fallback);
+}
+
+void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
+                                FoveatedFrame* out, const ObjectOverrides* overrides) {
   Scratch& s = *scratch_;
   StageTimer timer;
   const bool uniform = c.kind == ConditionKind::kUniform;
@@ -284,11 +304,18 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
   const std::vector<double>& bounds = uniform ? kFoveaOnly : c.bounds_deg;
   partitioner_.Partition(cloud, gaze, bounds, options_.partition, &s.labels);
   const int regions = static_cast<int>(bounds.size()) + 1;
+  if (overrides != nullptr && !overrides->allow_fovea && regions > 1) {
+    for (auto& l : s.labels) l = l == 0 ? 1 : l;
+  }
   GroupByLabel(cloud, regions);
   out->partition_ms = timer.ElapsedMs();
   timer.Restart();
 
-  out->d0_m = FoveaDistance(cloud, gaze, &out->d0_is_fallback);
+  if (overrides != nullptr && overrides->d0_m > 0.0) {
+    out->d0_m = overrides->d0_m;
+  } else {
+    out->d0_m = FoveaDistance(cloud, gaze, &out->d0_is_fallback);
+  }
   out->v0_m = BaseVoxelSizeM(options_.acuity, out->d0_m);
   if (uniform) {
     // One region: every kept point, sampled with the far-peripheral voxel.
@@ -372,9 +399,9 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
       if (level < max_level && frac > 0.0f) {
         // One decision per coarse voxel, so a coarse voxel is either all coarse or all fine.
         const Eigen::Vector3f q = (cloud.positions[i] - lo) * inv_coarse[level];
-        const std::uint64_t h = HashCell(static_cast<std::int64_t>(q.x()),
-                                         static_cast<std::int64_t>(q.y()),
-                                         static_cast<std::int64_t>(q.z()), level + 1);
+        const std::uint64_t h =
+            HashCell(static_cast<std::int64_t>(q.x()), static_cast<std::int64_t>(q.y()),
+                     static_cast<std::int64_t>(q.z()), level + 1);
         const float u = static_cast<float>(h >> 40) * (1.0f / 16777216.0f);
         if (u < frac) ++level;
       }

@@ -58,9 +58,9 @@ struct RegionCloud {
 
 struct FoveatedFrame {
   std::vector<RegionCloud> regions;
-  double d0_m = 0.0;           // eye to fovea centroid (or the fallback)
+  double d0_m = 0.0;  // eye to fovea centroid (or the fallback)
   bool d0_is_fallback = false;
-  double v0_m = 0.0;           // d0·tan(MAR0)
+  double v0_m = 0.0;  // d0·tan(MAR0)
   double partition_ms = 0.0;
   double sampling_ms = 0.0;
   std::size_t points_in() const;
@@ -80,12 +80,27 @@ class FoveatedSampler {
   void Run(const PointCloud& cloud, const Gaze& gaze, const Condition& condition,
            FoveatedFrame* out);
 
+  // Per-object foveation (Algorithm 2): `d0_m` > 0 fixes the fovea distance (the whole scene's,
+  // so that every object's voxels follow one acuity chain); `allow_fovea` false moves the points
+  // the fovea cone holds into the parafovea region (a background object never takes fovea
+  // density). Banded conditions only; others behave as Run().
+  struct ObjectOverrides {
+    double d0_m = 0.0;
+    bool allow_fovea = true;
+  };
+  void RunObject(const PointCloud& cloud, const Gaze& gaze, const Condition& condition,
+                 const ObjectOverrides& overrides, FoveatedFrame* out);
+
+  // d0 of `cloud` for `gaze` (the fovea-centroid rule with its fallback), without sampling.
+  double FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze);
+
   // The voxel size of banded region `region` for a fovea distance d0 (thesis chain, Eq. 3.21).
   double BandVoxelSizeM(const Condition& condition, int region, double d0_m) const;
 
  private:
   struct Scratch;
-  void RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c, FoveatedFrame* out);
+  void RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c, FoveatedFrame* out,
+                 const ObjectOverrides* overrides = nullptr);
   void RunContinuous(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
                      FoveatedFrame* out);
   // Groups point indices by scratch labels (< groups; larger = culled) into scratch order /

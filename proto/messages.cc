@@ -1,6 +1,8 @@
 #include "proto/messages.h"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "proto/byte_io.h"
 
@@ -22,15 +24,26 @@ bool ByteReader::GetString(std::string* s, std::size_t max_len) {
 
 const char* MessageTypeToString(MessageType t) {
   switch (t) {
-    case MessageType::kHello: return "Hello";
-    case MessageType::kWelcome: return "Welcome";
-    case MessageType::kGaze: return "Gaze";
-    case MessageType::kSetCondition: return "SetCondition";
-    case MessageType::kRegionChunk: return "RegionChunk";
-    case MessageType::kPing: return "Ping";
-    case MessageType::kPong: return "Pong";
-    case MessageType::kBye: return "Bye";
-    case MessageType::kStreamJoin: return "StreamJoin";
+    case MessageType::kHello:
+      return "Hello";
+    case MessageType::kWelcome:
+      return "Welcome";
+    case MessageType::kGaze:
+      return "Gaze";
+    case MessageType::kSetCondition:
+      return "SetCondition";
+    case MessageType::kRegionChunk:
+      return "RegionChunk";
+    case MessageType::kPing:
+      return "Ping";
+    case MessageType::kPong:
+      return "Pong";
+    case MessageType::kBye:
+      return "Bye";
+    case MessageType::kStreamJoin:
+      return "StreamJoin";
+    case MessageType::kObjectFilter:
+      return "ObjectFilter";
   }
   return "Unknown";
 }
@@ -47,6 +60,8 @@ StatusOr<StreamMode> StreamModeFromString(const std::string& s) {
 
 namespace {
 
+constexpr std::size_t kMaxClassName = 64;
+
 struct TypeVisitor {
   MessageType operator()(const Hello&) const { return MessageType::kHello; }
   MessageType operator()(const Welcome&) const { return MessageType::kWelcome; }
@@ -57,6 +72,7 @@ struct TypeVisitor {
   MessageType operator()(const Pong&) const { return MessageType::kPong; }
   MessageType operator()(const Bye&) const { return MessageType::kBye; }
   MessageType operator()(const StreamJoin&) const { return MessageType::kStreamJoin; }
+  MessageType operator()(const ObjectFilter&) const { return MessageType::kObjectFilter; }
 };
 
 void PutHeader(MessageType type, std::size_t payload, std::vector<std::uint8_t>* out) {
@@ -88,8 +104,17 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.eccentricity_hi_deg);
   w.Put(c.codec);
   w.Put(c.point_count);
+  w.Put(c.object.id);
+  w.Put(c.object.kind);
+  w.Put(c.object.class_id);
+  w.Put(c.object.confidence);
+  for (std::uint16_t b : c.object.box) w.Put(b);
+  w.PutString(c.object.class_name.substr(0, kMaxClassName));
 }
-constexpr std::size_t kChunkFieldBytes = 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4;
+std::size_t ChunkFieldBytes(const RegionChunk& c) {
+  return 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
+         std::min(c.object.class_name.size(), kMaxClassName);
+}
 
 struct PayloadWriter {
   ByteWriter& w;
@@ -100,6 +125,7 @@ struct PayloadWriter {
     w.Put(static_cast<std::uint8_t>(m.stream_mode));
     w.Put(m.parallel_streams);
     w.PutString(m.auth_token);
+    w.PutString(m.object_filter);
   }
   void operator()(const Welcome& m) const {
     w.Put(m.session_id);
@@ -145,6 +171,14 @@ struct PayloadWriter {
     w.Put(m.server_send_us);
   }
   void operator()(const Bye& m) const { w.PutString(m.reason); }
+  void operator()(const ObjectFilter& m) const {
+    w.Put(static_cast<std::uint8_t>(m.mode));
+    w.Put<std::uint16_t>(static_cast<std::uint16_t>(std::min<std::size_t>(m.ids.size(), 1024)));
+    for (std::size_t i = 0; i < std::min<std::size_t>(m.ids.size(), 1024); ++i) w.Put(m.ids[i]);
+    w.Put<std::uint16_t>(static_cast<std::uint16_t>(std::min<std::size_t>(m.classes.size(), 256)));
+    for (std::size_t i = 0; i < std::min<std::size_t>(m.classes.size(), 256); ++i)
+      w.PutString(m.classes[i].substr(0, kMaxClassName));
+  }
   void operator()(const StreamJoin& m) const {
     w.Put(m.session_id);
     w.Put(m.stream_index);
@@ -195,6 +229,7 @@ StatusOr<Message> DecodeHello(ByteReader& r) {
   m.stream_mode = static_cast<StreamMode>(mode);
   FR_GET(r, &m.parallel_streams, "Hello", "parallel_streams");
   FR_GET_STRING(r, &m.auth_token, "Hello", "auth_token");
+  FR_GET_STRING(r, &m.object_filter, "Hello", "object_filter");
   FR_RETURN_IF_ERROR(Finish(r, "Hello"));
   return Message(m);
 }
@@ -211,7 +246,8 @@ StatusOr<Message> DecodeWelcome(ByteReader& r) {
   FR_GET(r, &m.cx, "Welcome", "cx");
   FR_GET(r, &m.cy, "Welcome", "cy");
   if (!GetArray(r, &m.initial_view)) return Truncated("Welcome", "initial_view");
-  if (!AllFinite(m.initial_view.data(), 16)) return MalformedError("Welcome: non-finite initial_view");
+  if (!AllFinite(m.initial_view.data(), 16))
+    return MalformedError("Welcome: non-finite initial_view");
   FR_GET_STRING(r, &m.condition, "Welcome", "condition");
   FR_GET(r, &m.stream_count, "Welcome", "stream_count");
   std::uint16_t n;
@@ -246,7 +282,8 @@ StatusOr<Message> DecodeGaze(ByteReader& r) {
   const float n2 = m.direction[0] * m.direction[0] + m.direction[1] * m.direction[1] +
                    m.direction[2] * m.direction[2];
   if (std::abs(n2 - 1.0f) > 1e-3f) {
-    return MalformedError("Gaze: direction is not unit length (|d|^2 = " + std::to_string(n2) + ")");
+    return MalformedError("Gaze: direction is not unit length (|d|^2 = " + std::to_string(n2) +
+                          ")");
   }
   if (m.frame != 0) {
     return MalformedError("Gaze: unsupported frame " + std::to_string(m.frame) +
@@ -272,6 +309,18 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.eccentricity_hi_deg, "RegionChunk", "eccentricity_hi_deg");
   FR_GET(r, &m.codec, "RegionChunk", "codec");
   FR_GET(r, &m.point_count, "RegionChunk", "point_count");
+  FR_GET(r, &m.object.id, "RegionChunk", "object.id");
+  FR_GET(r, &m.object.kind, "RegionChunk", "object.kind");
+  FR_GET(r, &m.object.class_id, "RegionChunk", "object.class_id");
+  FR_GET(r, &m.object.confidence, "RegionChunk", "object.confidence");
+  for (auto& b : m.object.box) FR_GET(r, &b, "RegionChunk", "object.box");
+  if (!r.GetString(&m.object.class_name, kMaxClassName)) {
+    return Truncated("RegionChunk", "object.class_name");
+  }
+  if (m.object.kind > 3) {
+    return MalformedError("RegionChunk: object.kind " + std::to_string(m.object.kind) +
+                          " is not 0..3");
+  }
   if (m.region_count == 0 || m.region_count > kMaxRegions || m.region_index >= m.region_count) {
     return MalformedError("RegionChunk: region " + std::to_string(m.region_index) + " of " +
                           std::to_string(m.region_count) + " (at most " +
@@ -302,7 +351,7 @@ void EncodeMessage(const Message& m, std::vector<std::uint8_t>* out) {
 void EncodeRegionChunkPrefix(const RegionChunk& chunk, std::size_t payload_bytes,
                              std::vector<std::uint8_t>* out) {
   out->clear();
-  PutHeader(MessageType::kRegionChunk, kChunkFieldBytes + payload_bytes, out);
+  PutHeader(MessageType::kRegionChunk, ChunkFieldBytes(chunk) + payload_bytes, out);
   ByteWriter w(out);
   PutChunkFields(w, chunk);
 }
@@ -330,7 +379,7 @@ StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
                                    " is not supported (this build speaks " +
                                    std::to_string(kProtocolVersion) + ")");
   }
-  if (type < 1 || type > 9) {
+  if (type < 1 || type > static_cast<std::uint16_t>(MessageType::kObjectFilter)) {
     return MalformedError("header: unknown message type " + std::to_string(type));
   }
   h.type = static_cast<MessageType>(type);
@@ -346,16 +395,20 @@ StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
 StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std::size_t size) {
   ByteReader r(data, size);
   switch (type) {
-    case MessageType::kHello: return DecodeHello(r);
-    case MessageType::kWelcome: return DecodeWelcome(r);
-    case MessageType::kGaze: return DecodeGaze(r);
+    case MessageType::kHello:
+      return DecodeHello(r);
+    case MessageType::kWelcome:
+      return DecodeWelcome(r);
+    case MessageType::kGaze:
+      return DecodeGaze(r);
     case MessageType::kSetCondition: {
       SetCondition m;
       FR_GET_STRING(r, &m.condition, "SetCondition", "condition");
       FR_RETURN_IF_ERROR(Finish(r, "SetCondition"));
       return Message(m);
     }
-    case MessageType::kRegionChunk: return DecodeRegionChunk(r);
+    case MessageType::kRegionChunk:
+      return DecodeRegionChunk(r);
     case MessageType::kPing: {
       Ping m;
       FR_GET(r, &m.client_time_us, "Ping", "client_time_us");
@@ -386,6 +439,29 @@ StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std:
       FR_RETURN_IF_ERROR(Finish(r, "StreamJoin"));
       return Message(m);
     }
+    case MessageType::kObjectFilter: {
+      ObjectFilter m;
+      std::uint8_t mode = 0;
+      std::uint16_t n = 0;
+      FR_GET(r, &mode, "ObjectFilter", "mode");
+      if (mode > 4)
+        return MalformedError("ObjectFilter: mode " + std::to_string(mode) + " is not 0..4");
+      m.mode = static_cast<ObjectFilterMode>(mode);
+      FR_GET(r, &n, "ObjectFilter", "id_count");
+      if (n > 1024)
+        return MalformedError("ObjectFilter: " + std::to_string(n) + " ids (at most 1024)");
+      m.ids.resize(n);
+      for (auto& id : m.ids) FR_GET(r, &id, "ObjectFilter", "ids");
+      FR_GET(r, &n, "ObjectFilter", "class_count");
+      if (n > 256)
+        return MalformedError("ObjectFilter: " + std::to_string(n) + " classes (at most 256)");
+      m.classes.resize(n);
+      for (auto& c : m.classes) {
+        if (!r.GetString(&c, kMaxClassName)) return Truncated("ObjectFilter", "classes");
+      }
+      FR_RETURN_IF_ERROR(Finish(r, "ObjectFilter"));
+      return Message(std::move(m));
+    }
   }
   return MalformedError("unknown message type " + std::to_string(static_cast<int>(type)));
 }
@@ -409,6 +485,63 @@ StatusOr<Message> MessageParser::Next() {
   auto m = DecodePayload(h.type, buffer_.data() + consumed_ + kHeaderBytes, h.payload_bytes);
   consumed_ += kHeaderBytes + h.payload_bytes;
   return m;
+}
+
+const char* ObjectFilterModeToString(ObjectFilterMode m) {
+  switch (m) {
+    case ObjectFilterMode::kAll:
+      return "all";
+    case ObjectFilterMode::kPriority:
+      return "priority";
+    case ObjectFilterMode::kDrop:
+      return "drop";
+    case ObjectFilterMode::kOnly:
+      return "only";
+    case ObjectFilterMode::kBackgroundOnly:
+      return "background-only";
+  }
+  return "?";
+}
+
+StatusOr<ObjectFilter> ParseObjectFilter(const std::string& text) {
+  ObjectFilter f;
+  const auto colon = text.find(':');
+  const std::string mode = text.substr(0, colon);
+  if (mode == "all") {
+    f.mode = ObjectFilterMode::kAll;
+  } else if (mode == "priority") {
+    f.mode = ObjectFilterMode::kPriority;
+  } else if (mode == "drop") {
+    f.mode = ObjectFilterMode::kDrop;
+  } else if (mode == "only") {
+    f.mode = ObjectFilterMode::kOnly;
+  } else if (mode == "background-only") {
+    f.mode = ObjectFilterMode::kBackgroundOnly;
+  } else {
+    return InvalidArgumentError("object filter '" + text +
+                                "': expected all, priority:LIST, drop:LIST, only:LIST or "
+                                "background-only");
+  }
+  const bool needs_list = f.mode == ObjectFilterMode::kPriority ||
+                          f.mode == ObjectFilterMode::kDrop || f.mode == ObjectFilterMode::kOnly;
+  if (needs_list && (colon == std::string::npos || colon + 1 >= text.size())) {
+    return InvalidArgumentError("object filter '" + text + "': '" + mode +
+                                "' needs a list of object ids or class names after ':'");
+  }
+  if (colon != std::string::npos) {
+    std::stringstream ss(text.substr(colon + 1));
+    for (std::string item; std::getline(ss, item, ',');) {
+      if (item.empty()) continue;
+      char* end = nullptr;
+      const unsigned long id = std::strtoul(item.c_str(), &end, 10);
+      if (end != item.c_str() && *end == '\0') {
+        f.ids.push_back(static_cast<std::uint32_t>(id));
+      } else {
+        f.classes.push_back(item);
+      }
+    }
+  }
+  return f;
 }
 
 }  // namespace fr::proto

@@ -16,11 +16,12 @@
 
 namespace fr::proto {
 
-inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
-inline constexpr std::uint16_t kProtocolVersion = 1;
+inline constexpr std::uint32_t kMagic = 0x52564F46;   // "FOVR" on the wire
+inline constexpr std::uint16_t kProtocolVersion = 2;  // 2: object labels, ObjectFilter
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
-inline constexpr std::uint16_t kMaxRegions = 64;
+// Chunks per frame: regions, or regions × objects for the object-level conditions.
+inline constexpr std::uint16_t kMaxRegions = 2048;
 
 enum class MessageType : std::uint16_t {
   kHello = 1,
@@ -32,6 +33,7 @@ enum class MessageType : std::uint16_t {
   kPong = 7,
   kBye = 8,
   kStreamJoin = 9,
+  kObjectFilter = 10,
 };
 const char* MessageTypeToString(MessageType t);
 
@@ -54,6 +56,9 @@ struct Hello {
   StreamMode stream_mode = StreamMode::kSingle;
   std::uint8_t parallel_streams = 0;  // extra connections the client will open (parallel mode)
   std::string auth_token;             // empty = none
+  // Initial object filter (ParseObjectFilter syntax, e.g. "drop:background"); empty = all.
+  // Given here so that the very first frame is already filtered; ObjectFilter changes it later.
+  std::string object_filter;
 };
 
 struct ConditionEntry {
@@ -72,8 +77,8 @@ struct Welcome {
   // The source's first camera pose (T_world_camera, row-major; identity without poses): the
   // client's default head pose, so a fixed HMD looks at the scene.
   std::array<float, 16> initial_view{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
-  std::string condition;               // the condition in force
-  std::uint8_t stream_count = 1;       // connections region chunks are spread over
+  std::string condition;                   // the condition in force
+  std::uint8_t stream_count = 1;           // connections region chunks are spread over
   std::vector<ConditionEntry> conditions;  // the table the server offers
 };
 
@@ -81,8 +86,8 @@ struct Welcome {
 struct Gaze {
   std::int64_t client_time_us = 0;
   std::uint32_t sequence = 0;
-  std::array<float, 3> origin{};     // eye position H
-  std::array<float, 3> direction{};  // unit gaze direction
+  std::array<float, 3> origin{};      // eye position H
+  std::array<float, 3> direction{};   // unit gaze direction
   std::array<float, 16> head_pose{};  // T_world_head, row-major
   std::uint8_t frame = 0;             // 0 = world frame of the stream (only value accepted)
 };
@@ -94,6 +99,16 @@ struct SetCondition {
 // Server stage timings carried with every chunk of a frame (milliseconds).
 struct ServerTimings {
   float log_read_ms = 0, conversion_ms = 0, partition_ms = 0, sampling_ms = 0, encoding_ms = 0;
+};
+
+// The object a chunk belongs to (object-level conditions; id 0 and kind 0 otherwise).
+struct ObjectLabel {
+  std::uint32_t id = 0;   // stable over frames; 0 = background / no object layer
+  std::uint8_t kind = 0;  // objects::ObjectKind: 0 background, 1 semantic, 2 geometric, 3 structure
+  std::int16_t class_id = -1;  // COCO class of a semantic object
+  float confidence = 0;
+  std::array<std::uint16_t, 4> box{};  // x, y, width, height in the source image (pixels)
+  std::string class_name;              // at most 64 bytes
 };
 
 // Server -> client: one encoded region of one frame.
@@ -108,6 +123,7 @@ struct RegionChunk {
   float eccentricity_lo_deg = 0, eccentricity_hi_deg = 0;
   std::uint8_t codec = 0;  // codec::CodecId
   std::uint32_t point_count = 0;
+  ObjectLabel object;
   std::vector<std::uint8_t> payload;
 };
 
@@ -133,8 +149,26 @@ struct StreamJoin {
   std::string auth_token;
 };
 
-using Message =
-    std::variant<Hello, Welcome, Gaze, SetCondition, RegionChunk, Ping, Pong, Bye, StreamJoin>;
+// Client -> server: which objects to stream (thesis §4.5 use cases). Applies to object-level
+// conditions; ids and class names select objects (a class name matches semantic objects).
+enum class ObjectFilterMode : std::uint8_t {
+  kAll = 0,             // every object of the condition
+  kPriority = 1,        // selected objects sent first and at full density, the rest as usual
+  kDrop = 2,            // never send the selected objects ("background" selects the background)
+  kOnly = 3,            // only the selected objects (a single object of interest)
+  kBackgroundOnly = 4,  // only the background and structure
+};
+const char* ObjectFilterModeToString(ObjectFilterMode m);
+struct ObjectFilter {
+  ObjectFilterMode mode = ObjectFilterMode::kAll;
+  std::vector<std::uint32_t> ids;
+  std::vector<std::string> classes;  // COCO names, or "background", "structure", "geometric"
+};
+// "all" | "priority:chair,7" | "drop:background" | "only:12" | "background-only"
+StatusOr<ObjectFilter> ParseObjectFilter(const std::string& text);
+
+using Message = std::variant<Hello, Welcome, Gaze, SetCondition, RegionChunk, Ping, Pong, Bye,
+                             StreamJoin, ObjectFilter>;
 MessageType TypeOf(const Message& m);
 
 // Serialises `m` (header + payload) into `out` (overwritten).

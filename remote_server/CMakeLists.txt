@@ -1,5 +1,13 @@
 fr_add_library(remote_server
   SOURCES
+    objects/async_detector.cc
+    objects/geometric_segmenter.cc
+    objects/mask_merger.cc
+    objects/object_detector.cc
+    objects/object_maps.cc
+    objects/object_pipeline.cc
+    objects/object_scene.cc
+    objects/object_tracker.cc
     reconstruction/frame_pyramid.cc
     reconstruction/frame_to_model_tracker.cc
     reconstruction/opencv_odometry.cc
@@ -26,7 +34,7 @@ fr_add_library(remote_server
     streaming/session.cc
     streaming/stream_server.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
-  PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd)
+  PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd opencv_dnn)
 if(OPENNI2_FOUND)
   target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
   target_compile_definitions(fr_remote_server PRIVATE FR_HAVE_OPENNI2=1)

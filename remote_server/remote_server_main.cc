@@ -2,6 +2,8 @@
 //
 //   remote_server --source synthetic --mode raw --port 7878
 //   remote_server --source icl:/data/livingroom1 --port 0 --port-file /tmp/port
+//   remote_server --source icl:/data/livingroom1 --objects
+//                 --detector-model ../shared/models/yolo-fastest-1.1-xl   (object-level streaming)
 #include <csignal>
 #include <cstdio>
 #include <fstream>
@@ -48,7 +50,7 @@ int main(int argc, char** argv) {
   app.add_option("--pose", pose_mode,
                  "map mode: track (frame-to-model ICP + RGB) | gt (source poses)");
   app.add_flag("--map-all", map_all, "map mode: stream unstable surfels too");
-  std::string tracker = "opencv";
+  std::string tracker = "model";
   app.add_option("--tracker", tracker, "map mode with --pose track: opencv | model");
   app.add_option("--max-surfels", producer_options.fusion.map.max_surfels, "map mode: surfel cap");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
@@ -79,6 +81,16 @@ int main(int argc, char** argv) {
   int stride = 1;
   app.add_option("--max-depth", max_depth, "ignore depth beyond this many metres (0 = keep all)");
   app.add_option("--stride", stride, "back-project every n-th pixel (1 = all)");
+  bool objects = false;
+  fr::objects::ObjectPipelineOptions object_options;
+  app.add_flag("--objects", objects,
+               "segment every frame into objects (raw: the frame's points; map: one surfel map per "
+               "object): enables REF, SEMA, GEOM, MERG, FOV, SEMA_FOV, GEOM_FOV, MERG_FOV");
+  app.add_option("--detector-model", object_options.detector.model_path,
+                 "COCO detector for --objects: a Darknet model directory (e.g. "
+                 "../shared/models/yolo-fastest-1.1-xl) or an .onnx file; none = geometric only");
+  app.add_option("--detector-confidence", object_options.detector.confidence,
+                 "keep detections above this (default 0.5)");
   source_cli.AddTo(&app);
   CLI11_PARSE(app, argc, argv);
 
@@ -117,6 +129,13 @@ int main(int argc, char** argv) {
   if (max_depth > 0) producer_options.projection.max_depth_m = max_depth;
   producer_options.projection.stride = stride;
   fr::SceneProducer producer(std::move(source).value(), producer_options);
+  if (objects) {
+    auto pipeline = fr::objects::ObjectPipeline::Create(object_options);
+    if (!pipeline.ok()) return Fail(pipeline.status().WithContext("--detector-model"));
+    producer.SetObjectPipeline(std::move(pipeline).value());
+  } else if (!object_options.detector.model_path.empty()) {
+    return Fail(fr::InvalidArgumentError("--detector-model needs --objects"));
+  }
   fr::StreamServer server(&producer, options);
   // Capture first, so that every Welcome carries the source's first camera pose.
   producer.Start();

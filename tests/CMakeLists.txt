@@ -51,6 +51,9 @@ fr_add_test(streaming_test
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
   DEPS fr::bench_lib)
+fr_add_test(objects_test
+  SOURCES objects/objects_test.cc
+  DEPS fr::remote_server)
 fr_add_test(reconstruction_test
   SOURCES reconstruction/reconstruction_test.cc
   DEPS fr::remote_server fr::foveation)

@@ -1,5 +1,6 @@
 #include "user_client/client_app.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -116,6 +117,20 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.points_per_region.assign(frame.region_count, 0);
     for (const auto& r : frame.regions) {
       if (r.index < frame.region_count) rec.points_per_region[r.index] = r.cloud.size();
+    }
+    // Object-level streams label their chunks; plain ones leave every label at zero.
+    const bool labelled =
+        std::any_of(frame.regions.begin(), frame.regions.end(),
+                    [](const auto& r) { return r.object.id != 0 || r.object.kind != 0; });
+    for (const auto& r : frame.regions) {
+      if (!labelled) break;
+      auto it = std::find_if(rec.objects.begin(), rec.objects.end(),
+                             [&](const ObjectPoints& o) { return o.id == r.object.id; });
+      if (it == rec.objects.end()) {
+        rec.objects.push_back({r.object.id, r.object.kind, r.object.class_name, 0});
+        it = rec.objects.end() - 1;
+      }
+      it->points += r.cloud.size();
     }
     rec.points = frame.points();
     rec.payload_bytes = frame.payload_bytes();

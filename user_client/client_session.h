@@ -5,10 +5,11 @@
 #pragma once
 
 #include <atomic>
-#include <deque>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,7 +26,7 @@ struct ClientSessionOptions {
   std::string host = "127.0.0.1";
   std::uint16_t port = 7878;
   proto::Hello hello;
-  double gaze_rate_hz = 120.0;    // >= 100 Hz, as the thesis' ROS bridge
+  double gaze_rate_hz = 120.0;  // >= 100 Hz, as the thesis' ROS bridge
   double ping_interval_s = 0.25;
   double connect_timeout_s = 5.0;
   std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;

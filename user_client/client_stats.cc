@@ -7,9 +7,9 @@
 namespace fr {
 
 const std::vector<std::string>& StageNames() {
-  static const std::vector<std::string> kNames = {
-      "log_read", "conversion_server", "partitioning", "sampling", "encoding",
-      "transfer", "decoding",          "conversion_client", "rendering"};
+  static const std::vector<std::string> kNames = {"log_read", "conversion_server", "partitioning",
+                                                  "sampling", "encoding",          "transfer",
+                                                  "decoding", "conversion_client", "rendering"};
   return kNames;
 }
 
@@ -43,11 +43,20 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     e2e.push_back(f.e2e_ms);
     points.push_back(static_cast<double>(f.points));
     bytes.push_back(static_cast<double>(f.payload_bytes));
-    const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms, f.sampling_ms,
-                             f.encoding_ms, f.transfer_ms,          f.decoding_ms,  f.conversion_client_ms,
-                             f.rendering_ms};
-    for (std::size_t i = 0; i < StageNames().size(); ++i) stages[StageNames()[i]].push_back(values[i]);
-    if (per_region.size() < f.points_per_region.size()) per_region.resize(f.points_per_region.size());
+    const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
+                             f.sampling_ms, f.encoding_ms,          f.transfer_ms,
+                             f.decoding_ms, f.conversion_client_ms, f.rendering_ms};
+    for (std::size_t i = 0; i < StageNames().size(); ++i)
+      stages[StageNames()[i]].push_back(values[i]);
+    for (const auto& o : f.objects) {
+      auto& seen = s.objects[o.id];
+      seen.kind = o.kind;
+      if (!o.class_name.empty()) seen.class_name = o.class_name;
+      ++seen.frames;
+      seen.points += o.points;
+    }
+    if (per_region.size() < f.points_per_region.size())
+      per_region.resize(f.points_per_region.size());
     for (std::size_t r = 0; r < f.points_per_region.size(); ++r) {
       per_region[r].push_back(static_cast<double>(f.points_per_region[r]));
     }
@@ -91,6 +100,19 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"points_per_frame", pct(s.points_per_frame)},
                       {"bytes_per_frame", pct(s.bytes_per_frame)},
                       {"points_per_region_median", s.points_per_region_median}};
+  if (!s.objects.empty()) {
+    static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
+    nlohmann::json objects = nlohmann::json::array();
+    for (const auto& [id, o] : s.objects) {
+      objects.push_back(
+          {{"id", id},
+           {"kind", kKinds[o.kind < 4 ? o.kind : 0]},
+           {"class", o.class_name},
+           {"frames", o.frames},
+           {"mean_points", o.frames > 0 ? static_cast<double>(o.points) / o.frames : 0.0}});
+    }
+    j["objects"] = objects;
+  }
   if (frames != nullptr) {
     nlohmann::json list = nlohmann::json::array();
     for (const auto& f : *frames) {
@@ -124,10 +146,11 @@ std::string SummaryTable(const ClientSummary& s) {
   std::snprintf(line, sizeof(line), "condition %s, %s streams, source %s\n", s.condition.c_str(),
                 s.stream_mode.c_str(), s.source.c_str());
   os << line;
-  std::snprintf(line, sizeof(line),
-                "frames rendered %zu (partial %zu, dropped %zu), %.1f s, %.3f MB/s in, %.4f MB/s out\n",
-                s.frames_rendered, s.frames_partial, s.frames_dropped, s.wall_s,
-                s.rx_bytes_per_s / 1e6, s.tx_bytes_per_s / 1e6);
+  std::snprintf(
+      line, sizeof(line),
+      "frames rendered %zu (partial %zu, dropped %zu), %.1f s, %.3f MB/s in, %.4f MB/s out\n",
+      s.frames_rendered, s.frames_partial, s.frames_dropped, s.wall_s, s.rx_bytes_per_s / 1e6,
+      s.tx_bytes_per_s / 1e6);
   os << line;
   std::snprintf(line, sizeof(line), "points/frame median %.0f, bytes/frame median %.0f\n",
                 s.points_per_frame.median, s.bytes_per_frame.median);
@@ -140,8 +163,20 @@ std::string SummaryTable(const ClientSummary& s) {
                   it->second.p95);
     os << line;
   }
-  std::snprintf(line, sizeof(line), "| end to end | %.2f | %.2f |\n", s.e2e_ms.median, s.e2e_ms.p95);
+  std::snprintf(line, sizeof(line), "| end to end | %.2f | %.2f |\n", s.e2e_ms.median,
+                s.e2e_ms.p95);
   os << line;
+  if (!s.objects.empty()) {
+    static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
+    os << "\n| object id | kind | class | frames | mean points |\n|---|---|---|---|---|\n";
+    for (const auto& [id, o] : s.objects) {
+      std::snprintf(line, sizeof(line), "| %u | %s | %s | %zu | %.0f |\n", id,
+                    kKinds[o.kind < 4 ? o.kind : 0],
+                    o.class_name.empty() ? "-" : o.class_name.c_str(), o.frames,
+                    o.frames > 0 ? static_cast<double>(o.points) / o.frames : 0.0);
+      os << line;
+    }
+  }
   return os.str();
 }
 

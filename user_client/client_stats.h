@@ -11,17 +11,27 @@
 
 namespace fr {
 
+// Points of one object received in one frame (object-level conditions).
+struct ObjectPoints {
+  std::uint32_t id = 0;
+  std::uint8_t kind = 0;
+  std::string class_name;
+  std::size_t points = 0;
+};
+
 struct FrameRecord {
   std::uint64_t frame_id = 0;
+  std::vector<ObjectPoints> objects;  // by object id; empty without an object layer
   bool complete = true;
   int regions_received = 0, region_count = 0, failed_regions = 0;
   std::vector<std::size_t> points_per_region;  // by region index (0 where missing)
   std::size_t points = 0, payload_bytes = 0;
   // Server stages (ms)
-  double log_read_ms = 0, conversion_server_ms = 0, partition_ms = 0, sampling_ms = 0, encoding_ms = 0;
+  double log_read_ms = 0, conversion_server_ms = 0, partition_ms = 0, sampling_ms = 0,
+         encoding_ms = 0;
   // Network and client stages (ms)
   double transfer_ms = 0, decoding_ms = 0, conversion_client_ms = 0, rendering_ms = 0;
-  double e2e_ms = 0;  // capture (server clock) -> frame rendered (client clock + offset)
+  double e2e_ms = 0;         // capture (server clock) -> frame rendered (client clock + offset)
   double rendered_at_s = 0;  // since the client started
 };
 
@@ -41,6 +51,12 @@ struct ClientSummary {
   Percentiles e2e_ms, points_per_frame, bytes_per_frame;
   std::map<std::string, Percentiles> stage_ms;  // per stage name
   std::vector<double> points_per_region_median;
+  struct ObjectSeen {
+    std::uint8_t kind = 0;
+    std::string class_name;
+    std::size_t frames = 0, points = 0;
+  };
+  std::map<std::uint32_t, ObjectSeen> objects;  // every object id received
 };
 
 ClientSummary Summarise(const std::vector<FrameRecord>& frames);

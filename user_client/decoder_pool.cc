@@ -67,6 +67,7 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
       DecodedRegion& r = out->regions[i];
       r.index = c.region_index;
       r.voxel_size_m = c.voxel_size_m;
+      r.object = c.object;
       r.eccentricity_lo_deg = c.eccentricity_lo_deg;
       r.eccentricity_hi_deg = c.eccentricity_hi_deg;
       r.declared_points = c.point_count;

@@ -19,6 +19,7 @@ struct DecodedRegion {
   float eccentricity_lo_deg = 0.0f, eccentricity_hi_deg = 0.0f;
   std::uint32_t declared_points = 0;
   std::size_t payload_bytes = 0;
+  proto::ObjectLabel object;  // the object this chunk belongs to (object-level conditions)
   PointCloud cloud;
   Status status;  // not OK: the region is left empty
 };

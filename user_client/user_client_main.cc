@@ -2,6 +2,7 @@
 //
 //   user_client --connect 127.0.0.1:7878 --condition F2 --streams single --offscreen
 //               --frames 100 --stats-json stats.json --save-frames out/
+//   user_client --condition SEMA_FOV --objects drop:background   (server started with --objects)
 #include <cstdio>
 
 #include <CLI/CLI.hpp>
@@ -38,22 +39,36 @@ int main(int argc, char** argv) {
   app.add_flag("--no-render", no_render, "decode only, no GL");
   app.add_option("--width", o.width, "render width per eye in pixels (default 1440)");
   app.add_option("--height", o.height, "render height in pixels (default 1600)");
-  app.add_option("--fov", o.view.vertical_fov_deg, "vertical field of view in degrees (default 110)");
+  app.add_option("--fov", o.view.vertical_fov_deg,
+                 "vertical field of view in degrees (default 110)");
   app.add_flag("--stereo", o.view.stereo, "side-by-side stereo (width = both eyes)");
   app.add_option("--min-point-px", o.view.min_point_px, "smallest splat in pixels");
   app.add_option("--frames", o.frames, "stop after N rendered frames (0 = until the stream ends)");
   app.add_option("--timeout", o.timeout_s, "give up after this many seconds without a frame");
   app.add_option("--max-run", o.max_run_s, "stop after this many seconds in any case");
-  app.add_option("--deadline-ms", o.assembly_deadline_ms, "render a frame with missing regions after this");
+  app.add_option("--deadline-ms", o.assembly_deadline_ms,
+                 "render a frame with missing regions after this");
   app.add_option("--decode-threads", o.decode_threads, "decoder threads");
-  app.add_option("--save-frames", o.save_frames_dir, "write rendered frames as PNG into this directory");
+  app.add_option("--save-frames", o.save_frames_dir,
+                 "write rendered frames as PNG into this directory");
   app.add_option("--save-every", o.save_every, "save every n-th rendered frame");
   app.add_option("--save-ply", o.save_ply_dir, "write received frames as PLY into this directory");
   app.add_option("--stats-json", o.stats_json, "write the statistics as JSON");
+  std::string objects;
+  app.add_option("--objects", objects,
+                 "object-level conditions: all | priority:LIST | drop:LIST | only:LIST | "
+                 "background-only (LIST: object ids or class names, e.g. drop:background, "
+                 "only:chair, priority:person,7)");
   CLI11_PARSE(app, argc, argv);
+  if (!objects.empty()) {
+    auto filter = fr::proto::ParseObjectFilter(objects);
+    if (!filter.ok()) return Fail(filter.status().WithContext("--objects"));
+    o.session.hello.object_filter = objects;
+  }
 
   const auto colon = connect.rfind(':');
-  if (colon == std::string::npos) return Fail(fr::InvalidArgumentError("--connect: expected host:port"));
+  if (colon == std::string::npos)
+    return Fail(fr::InvalidArgumentError("--connect: expected host:port"));
   o.session.host = connect.substr(0, colon);
   const int port = std::atoi(connect.substr(colon + 1).c_str());
   if (port <= 0 || port > 65535) return Fail(fr::InvalidArgumentError("--connect: bad port"));

@@ -82,6 +82,12 @@ std::vector<ModelLevel> ModelIntensityPyramid(const ModelPrediction& m, int leve
 
 }  // namespace
 
+Eigen::Isometry3f Orthonormalized(const Eigen::Isometry3f& T) {
+  Eigen::Isometry3f out = T;
+  out.linear() = Eigen::Quaternionf(T.linear()).normalized().toRotationMatrix();
+  return out;
+}
+
 FrameToModelTracker::FrameToModelTracker(const TrackerOptions& options, ParallelExecutor* pool)
     : options_(options), pool_(pool) {}
 
@@ -179,12 +185,12 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
       const Mat6 H = total.H.selfadjointView<Eigen::Upper>();
       const Vec6 dx = H.ldlt().solve(-total.g);
       if (!dx.allFinite()) break;
-      T_rel = Increment(dx) * T_rel;
-      if (dx.norm() < 1e-6) break;
+      T_rel = Orthonormalized(Increment(dx) * T_rel);
+      if (dx.norm() < options_.convergence_step) break;
     }
   }
 
-  result.T_world_camera = T_wm * T_rel;
+  result.T_world_camera = Orthonormalized(T_wm * T_rel);
   result.inlier_fraction =
       last.valid > 0 ? static_cast<float>(last.icp_inliers) / last.valid : 0.0f;
   result.icp_rmse_m =

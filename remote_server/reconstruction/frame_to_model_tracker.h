@@ -27,7 +27,10 @@
 namespace fr::recon {
 
 struct TrackerOptions {
-  std::vector<int> iterations = {10, 5, 4};  // per pyramid level, finest first
+  // Per pyramid level, finest first. Two each: from the constant-velocity guess Gauss–Newton has
+  // converged by then; more iterations (ElasticFusion's 10/5/4) measured no better on any dataset
+  // and slightly worse on 7-Scenes (docs/reconstruction.md, iteration sweep).
+  std::vector<int> iterations = {2, 2, 2};
   float rgb_weight = 0.1f;
   bool use_rgb = true;
   float icp_sigma_m = 0.01f;
@@ -38,6 +41,7 @@ struct TrackerOptions {
   float min_inlier_fraction = 0.25f;
   float max_translation_m = 0.30f;  // per frame
   float max_rotation_deg = 30.0f;
+  double convergence_step = 1e-6;  // stop a level when the increment's norm falls below
 };
 
 struct TrackResult {
@@ -48,6 +52,12 @@ struct TrackResult {
   float icp_rmse_m = 0.0f;
   int iterations = 0;
 };
+
+// The nearest rotation (through a unit quaternion). Chained float products drift from
+// orthonormal by ~1e-6 per frame, and Isometry3f::inverse() assumes an orthonormal rotation: the
+// map fused at such a pose is skewed, and the skew compounded about threefold per frame on the
+// synthetic room until tracking was lost (tests/reconstruction: tracking from identity).
+Eigen::Isometry3f Orthonormalized(const Eigen::Isometry3f& T);
 
 class FrameToModelTracker {
  public:

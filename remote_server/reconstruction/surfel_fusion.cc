@@ -97,7 +97,7 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
     // identity relative to its prediction. Starting from a relative offset instead (rendering at
     // the previous pose) was measured to amplify small pose errors about threefold per frame on
     // the synthetic room (tests/reconstruction: tracking from identity).
-    const Eigen::Isometry3f guess = pose_ * velocity_;
+    const Eigen::Isometry3f guess = Orthonormalized(pose_ * velocity_);
     StageTimer predict_timer;
     map_.Predict(guess, k, /*stable_only=*/false, options_.prediction_splat_px, &prediction_);
     r.predict_ms = predict_timer.ElapsedMs();
@@ -116,6 +116,7 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
     }
     pose = t.T_world_camera;
   }
+  pose = Orthonormalized(pose);
   velocity_ = pose_.inverse() * pose;
   if (time_ == 0) velocity_ = Eigen::Isometry3f::Identity();
   pose_ = pose;

@@ -27,14 +27,15 @@ namespace fr::recon {
 enum class PoseMode { kTrack, kGroundTruth };
 StatusOr<PoseMode> PoseModeFromString(const std::string& s);  // "track" | "gt"
 
-// kOpenCv: OpenCV contrib's frame-to-frame RgbdICPOdometry (the default: it measured better,
-// docs/reconstruction.md). kFrameToModel: ICP + photometric against the surfel map's prediction.
+// kFrameToModel (the default): ICP + photometric against the surfel map's prediction; it measured
+// better than or equal to kOpenCv, OpenCV contrib's frame-to-frame RgbdICPOdometry, on every
+// dataset and faster (docs/reconstruction.md).
 enum class TrackerBackend { kOpenCv, kFrameToModel };
 StatusOr<TrackerBackend> TrackerBackendFromString(const std::string& s);  // "opencv" | "model"
 
 struct SurfelFusionOptions {
   PoseMode pose = PoseMode::kTrack;
-  TrackerBackend tracker_backend = TrackerBackend::kOpenCv;
+  TrackerBackend tracker_backend = TrackerBackend::kFrameToModel;
   FramePyramidOptions pyramid;
   SurfelMapOptions map;
   TrackerOptions tracker;

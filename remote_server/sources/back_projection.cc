@@ -31,7 +31,8 @@ BackProjector::BackProjector(const CameraIntrinsics& k) : intrinsics_(k) {
 }
 
 void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions& options,
-                            PointCloud* out) const {
+                            PointCloud* out, std::vector<std::uint32_t>* pixels) const {
+  if (pixels != nullptr) pixels->clear();
   assert(frame.width() == intrinsics_.width && frame.height() == intrinsics_.height);
   out->clear();
   const int stride = std::max(1, options.stride);
@@ -54,6 +55,7 @@ void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions&
       const Eigen::Vector3f p_cam(ray_x_[row + u] * d, ray_y_[row + u] * d, d);
       out->positions.push_back(to_world ? Eigen::Vector3f(R * p_cam + t) : p_cam);
       out->colours_rgb.push_back({rgb[u][0], rgb[u][1], rgb[u][2]});
+      if (pixels != nullptr) pixels->push_back(static_cast<std::uint32_t>(row + u));
     }
   }
 }

@@ -11,7 +11,7 @@
 namespace fr {
 
 struct BackProjectionOptions {
-  bool world_frame = true;  // transform by the frame's T_world_camera when it has one
+  bool world_frame = true;   // transform by the frame's T_world_camera when it has one
   float min_depth_m = 0.0f;  // pixels with depth <= min or > max are skipped
   float max_depth_m = 1e9f;
   int stride = 1;  // every stride-th pixel in u and v (1 = all)
@@ -24,8 +24,9 @@ class BackProjector {
 
   const CameraIntrinsics& intrinsics() const { return intrinsics_; }
   // Appends nothing else: `out` is overwritten. The frame's size must match the intrinsics.
-  void Project(const RgbdFrame& frame, const BackProjectionOptions& options,
-               PointCloud* out) const;
+  // `pixels` (optional) receives each point's pixel index v·width + u.
+  void Project(const RgbdFrame& frame, const BackProjectionOptions& options, PointCloud* out,
+               std::vector<std::uint32_t>* pixels = nullptr) const;
 
  private:
   CameraIntrinsics intrinsics_;

@@ -26,9 +26,217 @@ FrameEncoder::FrameEncoder(const FrameEncoderOptions& options, ParallelExecutor*
   }
 }
 
+namespace {
+
+void AppendPoint(const PointCloud& from, std::size_t i, PointCloud* to) {
+  to->positions.push_back(from.positions[i]);
+  to->colours_rgb.push_back(from.colours_rgb[i]);
+  if (from.has_normals()) to->normals.push_back(from.normals[i]);
+  if (from.has_radii()) to->radii_m.push_back(from.radii_m[i]);
+}
+
+bool Matches(const proto::ObjectFilter& f, const objects::ObjectInstance& o) {
+  if (std::find(f.ids.begin(), f.ids.end(), o.id) != f.ids.end()) return true;
+  for (const auto& c : f.classes) {
+    if (o.kind == objects::ObjectKind::kSemantic && c == o.class_name) return true;
+    if (c == objects::ObjectKindToString(o.kind)) return true;
+  }
+  return false;
+}
+
+proto::ObjectLabel Label(const objects::ObjectInstance& o) {
+  proto::ObjectLabel l;
+  l.id = o.id;
+  l.kind = static_cast<std::uint8_t>(o.kind);
+  l.class_id = static_cast<std::int16_t>(o.class_id);
+  l.confidence = o.confidence;
+  const auto u16 = [](int v) { return static_cast<std::uint16_t>(std::clamp(v, 0, 65535)); };
+  l.box = {u16(o.box.x), u16(o.box.y), u16(o.box.width), u16(o.box.height)};
+  l.class_name = o.class_name;
+  return l;
+}
+
+}  // namespace
+
+Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const foveation::Gaze& gaze,
+                                   const foveation::Condition& condition,
+                                   const proto::ObjectFilter& filter, EncodedFrame* out) {
+  using foveation::ObjectSelection;
+  using objects::ObjectKind;
+  if (scene.objects == nullptr) {
+    return InvalidArgumentError("condition " + condition.name +
+                                " needs the server's object layer (remote_server --objects)");
+  }
+  const objects::SceneObjects& layer = *scene.objects;
+  if (layer.point_instance.size() != scene.cloud.size()) {
+    return InternalError("object layer has " + std::to_string(layer.point_instance.size()) +
+                         " labels for " + std::to_string(scene.cloud.size()) + " points");
+  }
+  const std::size_t n_objects = layer.instances.size();
+  // Which objects the condition and the user's filter keep.
+  std::vector<char> keep(n_objects, 0), priority(n_objects, 0);
+  for (std::size_t k = 0; k < n_objects; ++k) {
+    const auto& o = layer.instances[k];
+    bool c =
+        condition.objects == ObjectSelection::kAll ||
+        (condition.objects == ObjectSelection::kSemantic && o.kind == ObjectKind::kSemantic) ||
+        (condition.objects == ObjectSelection::kGeometric && o.kind != ObjectKind::kBackground) ||
+        (condition.objects == ObjectSelection::kMerged && o.kind != ObjectKind::kBackground);
+    switch (filter.mode) {
+      case proto::ObjectFilterMode::kAll:
+        break;
+      case proto::ObjectFilterMode::kPriority:
+        priority[k] = Matches(filter, o);
+        break;
+      case proto::ObjectFilterMode::kDrop:
+        c = c && !Matches(filter, o);
+        break;
+      case proto::ObjectFilterMode::kOnly:
+        c = c && Matches(filter, o);
+        break;
+      case proto::ObjectFilterMode::kBackgroundOnly:
+        c = c && (o.kind == ObjectKind::kBackground || o.kind == ObjectKind::kStructure);
+        break;
+    }
+    keep[k] = c ? 1 : 0;
+  }
+  object_clouds_.resize(n_objects);
+  for (auto& c : object_clouds_) c.clear();
+  selected_.clear();
+  const bool geometric_only = condition.objects == ObjectSelection::kGeometric;
+  for (std::size_t i = 0; i < scene.cloud.size(); ++i) {
+    const std::size_t k = layer.point_instance[i];
+    if (k >= n_objects || !keep[k]) continue;
+    if (geometric_only && !layer.point_in_segment[i]) continue;
+    AppendPoint(scene.cloud, i, &object_clouds_[k]);
+  }
+  double partition_ms = 0.0, sampling_ms = 0.0;
+  jobs_.clear();
+  const bool foveate = condition.kind != foveation::ConditionKind::kReference;
+  double d0 = 0.0;
+  if (foveate) {
+    // One fovea distance for every object: the selected scene's (foreground first, Algorithm 2).
+    for (std::size_t k = 0; k < n_objects; ++k) {
+      if (!objects::IsForeground(layer.instances[k].kind)) continue;
+      const auto& c = object_clouds_[k];
+      for (std::size_t i = 0; i < c.size(); ++i) AppendPoint(c, i, &selected_);
+    }
+    if (selected_.empty()) {
+      for (const auto& c : object_clouds_)
+        for (std::size_t i = 0; i < c.size(); ++i) AppendPoint(c, i, &selected_);
+    }
+    const StageTimer t;
+    d0 = sampler_.FoveaDistanceM(selected_, gaze);
+    partition_ms += t.ElapsedMs();
+  }
+  object_foveated_.resize(n_objects);
+  const double v0 = foveation::BaseVoxelSizeM(options_.foveation.acuity,
+                                              d0 > 0 ? d0 : options_.foveation.fallback_distance_m);
+  std::vector<ChunkJob> normal, first;
+  for (std::size_t k = 0; k < n_objects; ++k) {
+    if (object_clouds_[k].empty()) continue;
+    const proto::ObjectLabel label = Label(layer.instances[k]);
+    if (!foveate || priority[k]) {
+      // Untouched: quantised like FREF without foveation (codec default), like the fovea with it.
+      ChunkJob j{&object_clouds_[k], foveate ? v0 : 0.0, 0.0f, 0.0f, 180.0f, label};
+      (priority[k] ? first : normal).push_back(j);
+      continue;
+    }
+    foveation::FoveatedSampler::ObjectOverrides ov;
+    ov.d0_m = d0;
+    ov.allow_fovea = objects::IsForeground(layer.instances[k].kind);
+    foveation::FoveatedFrame& f = object_foveated_[k];
+    sampler_.RunObject(object_clouds_[k], gaze, condition, ov, &f);
+    partition_ms += f.partition_ms;
+    sampling_ms += f.sampling_ms;
+    for (const auto& r : f.regions) {
+      if (r.cloud.empty()) continue;
+      normal.push_back(ChunkJob{&r.cloud, r.voxel_size_m > 0 ? r.voxel_size_m : f.v0_m,
+                                static_cast<float>(r.voxel_size_m),
+                                static_cast<float>(r.eccentricity_lo_deg),
+                                static_cast<float>(r.eccentricity_hi_deg), label});
+    }
+  }
+  // Send order: priority objects, then inner regions first (the fovea arrives first).
+  std::stable_sort(normal.begin(), normal.end(),
+                   [](const ChunkJob& a, const ChunkJob& b) { return a.ecc_lo < b.ecc_lo; });
+  jobs_ = std::move(first);
+  jobs_.insert(jobs_.end(), normal.begin(), normal.end());
+  if (jobs_.empty()) {  // nothing selected: one empty chunk still marks the frame
+    object_clouds_.emplace_back();
+    jobs_.push_back(ChunkJob{&object_clouds_.back(), 0.0, 0.0f, 0.0f, 180.0f, {}});
+  }
+  return EncodeJobs(scene, static_cast<float>(partition_ms), static_cast<float>(sampling_ms), out);
+}
+
+Status FrameEncoder::EncodeJobs(const SceneFrame& scene, float partition_ms, float sampling_ms,
+                                EncodedFrame* out) {
+  const std::size_t count = jobs_.size();
+  if (count > proto::kMaxRegions) {
+    return ResourceExhaustedError("frame has " + std::to_string(count) + " chunks, more than " +
+                                  std::to_string(proto::kMaxRegions));
+  }
+  const StageTimer encode_timer;
+  out->frame_id = scene.frame_id;
+  out->capture_time_us = scene.capture_time_us;
+  out->chunks.resize(count);
+  std::vector<Status> status(count);
+  std::vector<std::size_t> order(count);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return jobs_[a].cloud->size() > jobs_[b].cloud->size();
+  });
+  std::atomic<std::size_t> next{0};
+  auto work = [&](std::size_t worker, std::size_t, std::size_t) {
+    for (std::size_t k = next++; k < count; k = next++) {
+      const std::size_t r = order[k];
+      status[r] =
+          codecs_[worker]->Encode(*jobs_[r].cloud, jobs_[r].voxel_m, &out->chunks[r].payload);
+    }
+  };
+  if (executor_ != nullptr && count > 1) {
+    executor_->Run(executor_->workers(), work);
+  } else {
+    work(0, 0, 1);
+  }
+  const float encoding_ms = static_cast<float>(encode_timer.ElapsedMs());
+  out->points = out->payload_bytes = 0;
+  for (std::size_t r = 0; r < count; ++r) {
+    FR_RETURN_IF_ERROR(status[r]);
+    const ChunkJob& j = jobs_[r];
+    proto::RegionChunk& c = out->chunks[r];
+    c.frame_id = scene.frame_id;
+    c.region_index = static_cast<std::uint16_t>(r);
+    c.region_count = static_cast<std::uint16_t>(count);
+    c.capture_time_us = scene.capture_time_us;
+    c.timings.log_read_ms = scene.log_read_ms;
+    c.timings.conversion_ms = scene.conversion_ms;
+    c.timings.partition_ms = partition_ms;
+    c.timings.sampling_ms = sampling_ms;
+    c.timings.encoding_ms = encoding_ms;
+    c.voxel_size_m = j.voxel_size_m;
+    c.eccentricity_lo_deg = j.ecc_lo;
+    c.eccentricity_hi_deg = j.ecc_hi;
+    c.codec = static_cast<std::uint8_t>(options_.codec);
+    c.point_count = static_cast<std::uint32_t>(j.cloud->size());
+    c.object = j.object;
+    out->points += j.cloud->size();
+    out->payload_bytes += c.payload.size();
+  }
+  return Status::Ok();
+}
+
 Status FrameEncoder::Encode(const SceneFrame& scene, const foveation::Gaze& gaze,
-                            const foveation::Condition& condition, EncodedFrame* out) {
+                            const foveation::Condition& condition, EncodedFrame* out,
+                            const proto::ObjectFilter& filter) {
   FR_RETURN_IF_ERROR(init_status_);
+  // REF and FOV without a filter are the thesis' references — the system not applied — and
+  // stream the whole cloud as FREF and F3 do; with a filter they need the object path.
+  const bool reference = condition.objects == foveation::ObjectSelection::kAll &&
+                         filter.mode == proto::ObjectFilterMode::kAll;
+  if (condition.objects != foveation::ObjectSelection::kNone && !reference) {
+    return EncodeObjects(scene, gaze, condition, filter, out);
+  }
   sampler_.Run(scene.cloud, gaze, condition, &foveated_);
   const StageTimer encode_timer;
   const std::size_t regions = foveated_.regions.size();

@@ -36,12 +36,33 @@ class FrameEncoder {
   // be created (e.g. octree without PCL) makes every Encode() return that error.
   FrameEncoder(const FrameEncoderOptions& options, ParallelExecutor* executor);
 
+  // Object-level conditions (condition.objects != kNone) need `scene.objects`; `filter` selects
+  // objects (ignored by the other conditions). Their chunks are one per (object, region), each
+  // labelled with its object; with _FOV each object is foveated on its own (Algorithm 2).
+  // REF and FOV without a filter stream the whole cloud like FREF and F3 (the references).
   Status Encode(const SceneFrame& scene, const foveation::Gaze& gaze,
-                const foveation::Condition& condition, EncodedFrame* out);
+                const foveation::Condition& condition, EncodedFrame* out,
+                const proto::ObjectFilter& filter = {});
 
   const foveation::FoveatedFrame& last_foveated() const { return foveated_; }
 
  private:
+  struct ChunkJob {
+    const PointCloud* cloud = nullptr;
+    double voxel_m = 0.0;  // quantisation voxel for the codec
+    float voxel_size_m = 0.0f, ecc_lo = 0.0f, ecc_hi = 0.0f;
+    proto::ObjectLabel object;
+  };
+  Status EncodeObjects(const SceneFrame& scene, const foveation::Gaze& gaze,
+                       const foveation::Condition& condition, const proto::ObjectFilter& filter,
+                       EncodedFrame* out);
+  // Encodes jobs_ in parallel into out->chunks and fills the chunk fields.
+  Status EncodeJobs(const SceneFrame& scene, float partition_ms, float sampling_ms,
+                    EncodedFrame* out);
+  std::vector<ChunkJob> jobs_;
+  std::vector<PointCloud> object_clouds_;
+  std::vector<foveation::FoveatedFrame> object_foveated_;
+  PointCloud selected_;
   FrameEncoderOptions options_;
   ParallelExecutor* executor_;
   foveation::FoveatedSampler sampler_;

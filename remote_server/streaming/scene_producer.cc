@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "core/clock.h"
+#include "remote_server/objects/object_scene.h"
 
 namespace fr {
 
@@ -55,6 +56,10 @@ StatusOr<SceneMode> SceneModeFromString(const std::string& s) {
   return InvalidArgumentError("scene mode '" + s + "': expected 'raw' or 'map'");
 }
 
+void SceneProducer::SetObjectPipeline(std::unique_ptr<objects::ObjectPipeline> pipeline) {
+  objects_ = std::move(pipeline);
+}
+
 void SceneProducer::Loop() {
   SourcePlayer player(source_.get(), options_.playback, [this](const Status& s) {
     ++skipped_;
@@ -90,8 +95,46 @@ void SceneProducer::Loop() {
       }
       // Until the first surfels become stable (about ten frames), the unstable map is all there is.
       const bool stable_only = options_.map_stable_only && fusion_->map().stable_count() > 0;
-      scene->cloud = fusion_->map().ExtractCloud(stable_only);
+      if (objects_ != nullptr) {
+        if (object_maps_ == nullptr) {
+          object_maps_ = std::make_unique<objects::ObjectMaps>(options_.fusion.map);
+        }
+        if (!fused->lost) {
+          auto objects = objects_->Process(*frame);
+          if (objects.ok()) {
+            CameraIntrinsics k = frame->intrinsics;
+            k.width = frame->width();
+            k.height = frame->height();
+            recon::FramePyramidOptions po = options_.fusion.pyramid;
+            po.levels = 1;
+            const auto level = recon::BuildFramePyramid(frame->depth_m, frame->rgb, k, po);
+            object_maps_->Fuse(level.levels[0], frame->rgb, *objects, fused->T_world_camera,
+                               static_cast<std::int32_t>(frame->index));
+          } else {
+            std::fprintf(stderr, "remote_server: frame %lld not segmented: %s\n",
+                         static_cast<long long>(frame->index), objects.status().ToString().c_str());
+          }
+        }
+        auto layer = std::make_shared<objects::SceneObjects>();
+        object_maps_->Extract(options_.map_stable_only, &scene->cloud, layer.get());
+        layer->detect_ms = objects_->last_detect_ms();
+        scene->objects = std::move(layer);
+      } else {
+        scene->cloud = fusion_->map().ExtractCloud(stable_only);
+      }
       frame->T_world_camera = fused->T_world_camera.cast<double>();
+    } else if (objects_ != nullptr) {
+      projector_.Project(*frame, options_.projection, &scene->cloud, &pixels_);
+      auto objects = objects_->Process(*frame);
+      if (objects.ok()) {
+        auto layer =
+            std::make_shared<objects::SceneObjects>(objects::MakeSceneObjects(*objects, pixels_));
+        layer->detect_ms = objects_->last_detect_ms();
+        scene->objects = std::move(layer);
+      } else {
+        std::fprintf(stderr, "remote_server: frame %lld not segmented: %s\n",
+                     static_cast<long long>(frame->index), objects.status().ToString().c_str());
+      }
     } else {
       projector_.Project(*frame, options_.projection, &scene->cloud);
     }

@@ -17,6 +17,8 @@
 #include <Eigen/Geometry>
 
 #include "core/point_cloud.h"
+#include "remote_server/objects/object_maps.h"
+#include "remote_server/objects/object_pipeline.h"
 #include "remote_server/reconstruction/surfel_fusion.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/rgbd_source.h"
@@ -33,6 +35,8 @@ struct SceneFrame {
   float log_read_ms = 0.0f;    // reading / decoding / rendering the RGB-D frame
   float conversion_ms = 0.0f;  // back-projection (raw) or tracking + fusion + map (map)
   bool tracking_lost = false;  // map mode: this frame was not fused
+  // Raw mode with an object pipeline: each point's instance (null without an object layer).
+  std::shared_ptr<const objects::SceneObjects> objects;
 };
 
 enum class SceneMode { kRaw, kMap };
@@ -51,6 +55,11 @@ class SceneProducer {
   // `source` is owned by the producer. Start() launches the capture thread.
   SceneProducer(std::unique_ptr<RgbdSource> source, const SceneProducerOptions& options);
   ~SceneProducer();
+
+  // Segment every frame into objects (before Start()). Raw mode labels the frame's points; map
+  // mode keeps one surfel map per object (ObjectMaps) and streams their union.
+  void SetObjectPipeline(std::unique_ptr<objects::ObjectPipeline> pipeline);
+  bool has_objects() const { return objects_ != nullptr; }
 
   void Start();
   void Stop();
@@ -85,6 +94,9 @@ class SceneProducer {
   std::atomic<std::int64_t> skipped_{0};
   std::atomic<std::int64_t> lost_{0};
   std::unique_ptr<recon::SurfelFusion> fusion_;  // map mode
+  std::unique_ptr<objects::ObjectPipeline> objects_;
+  std::unique_ptr<objects::ObjectMaps> object_maps_;  // map mode with objects
+  std::vector<std::uint32_t> pixels_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::shared_ptr<const SceneFrame> latest_;

@@ -17,6 +17,11 @@ Session::Session(StreamServer* server, std::uint64_t id, std::shared_ptr<Connect
       data_streams_(data_streams),
       join_timer_(server->io()),
       condition_(std::move(condition)) {
+  // Validated by the server before the session exists.
+  if (auto f = proto::ParseObjectFilter(hello.object_filter);
+      f.ok() && !hello.object_filter.empty()) {
+    object_filter_ = *f;
+  }
   connections_.resize(1 + data_streams);
   connections_[0] = std::move(control);
 }
@@ -57,7 +62,8 @@ void Session::Start() {
   welcome.condition = condition_.name;
   welcome.stream_count = data_streams_;
   for (const auto& c : foveation::ThesisConditions()) {
-    welcome.conditions.push_back({c.name, std::vector<float>(c.bounds_deg.begin(), c.bounds_deg.end())});
+    welcome.conditions.push_back(
+        {c.name, std::vector<float>(c.bounds_deg.begin(), c.bounds_deg.end())});
   }
   welcome.conditions.push_back({"continuous", {5.0f}});
   connections_[0]->SendMessage(welcome);
@@ -105,8 +111,8 @@ void Session::OnControlMessage(proto::Message message) {
   if (auto* gaze = std::get_if<proto::Gaze>(&message)) {
     foveation::Gaze g;
     g.origin_m = Eigen::Vector3f(gaze->origin[0], gaze->origin[1], gaze->origin[2]);
-    g.direction = Eigen::Vector3f(gaze->direction[0], gaze->direction[1], gaze->direction[2])
-                      .normalized();
+    g.direction =
+        Eigen::Vector3f(gaze->direction[0], gaze->direction[1], gaze->direction[2]).normalized();
     std::lock_guard<std::mutex> lock(state_mutex_);
     gaze_ = g;
     return;
@@ -114,8 +120,17 @@ void Session::OnControlMessage(proto::Message message) {
   if (auto* set = std::get_if<proto::SetCondition>(&message)) {
     auto c = foveation::ParseCondition(set->condition);
     if (!c.ok()) return Close("SetCondition: " + c.status().message());
+    if (c->objects != foveation::ObjectSelection::kNone && !server_->producer()->has_objects()) {
+      return Close("SetCondition: " + c->name +
+                   " needs the server's object layer (remote_server --objects)");
+    }
     std::lock_guard<std::mutex> lock(state_mutex_);
     condition_ = *c;
+    return;
+  }
+  if (auto* filter = std::get_if<proto::ObjectFilter>(&message)) {
+    std::lock_guard<std::mutex> lock(state_mutex_);
+    object_filter_ = *filter;
     return;
   }
   if (auto* ping = std::get_if<proto::Ping>(&message)) {
@@ -155,9 +170,11 @@ void Session::PipelineLoop() {
     last = scene->frame_id;
     foveation::Gaze gaze;
     foveation::Condition condition;
+    proto::ObjectFilter filter;
     {
       std::lock_guard<std::mutex> lock(state_mutex_);
       condition = condition_;
+      filter = object_filter_;
       if (gaze_) {
         gaze = *gaze_;
       } else if (scene->T_world_camera) {  // until the client speaks: the camera's own view
@@ -166,7 +183,7 @@ void Session::PipelineLoop() {
       }
     }
     auto frame = std::make_shared<EncodedFrame>();
-    const Status s = encoder.Encode(*scene, gaze, condition, frame.get());
+    const Status s = encoder.Encode(*scene, gaze, condition, frame.get(), filter);
     if (!s.ok()) {
       const std::string reason = "encoding failed: " + s.message();
       asio::post(io, [weak, reason] {

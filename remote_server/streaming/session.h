@@ -62,6 +62,7 @@ class Session : public std::enable_shared_from_this<Session> {
   mutable std::mutex state_mutex_;
   std::optional<foveation::Gaze> gaze_;
   foveation::Condition condition_;
+  proto::ObjectFilter object_filter_;
   std::atomic<bool> stop_{false};
   std::thread pipeline_;
 

@@ -83,7 +83,8 @@ void StreamServer::Accept() {
       auto connection = std::make_shared<Connection>(std::move(socket), options_.max_incoming_bytes,
                                                      options_.write_timeout_s);
       auto timer = std::make_shared<asio::steady_timer>(io_);
-      timer->expires_after(std::chrono::milliseconds(static_cast<int>(options_.hello_timeout_s * 1000)));
+      timer->expires_after(
+          std::chrono::milliseconds(static_cast<int>(options_.hello_timeout_s * 1000)));
       std::weak_ptr<Connection> weak = connection;
       timer->async_wait([weak](boost::system::error_code e) {
         auto c = weak.lock();
@@ -129,9 +130,17 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
   if (active_sessions() >= static_cast<std::size_t>(options_.max_clients)) {
     return connection->Close("server full (" + std::to_string(options_.max_clients) + " clients)");
   }
-  auto condition = foveation::ParseCondition(
-      hello->condition.empty() ? options_.default_condition : hello->condition);
+  auto condition = foveation::ParseCondition(hello->condition.empty() ? options_.default_condition
+                                                                      : hello->condition);
   if (!condition.ok()) return connection->Close("Hello: " + condition.status().message());
+  if (!hello->object_filter.empty()) {
+    auto f = proto::ParseObjectFilter(hello->object_filter);
+    if (!f.ok()) return connection->Close("Hello: " + f.status().message());
+  }
+  if (condition->objects != foveation::ObjectSelection::kNone && !producer_->has_objects()) {
+    return connection->Close("Hello: condition " + condition->name +
+                             " needs the server's object layer (remote_server --objects)");
+  }
   std::uint8_t streams = 0;
   if (hello->stream_mode == proto::StreamMode::kParallel) {
     const int regions = condition->kind == foveation::ConditionKind::kBanded
@@ -141,8 +150,8 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
     streams = static_cast<std::uint8_t>(std::clamp<int>(wanted, 1, options_.max_parallel_streams));
   }
   const std::uint64_t id = next_session_id_++;
-  auto session =
-      std::make_shared<Session>(this, id, connection, *hello, std::move(condition).value(), streams);
+  auto session = std::make_shared<Session>(this, id, connection, *hello,
+                                           std::move(condition).value(), streams);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     sessions_[id] = session;

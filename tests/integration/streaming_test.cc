@@ -3,6 +3,8 @@
 // user_client binary.
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -21,13 +23,19 @@ namespace {
 class TestServer {
  public:
   explicit TestServer(const std::string& uri, double rate_hz = 30.0,
-                      StreamServerOptions options = {}) {
+                      StreamServerOptions options = {},
+                      std::optional<objects::ObjectPipelineOptions> objects = std::nullopt) {
     auto source = OpenSource(uri);
     EXPECT_TRUE(source.ok()) << source.status();
     SceneProducerOptions p;
     p.playback.rate_hz = rate_hz;
     p.playback.loop = true;
     producer_ = std::make_unique<SceneProducer>(std::move(source).value(), p);
+    if (objects) {
+      auto pipeline = objects::ObjectPipeline::Create(*objects);
+      EXPECT_TRUE(pipeline.ok()) << pipeline.status();
+      producer_->SetObjectPipeline(std::move(pipeline).value());
+    }
     producer_->Start();
     for (int i = 0; i < 500 && producer_->frames_published() == 0; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -375,6 +383,80 @@ TEST(StreamingTest, BadConditionAndBadTokenAreRefusedWithAReason) {
   o.hello.condition = "F1";
   ClientSession good(o, &assembler);
   EXPECT_TRUE(good.Connect().ok());
+}
+
+TEST(ObjectStreamingTest, ObjectLabelsArriveAndAFilteredObjectNeverReachesTheClient) {
+  TestServer server("synthetic:room", 30.0, {}, objects::ObjectPipelineOptions{});
+  // 1. Unfiltered: the object conditions label every chunk; GEOM has no background.
+  std::set<std::uint32_t> ids;
+  std::set<std::uint8_t> kinds;
+  auto all = SmallClient(server.port(), "MERG_FOV");
+  all.render = false;
+  all.frames = 8;
+  all.on_decoded = [&](const DecodedFrame& f) {
+    for (const auto& r : f.regions) {
+      if (r.cloud.empty()) continue;
+      ids.insert(r.object.id);
+      kinds.insert(r.object.kind);
+    }
+  };
+  auto report = RunClient(all);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 8u);
+  EXPECT_GE(ids.size(), 4u);  // table parts, boxes, walls, floor
+  EXPECT_FALSE(kinds.count(0)) << "MERG streams no background";
+  EXPECT_TRUE(kinds.count(static_cast<std::uint8_t>(objects::ObjectKind::kStructure)));
+  EXPECT_FALSE(report->summary.objects.empty());
+  // 2. Drop background and structure: neither arrives, the other objects still do.
+  std::size_t received = 0, forbidden = 0;
+  auto filtered = SmallClient(server.port(), "REF");
+  filtered.render = false;
+  filtered.frames = 8;
+  filtered.session.hello.object_filter = "drop:background,structure";
+  filtered.on_decoded = [&](const DecodedFrame& f) {
+    for (const auto& r : f.regions) {
+      const auto kind = static_cast<objects::ObjectKind>(r.object.kind);
+      if (kind == objects::ObjectKind::kBackground || kind == objects::ObjectKind::kStructure) {
+        forbidden += r.cloud.size();
+      } else {
+        received += r.cloud.size();
+      }
+    }
+  };
+  report = RunClient(filtered);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(forbidden, 0u);
+  EXPECT_GT(received, 1000u);
+  // 3. One object of interest: only its id arrives.
+  const std::uint32_t chosen = *std::next(ids.begin(), static_cast<long>(ids.size() / 2));
+  std::set<std::uint32_t> only_ids;
+  auto single = SmallClient(server.port(), "FOV");
+  single.render = false;
+  single.frames = 5;
+  single.session.hello.object_filter = "only:" + std::to_string(chosen);
+  single.on_decoded = [&](const DecodedFrame& f) {
+    for (const auto& r : f.regions) {
+      if (!r.cloud.empty()) only_ids.insert(r.object.id);
+    }
+  };
+  report = RunClient(single);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_LE(only_ids.size(), 1u);
+  if (!only_ids.empty()) {
+    EXPECT_EQ(*only_ids.begin(), chosen);
+  }
+}
+
+TEST(ObjectStreamingTest, ObjectConditionsNeedTheServersObjectLayer) {
+  TestServer server(kSmallScene);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.port = server.port();
+  o.hello.condition = "SEMA_FOV";
+  ClientSession session(o, &assembler);
+  const Status s = session.Connect();
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable);
+  EXPECT_NE(s.message().find("--objects"), std::string::npos) << s;
 }
 
 TEST(StreamingTest, StatsJsonHoldsWhatScriptsRead) {

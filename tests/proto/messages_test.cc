@@ -1,5 +1,6 @@
 #include "proto/messages.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -22,13 +23,14 @@ Message RoundTrip(const Message& m) {
 }
 
 TEST(MessagesTest, EveryTypeRoundTrips) {
-  Hello hello{"viewer", kProtocolVersion, "5,8,18", StreamMode::kParallel, 4, "secret"};
+  Hello hello{"viewer", kProtocolVersion, "5,8,18", StreamMode::kParallel, 4, "secret", "drop:7"};
   const auto h = std::get<Hello>(RoundTrip(hello));
   EXPECT_EQ(h.client_name, "viewer");
   EXPECT_EQ(h.condition, "5,8,18");
   EXPECT_EQ(h.stream_mode, StreamMode::kParallel);
   EXPECT_EQ(h.parallel_streams, 4);
   EXPECT_EQ(h.auth_token, "secret");
+  EXPECT_EQ(h.object_filter, "drop:7");
 
   Welcome welcome;
   welcome.session_id = 42;
@@ -136,7 +138,8 @@ TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
   // Trailing bytes.
   b = Bytes(Ping{1, 2});
   b.push_back(0);
-  EXPECT_FALSE(DecodePayload(MessageType::kPing, b.data() + kHeaderBytes, b.size() - kHeaderBytes).ok());
+  EXPECT_FALSE(
+      DecodePayload(MessageType::kPing, b.data() + kHeaderBytes, b.size() - kHeaderBytes).ok());
   // A non-unit gaze direction.
   gaze.direction = {0, 0, 2};
   b = Bytes(gaze);
@@ -151,7 +154,8 @@ TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
   chunk.region_count = 2;
   b = Bytes(chunk);
   EXPECT_FALSE(
-      DecodePayload(MessageType::kRegionChunk, b.data() + kHeaderBytes, b.size() - kHeaderBytes).ok());
+      DecodePayload(MessageType::kRegionChunk, b.data() + kHeaderBytes, b.size() - kHeaderBytes)
+          .ok());
 }
 
 TEST(MessagesTest, ParserReassemblesAByteStream) {
@@ -202,6 +206,70 @@ TEST(MessagesTest, FuzzCorpusReplays) {
   EXPECT_GE(files, 10);
   EXPECT_GE(messages, 10);
   EXPECT_GE(errors, 3);  // bad magic, bad version, oversize
+}
+
+TEST(MessagesTest, ObjectLabelsAndFiltersRoundTrip) {
+  RegionChunk chunk;
+  chunk.region_count = 3;
+  chunk.region_index = 2;
+  chunk.object.id = 17;
+  chunk.object.kind = 1;
+  chunk.object.class_id = 56;
+  chunk.object.confidence = 0.76f;
+  chunk.object.box = {10, 20, 300, 200};
+  chunk.object.class_name = "chair";
+  chunk.payload = {1, 2, 3};
+  const auto c = std::get<RegionChunk>(RoundTrip(chunk));
+  EXPECT_EQ(c.object.id, 17u);
+  EXPECT_EQ(c.object.kind, 1);
+  EXPECT_EQ(c.object.class_id, 56);
+  EXPECT_EQ(c.object.box, chunk.object.box);
+  EXPECT_EQ(c.object.class_name, "chair");
+  EXPECT_EQ(c.payload, chunk.payload);
+  // The scatter-gather prefix agrees with the full encoding.
+  std::vector<std::uint8_t> full, prefix;
+  EncodeMessage(chunk, &full);
+  EncodeRegionChunkPrefix(chunk, chunk.payload.size(), &prefix);
+  ASSERT_EQ(prefix.size() + chunk.payload.size(), full.size());
+  EXPECT_TRUE(std::equal(prefix.begin(), prefix.end(), full.begin()));
+
+  ObjectFilter f{ObjectFilterMode::kOnly, {3, 9}, {"chair", "background"}};
+  const auto b = std::get<ObjectFilter>(RoundTrip(f));
+  EXPECT_EQ(b.mode, ObjectFilterMode::kOnly);
+  EXPECT_EQ(b.ids, f.ids);
+  EXPECT_EQ(b.classes, f.classes);
+}
+
+TEST(MessagesTest, ObjectFilterParsesTheUseCases) {
+  auto drop = ParseObjectFilter("drop:background");
+  ASSERT_TRUE(drop.ok());
+  EXPECT_EQ(drop->mode, ObjectFilterMode::kDrop);
+  EXPECT_EQ(drop->classes, std::vector<std::string>{"background"});
+  auto only = ParseObjectFilter("only:12");
+  ASSERT_TRUE(only.ok());
+  EXPECT_EQ(only->ids, std::vector<std::uint32_t>{12});
+  auto priority = ParseObjectFilter("priority:person,7");
+  ASSERT_TRUE(priority.ok());
+  EXPECT_EQ(priority->classes, std::vector<std::string>{"person"});
+  EXPECT_EQ(priority->ids, std::vector<std::uint32_t>{7});
+  EXPECT_EQ(ParseObjectFilter("background-only")->mode, ObjectFilterMode::kBackgroundOnly);
+  EXPECT_FALSE(ParseObjectFilter("only").ok());
+  const auto bad = ParseObjectFilter("hide:chair");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("hide:chair"), std::string::npos);
+}
+
+TEST(MessagesTest, MalformedObjectFilterIsRejectedWithTheField) {
+  std::vector<std::uint8_t> bytes;
+  EncodeMessage(ObjectFilter{ObjectFilterMode::kDrop, {1}, {}}, &bytes);
+  bytes[kHeaderBytes] = 9;  // mode out of range
+  auto m = DecodePayload(MessageType::kObjectFilter, bytes.data() + kHeaderBytes,
+                         bytes.size() - kHeaderBytes);
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("mode"), std::string::npos);
+  auto t = DecodePayload(MessageType::kObjectFilter, bytes.data() + kHeaderBytes, 3);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("ObjectFilter"), std::string::npos);
 }
 
 }  // namespace

@@ -182,7 +182,40 @@ TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
   ASSERT_TRUE(run.ok()) << run.status().ToString();
   ASSERT_TRUE(run->error.has_value());
   EXPECT_EQ(run->lost, 0);
-  EXPECT_LT(run->error->ate_rmse_m, 0.02) << "ATE " << run->error->ate_rmse_m;
+  // Frame-to-model tracking on exact data: measured 0.04 mm per frame of RPE and < 1 mm ATE; the
+  // bound is loose against noise but fails on drift (before orthonormalising the chained poses,
+  // tracking was lost by frame 16).
+  EXPECT_LT(run->error->ate_rmse_m, 0.005) << "ATE " << run->error->ate_rmse_m;
+}
+
+TEST(SurfelFusionTest, OpenCvBackendAlsoTracksTheSyntheticTrajectory) {
+  auto source = OpenSource("synthetic:room-static?frames=60");
+  ASSERT_TRUE(source.ok());
+  SurfelFusionOptions o;
+  o.tracker_backend = TrackerBackend::kOpenCv;
+  o.anchor_at_first_ground_truth = false;
+  SurfelFusion fusion(o);
+  ReconstructionRunOptions ro;
+  ro.fusion = o;
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  EXPECT_EQ(run->lost, 0);
+  EXPECT_LT(run->error->ate_rmse_m, 0.03) << "ATE " << run->error->ate_rmse_m;
+}
+
+TEST(FrameToModelTrackerTest, OrthonormalizedRestoresARotation) {
+  Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
+  T.linear() = Eigen::AngleAxisf(0.3f, Eigen::Vector3f(1, 2, 3).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3f(1, -2, 0.5f);
+  Eigen::Isometry3f skewed = T;
+  skewed.linear() *= 1.001f;  // what thousands of chained float products drift towards
+  skewed.linear()(0, 1) += 1e-3f;
+  const Eigen::Isometry3f fixed = Orthonormalized(skewed);
+  EXPECT_LT((fixed.linear() * fixed.linear().transpose() - Eigen::Matrix3f::Identity()).norm(),
+            1e-6f);
+  EXPECT_LT((fixed.linear() - T.linear()).norm(), 2e-3f);
+  EXPECT_TRUE(fixed.translation().isApprox(T.translation()));
 }
 
 TEST(FrameToModelTrackerTest, RecoversTheNextPoseFromAPerturbedStart) {
