@@ -24,6 +24,7 @@ std::string Fmt(double v, int digits = 1) {
 }
 
 std::string MeanSd(const Describe& d, int digits = 1) {
+  if (d.n == 0) return "-";  // no sample (e.g. every sampled frame was empty)
   return Fmt(d.mean, digits) + " ± " + Fmt(d.sd, digits);
 }
 
@@ -107,6 +108,8 @@ std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
   }
   for (const auto& q : r.quality) {
     ConditionData& d = data[q.condition];
+    // An empty test cloud (SEMA on a frame without detections) has no quality to compare.
+    if (q.points == 0) continue;
     d.vd_psnr.push_back(q.quality.vd_psnr_db);
     d.p2p.push_back(q.quality.point_to_point_db);
     d.d1.push_back(q.quality.mpeg.d1_db);

@@ -8,9 +8,12 @@ namespace fr::codec {
 
 const char* CodecIdToString(CodecId id) {
   switch (id) {
-    case CodecId::kRaw: return "raw";
-    case CodecId::kDraco: return "draco";
-    case CodecId::kPclOctree: return "octree";
+    case CodecId::kRaw:
+      return "raw";
+    case CodecId::kDraco:
+      return "draco";
+    case CodecId::kPclOctree:
+      return "octree";
   }
   return "unknown";
 }
@@ -32,10 +35,9 @@ Status CodecOptions::Validate() const {
                                 std::to_string(max_position_bits));
   }
   if (position_bits < min_position_bits || position_bits > max_position_bits) {
-    return InvalidArgumentError("position_bits must be within [" +
-                                std::to_string(min_position_bits) + ", " +
-                                std::to_string(max_position_bits) + "], got " +
-                                std::to_string(position_bits));
+    return InvalidArgumentError(
+        "position_bits must be within [" + std::to_string(min_position_bits) + ", " +
+        std::to_string(max_position_bits) + "], got " + std::to_string(position_bits));
   }
   if (!(step_fraction > 0.0) || step_fraction > 4.0) {
     return InvalidArgumentError("step_fraction must be in (0, 4], got " +
@@ -62,9 +64,12 @@ Quantisation ChoosePositionBits(double extent_m, double voxel_m, const CodecOpti
 StatusOr<std::unique_ptr<RegionCodec>> MakeCodec(CodecId id, const CodecOptions& options) {
   FR_RETURN_IF_ERROR(options.Validate());
   switch (id) {
-    case CodecId::kRaw: return internal::MakeRawCodec();
-    case CodecId::kDraco: return internal::MakeDracoCodec(options);
-    case CodecId::kPclOctree: return internal::MakePclOctreeCodec(options);
+    case CodecId::kRaw:
+      return internal::MakeRawCodec();
+    case CodecId::kDraco:
+      return internal::MakeDracoCodec(options);
+    case CodecId::kPclOctree:
+      return internal::MakePclOctreeCodec(options);
   }
   return InvalidArgumentError("unknown codec id " + std::to_string(static_cast<int>(id)));
 }

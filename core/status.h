@@ -77,7 +77,7 @@ inline Status InternalError(std::string m) { return Status(StatusCode::kInternal
 template <typename T>
 class [[nodiscard]] StatusOr {
  public:
-  StatusOr(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  StatusOr(T value) : value_(std::move(value)) {}         // NOLINT(google-explicit-constructor)
   StatusOr(Status status) : status_(std::move(status)) {  // NOLINT(google-explicit-constructor)
     if (status_.ok()) status_ = InternalError("StatusOr constructed from an OK Status");
   }
@@ -103,9 +103,9 @@ class [[nodiscard]] StatusOr {
 #define FR_STATUS_CONCAT_INNER(a, b) a##b
 #define FR_STATUS_CONCAT(a, b) FR_STATUS_CONCAT_INNER(a, b)
 
-#define FR_RETURN_IF_ERROR(expr)            \
-  do {                                      \
-    ::fr::Status fr_status_tmp_ = (expr);   \
+#define FR_RETURN_IF_ERROR(expr)                     \
+  do {                                               \
+    ::fr::Status fr_status_tmp_ = (expr);            \
     if (!fr_status_tmp_.ok()) return fr_status_tmp_; \
   } while (0)
 

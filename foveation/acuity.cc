@@ -10,9 +10,12 @@ constexpr double kDegToRad = M_PI / 180.0;
 
 const char* EccentricitySampleToString(EccentricitySample s) {
   switch (s) {
-    case EccentricitySample::kInnerEdge: return "inner";
-    case EccentricitySample::kMidpoint: return "mid";
-    case EccentricitySample::kOuterEdge: return "outer";
+    case EccentricitySample::kInnerEdge:
+      return "inner";
+    case EccentricitySample::kMidpoint:
+      return "mid";
+    case EccentricitySample::kOuterEdge:
+      return "outer";
   }
   return "inner";
 }
@@ -37,9 +40,12 @@ Status AcuityModel::Validate() const {
 
 double RepresentativeEccentricityDeg(double lo_deg, double hi_deg, EccentricitySample sample) {
   switch (sample) {
-    case EccentricitySample::kInnerEdge: return lo_deg;
-    case EccentricitySample::kMidpoint: return 0.5 * (lo_deg + hi_deg);
-    case EccentricitySample::kOuterEdge: return hi_deg;
+    case EccentricitySample::kInnerEdge:
+      return lo_deg;
+    case EccentricitySample::kMidpoint:
+      return 0.5 * (lo_deg + hi_deg);
+    case EccentricitySample::kOuterEdge:
+      return hi_deg;
   }
   return lo_deg;
 }

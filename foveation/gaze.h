@@ -6,7 +6,7 @@
 namespace fr::foveation {
 
 struct Gaze {
-  Eigen::Vector3f origin_m = Eigen::Vector3f::Zero();     // H, the eye (world frame)
+  Eigen::Vector3f origin_m = Eigen::Vector3f::Zero();    // H, the eye (world frame)
   Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // unit vector along the gaze ray L
 };
 

@@ -22,8 +22,9 @@ struct PointsAdaptor {
   }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
-                                                   PointsAdaptor, 3, std::uint32_t>;
+using KdTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
+                                        PointsAdaptor, 3, std::uint32_t>;
 
 // Counts points within a radius without storing them.
 class CountResultSet {
@@ -102,8 +103,8 @@ struct PointKdTree::Impl {
 PointKdTree::PointKdTree(const std::vector<Eigen::Vector3f>& points) : impl_(new Impl) {
   impl_->adaptor.points = &points;
   if (!points.empty()) {
-    impl_->tree = std::make_unique<KdTree>(3, impl_->adaptor,
-                                           nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    impl_->tree =
+        std::make_unique<KdTree>(3, impl_->adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
   }
 }
 
@@ -166,8 +167,8 @@ double PointToPointPsnrDb(const PointCloud& reference, const PointCloud& test) {
   return PsnrDb((hi - lo).cast<double>().squaredNorm(), sym);
 }
 
-double VolumetricDensityPsnrDb(const PointCloud& reference, const PointCloud& test,
-                               double radius_m, int k) {
+double VolumetricDensityPsnrDb(const PointCloud& reference, const PointCloud& test, double radius_m,
+                               int k) {
   if (reference.empty() || test.empty()) return 0.0;
   const std::vector<double> vd_ref = VolumetricDensity(reference, radius_m);
   const std::vector<double> vd_test = VolumetricDensity(test, radius_m);
@@ -277,8 +278,8 @@ double EccentricityWeightedD1PsnrDb(const PointCloud& reference, const PointClou
     (void)to;
     return wsum > 0 ? sum / wsum : 0.0;
   };
-  const double mse = std::max(weighted(test, reference, ref_tree),
-                              weighted(reference, test, test_tree));
+  const double mse =
+      std::max(weighted(test, reference, ref_tree), weighted(reference, test, test_tree));
   const double peak = PeakFromReference(reference, ref_tree, options);
   return PsnrDb(3.0 * peak * peak, mse);
 }

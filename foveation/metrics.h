@@ -52,8 +52,8 @@ double PointToPointPsnrDb(const PointCloud& reference, const PointCloud& test);
 // Eq. 3.30–3.31 (the thesis' own metric): per-point densities (Eq. 3.27, radius R); peak = the
 // largest k-NN-averaged density of the reference (k = 10); vd_rms over nearest-neighbour pairs,
 // symmetric; PSNR = 10·log10(peak² / vd_sym²).
-double VolumetricDensityPsnrDb(const PointCloud& reference, const PointCloud& test,
-                               double radius_m, int k = 10);
+double VolumetricDensityPsnrDb(const PointCloud& reference, const PointCloud& test, double radius_m,
+                               int k = 10);
 
 struct MpegPsnrOptions {
   // Peak p in metres; 0 = the largest nearest-neighbour distance within the reference.
@@ -64,8 +64,8 @@ struct MpegPsnrOptions {
 
 struct MpegPsnr {
   double peak_m = 0.0;
-  double d1_mse = 0.0, d2_mse = 0.0;  // symmetric (worse direction), m²
-  double d1_db = 0.0, d2_db = 0.0;    // 10·log10(3·p² / mse)
+  double d1_mse = 0.0, d2_mse = 0.0;     // symmetric (worse direction), m²
+  double d1_db = 0.0, d2_db = 0.0;       // 10·log10(3·p² / mse)
   double luma_mse = 0.0, luma_db = 0.0;  // BT.709 luma of nearest-neighbour pairs, 0–255 scale
 };
 

@@ -19,7 +19,9 @@ class ByteWriter {
     out_->insert(out_->end(), p, p + sizeof(T));
   }
   void PutString(const std::string& s);  // u16 length + bytes (truncated to 65535)
-  void PutBytes(const std::uint8_t* data, std::size_t n) { out_->insert(out_->end(), data, data + n); }
+  void PutBytes(const std::uint8_t* data, std::size_t n) {
+    out_->insert(out_->end(), data, data + n);
+  }
 
  private:
   std::vector<std::uint8_t>* out_;

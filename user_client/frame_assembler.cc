@@ -77,8 +77,8 @@ std::optional<AssembledFrame> FrameAssembler::WaitPop(double timeout_ms) {
     if (interrupted_ || now >= deadline) return std::nullopt;
     std::int64_t wake = deadline;
     if (!pending_.empty()) {
-      wake = std::min<std::int64_t>(wake, pending_.begin()->second.first_rx_us +
-                                              static_cast<std::int64_t>(deadline_us_));
+      wake = std::min<std::int64_t>(
+          wake, pending_.begin()->second.first_rx_us + static_cast<std::int64_t>(deadline_us_));
     }
     cv_.wait_for(lock, std::chrono::microseconds(std::max<std::int64_t>(wake - now, 100)));
   }

@@ -63,14 +63,15 @@ ScanpathGazeSource::ScanpathGazeSource(const Eigen::Isometry3f& T_world_head,
     const double z = cos_max + (1.0 - cos_max) * unit(rng);
     const double phi = 2 * M_PI * unit(rng);
     const double r = std::sqrt(1 - z * z);
-    return Eigen::Vector3f(static_cast<float>(r * std::cos(phi)), static_cast<float>(r * std::sin(phi)),
-                           static_cast<float>(z));
+    return Eigen::Vector3f(static_cast<float>(r * std::cos(phi)),
+                           static_cast<float>(r * std::sin(phi)), static_cast<float>(z));
   };
   Eigen::Vector3f current = Eigen::Vector3f::UnitZ();
   double t = 0.0;
   while (t < o.duration_s) {
     const Eigen::Vector3f next = target();
-    const double amplitude_deg = std::acos(std::clamp(current.dot(next), -1.0f, 1.0f)) * 180.0 / M_PI;
+    const double amplitude_deg =
+        std::acos(std::clamp(current.dot(next), -1.0f, 1.0f)) * 180.0 / M_PI;
     // Main sequence: saccade duration ≈ 2.2 ms/deg + 21 ms (Carpenter 1988).
     const double saccade_s = (2.2 * amplitude_deg + 21.0) / 1000.0;
     segments_.push_back({t, t + saccade_s, t + saccade_s + fixation(rng), current, next});
@@ -89,7 +90,8 @@ GazeSample ScanpathGazeSource::Sample(double t_s) const {
   if (t < it->saccade_end_s) {
     // Smooth (cosine) velocity profile through the saccade.
     const double u = (t - it->start_s) / (it->saccade_end_s - it->start_s);
-    dir = Slerp(it->from, it->to, static_cast<float>(0.5 - 0.5 * std::cos(M_PI * std::clamp(u, 0.0, 1.0))));
+    dir = Slerp(it->from, it->to,
+                static_cast<float>(0.5 - 0.5 * std::cos(M_PI * std::clamp(u, 0.0, 1.0))));
   }
   return FromHead(head_, dir);
 }
@@ -123,7 +125,8 @@ StatusOr<std::vector<RecordedGazeSource::Record>> LoadGazeCsv(const std::string&
   std::string line;
   for (int line_no = 1; std::getline(in, line); ++line_no) {
     const auto first = line.find_first_not_of(" \t\r");
-    if (first == std::string::npos || line[first] == '#' || std::isalpha(static_cast<unsigned char>(line[first]))) {
+    if (first == std::string::npos || line[first] == '#' ||
+        std::isalpha(static_cast<unsigned char>(line[first]))) {
       continue;  // blank, comment or header row
     }
     std::replace(line.begin(), line.end(), ',', ' ');
@@ -140,8 +143,10 @@ StatusOr<std::vector<RecordedGazeSource::Record>> LoadGazeCsv(const std::string&
       v.push_back(x);
     }
     if (v.size() != 7 && v.size() != 23) {
-      return MalformedError(path + ":" + std::to_string(line_no) + ": expected 7 values (t, origin, "
-                            "direction) or 23 (+ 16 head pose values), got " + std::to_string(v.size()));
+      return MalformedError(path + ":" + std::to_string(line_no) +
+                            ": expected 7 values (t, origin, "
+                            "direction) or 23 (+ 16 head pose values), got " +
+                            std::to_string(v.size()));
     }
     RecordedGazeSource::Record r;
     r.t_s = v[0];
@@ -184,10 +189,14 @@ StatusOr<std::vector<RecordedGazeSource::Record>> LoadViveGaze(const std::string
     return -1;
   };
   const int t_col = column("time(100ns)"), vl = column("eye_valid_L"), vr = column("eye_valid_R");
-  const int l[3] = {column("gaze_direct_L.x"), column("gaze_direct_L.y"), column("gaze_direct_L.z")};
-  const int r[3] = {column("gaze_direct_R.x"), column("gaze_direct_R.y"), column("gaze_direct_R.z")};
+  const int l[3] = {column("gaze_direct_L.x"), column("gaze_direct_L.y"),
+                    column("gaze_direct_L.z")};
+  const int r[3] = {column("gaze_direct_R.x"), column("gaze_direct_R.y"),
+                    column("gaze_direct_R.z")};
   for (int c : {t_col, vl, vr, l[0], l[1], l[2], r[0], r[1], r[2]}) {
-    if (c < 0) return MalformedError(path + ": missing SRanipal column (time(100ns), eye_valid_*, gaze_direct_*)");
+    if (c < 0)
+      return MalformedError(path +
+                            ": missing SRanipal column (time(100ns), eye_valid_*, gaze_direct_*)");
   }
   std::vector<RecordedGazeSource::Record> out;
   double t0 = -1;
@@ -268,14 +277,16 @@ StatusOr<std::unique_ptr<GazeSource>> MakeGazeSource(const std::string& spec,
     return std::unique_ptr<GazeSource>(std::make_unique<ScanpathGazeSource>(T_world_head, o));
   }
   if (kind == "csv" || kind == "vive") {
-    if (arg.empty()) return InvalidArgumentError("gaze '" + kind + "' needs a file: " + kind + ":<path>");
+    if (arg.empty())
+      return InvalidArgumentError("gaze '" + kind + "' needs a file: " + kind + ":<path>");
     auto records = kind == "csv" ? LoadGazeCsv(arg) : LoadViveGaze(arg);
     if (!records.ok()) return records.status();
-    return std::unique_ptr<GazeSource>(
-        std::make_unique<RecordedGazeSource>(std::move(records).value(), kind == "vive", T_world_head));
+    return std::unique_ptr<GazeSource>(std::make_unique<RecordedGazeSource>(
+        std::move(records).value(), kind == "vive", T_world_head));
   }
-  return InvalidArgumentError("unknown gaze source '" + spec +
-                              "' (fixed[:yaw,pitch], scanpath[:seed], csv:<file>, vive:<file>, mouse)");
+  return InvalidArgumentError(
+      "unknown gaze source '" + spec +
+      "' (fixed[:yaw,pitch], scanpath[:seed], csv:<file>, vive:<file>, mouse)");
 }
 
 }  // namespace fr

@@ -40,8 +40,7 @@ class DracoCodec final : public RegionCodec {
     builder.SetAttributeValuesForAllPoints(col, cloud.colours_rgb.data(), sizeof(Rgb8));
     const bool normals = options_.encode_normals && cloud.has_normals();
     if (normals) {
-      const int nor =
-          builder.AddAttribute(draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32);
+      const int nor = builder.AddAttribute(draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32);
       builder.SetAttributeValuesForAllPoints(nor, cloud.normals.data(), sizeof(Eigen::Vector3f));
     }
     if (cloud.has_radii()) {
@@ -54,8 +53,8 @@ class DracoCodec final : public RegionCodec {
     encoder.SetSpeedOptions(options_.draco_speed, options_.draco_speed);
     // A degenerate box (one point, or all points equal) still needs a positive range.
     const float range = extent > 0.0f ? extent : 1e-6f;
-    encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, q.position_bits,
-                                             3, lo.data(), range);
+    encoder.SetAttributeExplicitQuantization(draco::GeometryAttribute::POSITION, q.position_bits, 3,
+                                             lo.data(), range);
     if (normals) encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, kNormalBits);
     if (cloud.has_radii()) {
       encoder.SetAttributeQuantization(draco::GeometryAttribute::GENERIC, kRadiusBits);
@@ -88,9 +87,8 @@ class DracoCodec final : public RegionCodec {
     const std::unique_ptr<draco::PointCloud> pc = std::move(decoded).value();
     const std::uint32_t n = pc->num_points();
     if (n > limits.max_points) {
-      return ResourceExhaustedError("draco payload: " + std::to_string(n) +
-                                    " points exceeds the " + std::to_string(limits.max_points) +
-                                    " limit");
+      return ResourceExhaustedError("draco payload: " + std::to_string(n) + " points exceeds the " +
+                                    std::to_string(limits.max_points) + " limit");
     }
     const draco::PointAttribute* pos = pc->GetNamedAttribute(draco::GeometryAttribute::POSITION);
     const draco::PointAttribute* col = pc->GetNamedAttribute(draco::GeometryAttribute::COLOR);
@@ -112,7 +110,8 @@ class DracoCodec final : public RegionCodec {
         return MalformedError("draco payload: attribute value " + std::to_string(i) +
                               " cannot be read");
       }
-      if (out->has_normals()) nor->ConvertValue<float, 3>(nor->mapped_index(pi), out->normals[i].data());
+      if (out->has_normals())
+        nor->ConvertValue<float, 3>(nor->mapped_index(pi), out->normals[i].data());
       if (out->has_radii()) rad->ConvertValue<float, 1>(rad->mapped_index(pi), &out->radii_m[i]);
     }
     return Status::Ok();

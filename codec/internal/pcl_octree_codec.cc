@@ -69,12 +69,12 @@ class PclOctreeCodec final : public RegionCodec {
       return ResourceExhaustedError("octree payload: " + std::to_string(n) + " points exceeds " +
                                     std::to_string(limits.max_points));
     }
-    const std::uint32_t actual = static_cast<std::uint32_t>(
-        crc32(0L, data + kHeader, static_cast<uInt>(size - kHeader)));
+    const std::uint32_t actual =
+        static_cast<std::uint32_t>(crc32(0L, data + kHeader, static_cast<uInt>(size - kHeader)));
     if (actual != crc) return MalformedError("octree payload: CRC mismatch (corrupt or truncated)");
     if (n == 0) return Status::Ok();
-    std::stringstream stream(std::string(reinterpret_cast<const char*>(data + kHeader),
-                                         size - kHeader));
+    std::stringstream stream(
+        std::string(reinterpret_cast<const char*>(data + kHeader), size - kHeader));
     auto pcl_cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZRGBA>>();
     Compression decoder(pcl::io::MED_RES_ONLINE_COMPRESSION_WITH_COLOR, false);
     decoder.decodePointCloud(stream, pcl_cloud);

@@ -226,8 +226,8 @@ Status KlgWriter::Append(const RgbdFrame& frame) {
   const uLong raw_len = static_cast<uLong>(depth_raw.total() * 2);
   std::vector<unsigned char> compressed(compressBound(raw_len));
   uLongf compressed_len = static_cast<uLongf>(compressed.size());
-  if (compress2(compressed.data(), &compressed_len, depth_raw.data, raw_len,
-                options_.zlib_level) != Z_OK) {
+  if (compress2(compressed.data(), &compressed_len, depth_raw.data, raw_len, options_.zlib_level) !=
+      Z_OK) {
     return InternalError(path_ + ": zlib compression failed");
   }
   cv::Mat bgr;

@@ -74,8 +74,8 @@ class OpenNI2Source final : public RgbdSource {
     k.width = dm.getResolutionX();
     k.height = dm.getResolutionY();
     if (!options.intrinsics.empty()) {
-      FR_ASSIGN_OR_RETURN(k, internal::ResolveIntrinsicsOverride(options.intrinsics, k.width,
-                                                                 k.height));
+      FR_ASSIGN_OR_RETURN(
+          k, internal::ResolveIntrinsicsOverride(options.intrinsics, k.width, k.height));
     } else {
       // From the colour stream's field of view (the depth is registered to it).
       const double hfov = colour_.getHorizontalFieldOfView();
@@ -152,8 +152,9 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenOpenNI2Source(const std::string& devic
 StatusOr<std::unique_ptr<RgbdSource>> OpenOpenNI2Source(const std::string& /*device*/,
                                                         const SourceOptions& /*options*/,
                                                         const std::string& uri) {
-  return UnavailableError(uri + ": this build has no OpenNI2 support (install libopenni2-dev "
-                                "and reconfigure)");
+  return UnavailableError(uri +
+                          ": this build has no OpenNI2 support (install libopenni2-dev "
+                          "and reconfigure)");
 }
 
 #endif

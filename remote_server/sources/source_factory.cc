@@ -23,15 +23,15 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
   FR_ASSIGN_OR_RETURN(const SourceUri uri, SourceUri::Parse(text));
   SourceOptions options = base_options;
   FR_RETURN_IF_ERROR(uri.ApplyQuery(&options));
-  const bool needs_path = uri.scheme == "icl" || uri.scheme == "tum" ||
-                          uri.scheme == "7scenes" || uri.scheme == "klg";
+  const bool needs_path =
+      uri.scheme == "icl" || uri.scheme == "tum" || uri.scheme == "7scenes" || uri.scheme == "klg";
   if (needs_path && uri.path.empty()) {
     return InvalidArgumentError("source URI '" + text + "': " + uri.scheme +
                                 ": needs a path, e.g. " + uri.scheme + ":/data/sequence");
   }
   if (uri.scheme == "icl" || uri.scheme == "tum") {
-    const auto flavour = uri.scheme == "icl" ? TumLayoutSource::Flavour::kIclNuim
-                                             : TumLayoutSource::Flavour::kTum;
+    const auto flavour =
+        uri.scheme == "icl" ? TumLayoutSource::Flavour::kIclNuim : TumLayoutSource::Flavour::kTum;
     return Upcast(TumLayoutSource::Open(uri.path, flavour, options, text));
   }
   if (uri.scheme == "7scenes") return Upcast(SevenScenesSource::Open(uri.path, options, text));

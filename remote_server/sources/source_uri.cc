@@ -5,8 +5,8 @@
 namespace fr {
 namespace {
 
-constexpr std::array<const char*, 6> kSchemes = {"icl",     "tum",      "7scenes",
-                                                 "klg",     "openni2",  "synthetic"};
+constexpr std::array<const char*, 6> kSchemes = {"icl", "tum",     "7scenes",
+                                                 "klg", "openni2", "synthetic"};
 
 StatusOr<double> ParseDouble(const std::string& key, const std::string& value) {
   try {

@@ -82,8 +82,7 @@ StatusOr<SyntheticSceneOptions> SyntheticScene::OptionsForScene(const std::strin
     o.with_ball = false;
     return o;
   }
-  return InvalidArgumentError("unknown synthetic scene '" + name +
-                              "' (known: room, room-static)");
+  return InvalidArgumentError("unknown synthetic scene '" + name + "' (known: room, room-static)");
 }
 
 SyntheticScene::SyntheticScene(const SyntheticSceneOptions& options) : options_(options) {
@@ -188,8 +187,9 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
   Eigen::Vector3d albedo(128, 128, 128);
   switch (hit.object) {
     case kFloor: {
-      const bool checker = (static_cast<int>(std::floor(p.x() / 0.5)) +
-                            static_cast<int>(std::floor(p.y() / 0.5))) & 1;
+      const bool checker =
+          (static_cast<int>(std::floor(p.x() / 0.5)) + static_cast<int>(std::floor(p.y() / 0.5))) &
+          1;
       albedo = checker ? Eigen::Vector3d(170, 130, 90) : Eigen::Vector3d(115, 80, 50);
       const double plank = std::fmod(std::abs(p.y()) + 10.0, 0.125) < 0.006 ? 0.7 : 1.0;
       albedo *= plank * (0.8 + 0.4 * ValueNoise(p, 0.07));
@@ -230,9 +230,8 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
   return Scale(albedo * (0.45 + 0.55 * lambert));
 }
 
-void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s,
-                                const Eigen::Isometry3d& T, cv::Mat* rgb, cv::Mat* depth_m,
-                                cv::Mat* labels) const {
+void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Eigen::Isometry3d& T,
+                                cv::Mat* rgb, cv::Mat* depth_m, cv::Mat* labels) const {
   const CameraIntrinsics& k = options_.intrinsics;
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d o = T.translation();

@@ -24,10 +24,10 @@
 namespace fr {
 
 struct SyntheticSceneOptions {
-  std::uint32_t seed = 1;        // perturbs furniture placement, colours and the ball's path
-  bool with_ball = true;         // false: a fully static scene ("room-static")
-  CameraIntrinsics intrinsics;   // default 640x480, 525/525/319.5/239.5
-  double rate_hz = 30.0;         // frame rate the trajectory is sampled at
+  std::uint32_t seed = 1;       // perturbs furniture placement, colours and the ball's path
+  bool with_ball = true;        // false: a fully static scene ("room-static")
+  CameraIntrinsics intrinsics;  // default 640x480, 525/525/319.5/239.5
+  double rate_hz = 30.0;        // frame rate the trajectory is sampled at
 };
 
 class SyntheticScene {

@@ -16,8 +16,9 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
   o.intrinsics.cx = (options.width - 1) / 2.0;
   o.intrinsics.cy = (options.height - 1) / 2.0;
   if (!options.intrinsics.empty()) {
-    return InvalidArgumentError("synthetic source: intrinsics are fixed by width/height, "
-                                "an intrinsics override is not supported");
+    return InvalidArgumentError(
+        "synthetic source: intrinsics are fixed by width/height, "
+        "an intrinsics override is not supported");
   }
   auto src = std::unique_ptr<SyntheticSource>(new SyntheticSource(o));
   src->info_.uri = uri;

@@ -105,8 +105,8 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
   }
   if (src->entries_.empty()) return NotFoundError(dir + ": the frame list is empty");
 
-  const bool integer_stamps = std::all_of(stamps.begin(), stamps.end(),
-                                          [](double t) { return t == std::floor(t); });
+  const bool integer_stamps =
+      std::all_of(stamps.begin(), stamps.end(), [](double t) { return t == std::floor(t); });
   src->stamp_to_seconds_ = (flavour == Flavour::kIclNuim && integer_stamps) ? 1.0 / 30.0 : 1.0;
 
   // Ground truth.
@@ -166,8 +166,8 @@ StatusOr<RgbdFrame> TumLayoutSource::ReadFrame(std::int64_t index) {
   f.intrinsics = k;
   FR_ASSIGN_OR_RETURN(f.depth_m, internal::LoadDepthMetres((fs::path(dir_) / e.depth_path).string(),
                                                            depth_scale_, k.width, k.height));
-  FR_ASSIGN_OR_RETURN(f.rgb, internal::LoadColourRgb((fs::path(dir_) / e.rgb_path).string(),
-                                                     k.width, k.height));
+  FR_ASSIGN_OR_RETURN(
+      f.rgb, internal::LoadColourRgb((fs::path(dir_) / e.rgb_path).string(), k.width, k.height));
   if (!trajectory_.empty()) {
     // Trajectory stamps are in the same unit as the frame list's.
     f.T_world_camera = internal::PoseAt(trajectory_, e.t_depth, max_gap_s_ / stamp_to_seconds_);

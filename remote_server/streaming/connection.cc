@@ -25,30 +25,31 @@ void Connection::Start(MessageHandler on_message, CloseHandler on_close) {
 
 void Connection::ReadHeader() {
   auto self = shared_from_this();
-  asio::async_read(socket_, asio::buffer(header_), [this, self](boost::system::error_code ec,
-                                                                 std::size_t n) {
-    if (!open_) return;
-    if (ec) return Fail(ec == asio::error::eof ? "peer closed the connection" : ec.message());
-    rx_bytes_ += n;
-    auto header = proto::DecodeHeader(header_.data(), header_.size(), max_incoming_bytes_);
-    if (!header.ok()) return Close("protocol error: " + header.status().message());
-    ReadPayload(*header);
-  });
+  asio::async_read(
+      socket_, asio::buffer(header_), [this, self](boost::system::error_code ec, std::size_t n) {
+        if (!open_) return;
+        if (ec) return Fail(ec == asio::error::eof ? "peer closed the connection" : ec.message());
+        rx_bytes_ += n;
+        auto header = proto::DecodeHeader(header_.data(), header_.size(), max_incoming_bytes_);
+        if (!header.ok()) return Close("protocol error: " + header.status().message());
+        ReadPayload(*header);
+      });
 }
 
 void Connection::ReadPayload(const proto::Header& header) {
   payload_.resize(header.payload_bytes);
   auto self = shared_from_this();
-  asio::async_read(socket_, asio::buffer(payload_), [this, self, header](boost::system::error_code ec,
-                                                                          std::size_t n) {
-    if (!open_) return;
-    if (ec) return Fail(ec == asio::error::eof ? "peer closed mid-message" : ec.message());
-    rx_bytes_ += n;
-    auto message = proto::DecodePayload(header.type, payload_.data(), payload_.size());
-    if (!message.ok()) return Close("protocol error: " + message.status().message());
-    on_message_(std::move(message).value());
-    if (open_) ReadHeader();
-  });
+  asio::async_read(
+      socket_, asio::buffer(payload_),
+      [this, self, header](boost::system::error_code ec, std::size_t n) {
+        if (!open_) return;
+        if (ec) return Fail(ec == asio::error::eof ? "peer closed mid-message" : ec.message());
+        rx_bytes_ += n;
+        auto message = proto::DecodePayload(header.type, payload_.data(), payload_.size());
+        if (!message.ok()) return Close("protocol error: " + message.status().message());
+        on_message_(std::move(message).value());
+        if (open_) ReadHeader();
+      });
 }
 
 void Connection::SendMessage(const proto::Message& message) {
@@ -75,8 +76,8 @@ void Connection::WriteNext() {
   std::array<asio::const_buffer, 2> buffers = {asio::buffer(m.head),
                                                asio::buffer(m.body, m.body_size)};
   auto self = shared_from_this();
-  write_timer_.expires_after(std::chrono::microseconds(
-      static_cast<std::int64_t>(write_timeout_s_ * 1e6)));
+  write_timer_.expires_after(
+      std::chrono::microseconds(static_cast<std::int64_t>(write_timeout_s_ * 1e6)));
   write_timer_.async_wait([this, self](boost::system::error_code ec) {
     if (!ec && open_) Fail("write timed out (peer stopped reading)");
   });

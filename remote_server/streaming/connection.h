@@ -22,7 +22,7 @@ struct OutgoingMessage {
   std::shared_ptr<const void> keep_alive;  // owner of `body`, held until the write completes
   const std::uint8_t* body = nullptr;      // scatter-gather tail (e.g. a Draco payload)
   std::size_t body_size = 0;
-  std::function<void()> on_sent;           // called once written (not on failure)
+  std::function<void()> on_sent;  // called once written (not on failure)
 };
 
 class Connection : public std::enable_shared_from_this<Connection> {

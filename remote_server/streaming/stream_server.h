@@ -34,10 +34,10 @@ struct StreamServerOptions {
   std::string default_condition = "F2";  // when Hello names none
   std::string auth_token;                // required in Hello/StreamJoin when not empty
   int max_clients = 16;
-  double hello_timeout_s = 5.0;     // first message and parallel-stream joins must arrive by then
-  double write_timeout_s = 10.0;    // a write blocked this long drops the client
+  double hello_timeout_s = 5.0;   // first message and parallel-stream joins must arrive by then
+  double write_timeout_s = 10.0;  // a write blocked this long drops the client
   std::uint32_t max_incoming_bytes = 1u << 16;  // client messages are small
-  int pipeline_threads = 2;         // per client: foveation and encoding workers
+  int pipeline_threads = 2;                     // per client: foveation and encoding workers
   std::uint8_t max_parallel_streams = 16;
   Status Validate() const;
 };

@@ -18,7 +18,8 @@ PointCloud RandomCloud(int n, std::uint32_t seed, float extent = 2.0f) {
   PointCloud cloud;
   for (int i = 0; i < n; ++i) {
     cloud.positions.emplace_back(u(rng), u(rng), 1.0f + u(rng));
-    cloud.colours_rgb.push_back({static_cast<std::uint8_t>(c(rng)), static_cast<std::uint8_t>(c(rng)),
+    cloud.colours_rgb.push_back({static_cast<std::uint8_t>(c(rng)),
+                                 static_cast<std::uint8_t>(c(rng)),
                                  static_cast<std::uint8_t>(c(rng))});
   }
   return cloud;
@@ -65,8 +66,9 @@ void ExpectRoundTrip(CodecId id, const PointCloud& cloud, double voxel_m, bool e
     std::uint32_t j;
     float d2;
     ASSERT_TRUE(tree.Nearest(out.positions[i], &j, &d2));
-    worst_axis = std::max(worst_axis,
-                          static_cast<double>((out.positions[i] - cloud.positions[j]).cwiseAbs().maxCoeff()));
+    worst_axis = std::max(
+        worst_axis,
+        static_cast<double>((out.positions[i] - cloud.positions[j]).cwiseAbs().maxCoeff()));
     if (exact_colours) {
       EXPECT_EQ(out.colours_rgb[i], cloud.colours_rgb[j]) << "point " << i;
     }

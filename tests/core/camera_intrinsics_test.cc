@@ -5,7 +5,9 @@
 namespace fr {
 namespace {
 
-TEST(CameraIntrinsicsTest, DefaultOptionsAreValid) { EXPECT_TRUE(CameraIntrinsics{}.Validate().ok()); }
+TEST(CameraIntrinsicsTest, DefaultOptionsAreValid) {
+  EXPECT_TRUE(CameraIntrinsics{}.Validate().ok());
+}
 
 TEST(CameraIntrinsicsTest, PresetsMatchPublishedValues) {
   const auto icl = IntrinsicsPreset("icl");

@@ -216,10 +216,10 @@ TEST(FoveatedSamplerTest, PointCountsOrderedF0F1F2F3Fref) {
     EXPECT_EQ(out.points_in(), cloud.size()) << c.name;
     counts.push_back(out.points_out());
   }
-  EXPECT_LT(counts[0], counts[1]);   // F0 < F1
-  EXPECT_LE(counts[1], counts[2]);   // F1 <= F2
-  EXPECT_LE(counts[2], counts[3]);   // F2 <= F3
-  EXPECT_LT(counts[3], counts[4]);   // F3 < FREF
+  EXPECT_LT(counts[0], counts[1]);  // F0 < F1
+  EXPECT_LE(counts[1], counts[2]);  // F1 <= F2
+  EXPECT_LE(counts[2], counts[3]);  // F2 <= F3
+  EXPECT_LT(counts[3], counts[4]);  // F3 < FREF
   EXPECT_EQ(counts[4], cloud.size());
 }
 

@@ -13,7 +13,8 @@ PointCloud Grid(int n, float s, const Eigen::Vector3f& offset = Eigen::Vector3f:
   for (int j = 0; j < n; ++j) {
     for (int i = 0; i < n; ++i) {
       c.positions.push_back(Eigen::Vector3f(i * s, j * s, 0.0f) + offset);
-      c.colours_rgb.push_back({static_cast<std::uint8_t>(i * 3), static_cast<std::uint8_t>(j * 3), 9});
+      c.colours_rgb.push_back(
+          {static_cast<std::uint8_t>(i * 3), static_cast<std::uint8_t>(j * 3), 9});
     }
   }
   return c;
@@ -66,7 +67,7 @@ TEST(MetricsTest, VolumetricDensityCountsNeighbours) {
   const auto vd = VolumetricDensity(g, r);
   const double volume = 4.0 / 3.0 * M_PI * r * r * r;
   EXPECT_NEAR(vd[5 * 11 + 5], 5.0 / volume, 1e-6);  // interior
-  EXPECT_NEAR(vd[0], 3.0 / volume, 1e-6);            // corner
+  EXPECT_NEAR(vd[0], 3.0 / volume, 1e-6);           // corner
   // Halving the density (every other column) halves VD-PSNR's agreement: finite, below max.
   PointCloud half;
   for (std::size_t i = 0; i < g.size(); i += 2) {

@@ -60,12 +60,14 @@ TEST_P(RealDatasetReaderTest, FramesIntrinsicsDepthAndPoses) {
   EXPECT_EQ((*source)->ReadFrame(e.frames).status().code(), StatusCode::kOutOfRange);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Datasets, RealDatasetReaderTest,
-    ::testing::Values(
-        ReaderExpectation{"icl_nuim_livingroom1", "icl", 211, 525, 525, 319.5, 239.5, 0.8},
-        ReaderExpectation{"7scenes_redkitchen", "7scenes", 300, 585, 585, 320, 240, 0.6}),
-    [](const auto& info) { return info.param.scheme == "icl" ? "IclNuim" : "SevenScenes"; });
+INSTANTIATE_TEST_SUITE_P(Datasets, RealDatasetReaderTest,
+                         ::testing::Values(ReaderExpectation{"icl_nuim_livingroom1", "icl", 211,
+                                                             525, 525, 319.5, 239.5, 0.8},
+                                           ReaderExpectation{"7scenes_redkitchen", "7scenes", 300,
+                                                             585, 585, 320, 240, 0.6}),
+                         [](const auto& info) {
+                           return info.param.scheme == "icl" ? "IclNuim" : "SevenScenes";
+                         });
 
 TEST(RealDatasetReaderTest, IclPosesMoveSmoothly) {
   FR_REQUIRE_DATASET(dir, "icl_nuim_livingroom1");

@@ -29,7 +29,8 @@ TEST(TumAssociationTest, NearestTimestampWithinMaxGap) {
     const std::string r = "rgb/" + std::to_string(i) + ".png";
     const std::string d = "depth/" + std::to_string(i) + ".png";
     cv::imwrite((fs::path(dir) / r).string(), cv::Mat(48, 64, CV_8UC3, cv::Scalar(10, 20, 30 + i)));
-    cv::imwrite((fs::path(dir) / d).string(), cv::Mat(48, 64, CV_16UC1, cv::Scalar(5000 * (i + 1))));
+    cv::imwrite((fs::path(dir) / d).string(),
+                cv::Mat(48, 64, CV_16UC1, cv::Scalar(5000 * (i + 1))));
     rgb << t + 0.004 << " " << r << "\n";
     // Frame 3's depth is 50 ms away from any colour image: it must not associate.
     depth << (i == 3 ? t + 0.05 : t) << " " << d << "\n";

@@ -44,7 +44,8 @@ StatusOr<GlApi> GlApi::Load(ProcLoader loader) {
   load(api.BufferData, "glBufferData");
   load(api.DeleteBuffers, "glDeleteBuffers");
   load(api.DrawArrays, "glDrawArrays");
-  if (missing != nullptr) return UnavailableError(std::string("OpenGL entry point ") + missing + " not found");
+  if (missing != nullptr)
+    return UnavailableError(std::string("OpenGL entry point ") + missing + " not found");
   return api;
 }
 

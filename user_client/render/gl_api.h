@@ -43,7 +43,8 @@ struct GlApi {
   void(APIENTRY* UniformMatrix4fv)(GLint, GLsizei, GLboolean, const GLfloat*) = nullptr;
   void(APIENTRY* Uniform1f)(GLint, GLfloat) = nullptr;
   void(APIENTRY* EnableVertexAttribArray)(GLuint) = nullptr;
-  void(APIENTRY* VertexAttribPointer)(GLuint, GLint, GLenum, GLboolean, GLsizei, const void*) = nullptr;
+  void(APIENTRY* VertexAttribPointer)(GLuint, GLint, GLenum, GLboolean, GLsizei,
+                                      const void*) = nullptr;
   void(APIENTRY* GenBuffers)(GLsizei, GLuint*) = nullptr;
   void(APIENTRY* BindBuffer)(GLenum, GLuint) = nullptr;
   void(APIENTRY* BufferData)(GLenum, std::ptrdiff_t, const void*, GLenum) = nullptr;

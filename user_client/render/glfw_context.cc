@@ -32,11 +32,13 @@ class GlfwContext final : public RenderContext {
       int ww, wh;
       glfwGetWindowSize(w, &ww, &wh);
       if (self->input_.on_cursor && ww > 0 && wh > 0) {
-        self->input_.on_cursor(static_cast<float>(2 * x / ww - 1), static_cast<float>(1 - 2 * y / wh));
+        self->input_.on_cursor(static_cast<float>(2 * x / ww - 1),
+                               static_cast<float>(1 - 2 * y / wh));
       }
       if (glfwGetMouseButton(w, GLFW_MOUSE_BUTTON_RIGHT) == GLFW_PRESS && self->input_.on_look &&
           self->has_last_) {
-        self->input_.on_look(static_cast<float>(x - self->last_x_), static_cast<float>(y - self->last_y_));
+        self->input_.on_look(static_cast<float>(x - self->last_x_),
+                             static_cast<float>(y - self->last_y_));
       }
       self->last_x_ = x, self->last_y_ = y, self->has_last_ = true;
     });

@@ -9,9 +9,7 @@
 namespace fr::gl {
 namespace {
 
-void* OsMesaLoader(const char* name) {
-  return reinterpret_cast<void*>(OSMesaGetProcAddress(name));
-}
+void* OsMesaLoader(const char* name) { return reinterpret_cast<void*>(OSMesaGetProcAddress(name)); }
 
 class OsMesaContext final : public RenderContext {
  public:
@@ -22,8 +20,13 @@ class OsMesaContext final : public RenderContext {
   Status Init(int width, int height) {
     width_ = width;
     height_ = height;
-    const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24,
-                           OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, 0};
+    const int attribs[] = {OSMESA_FORMAT,
+                           OSMESA_RGBA,
+                           OSMESA_DEPTH_BITS,
+                           24,
+                           OSMESA_PROFILE,
+                           OSMESA_COMPAT_PROFILE,
+                           0};
     context_ = OSMesaCreateContextAttribs(attribs, nullptr);
     if (context_ == nullptr) return UnavailableError("OSMesa: cannot create a GL context");
     buffer_.assign(static_cast<std::size_t>(width) * height * 4, 0);
@@ -35,7 +38,8 @@ class OsMesaContext final : public RenderContext {
     api_ = *api;
     const char* renderer = reinterpret_cast<const char*>(api_.GetString(GL_RENDERER));
     const char* version = reinterpret_cast<const char*>(api_.GetString(GL_VERSION));
-    description_ = std::string("OSMesa ") + (renderer ? renderer : "?") + ", GL " + (version ? version : "?");
+    description_ =
+        std::string("OSMesa ") + (renderer ? renderer : "?") + ", GL " + (version ? version : "?");
     return Status::Ok();
   }
 

@@ -153,14 +153,17 @@ void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderView
   const int eyes = o.stereo ? 2 : 1;
   const int eye_w = w / eyes;
   const float px_per_unit =
-      static_cast<float>(h) / (2.0f * std::tan(o.vertical_fov_deg * static_cast<float>(M_PI) / 360.0f));
+      static_cast<float>(h) /
+      (2.0f * std::tan(o.vertical_fov_deg * static_cast<float>(M_PI) / 360.0f));
   gl.Uniform1f(u_px_, px_per_unit);
   gl.Uniform1f(u_min_px_, o.min_point_px);
-  const Eigen::Matrix4f proj = ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / h, o.near_m, o.far_m);
+  const Eigen::Matrix4f proj =
+      ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / h, o.near_m, o.far_m);
   gl.UniformMatrix4fv(u_proj_, 1, GL_FALSE, proj.data());
   for (int e = 0; e < eyes; ++e) {
     Eigen::Isometry3f eye = T_world_head;
-    if (o.stereo) eye = T_world_head * Eigen::Translation3f((e == 0 ? -0.5f : 0.5f) * o.ipd_m, 0, 0);
+    if (o.stereo)
+      eye = T_world_head * Eigen::Translation3f((e == 0 ? -0.5f : 0.5f) * o.ipd_m, 0, 0);
     const Eigen::Matrix4f view = ViewMatrixGl(eye);
     gl.UniformMatrix4fv(u_view_, 1, GL_FALSE, view.data());
     gl.Viewport(e * eye_w, 0, eye_w, h);

@@ -24,7 +24,7 @@ struct RenderRegion {
 struct RenderViewOptions {
   // HTC Vive Pro Eye, as in the thesis: 1440 x 1600 per eye, ~110° field of view (vertical here).
   float vertical_fov_deg = 110.0f;
-  bool stereo = false;       // side-by-side, each eye half the width
+  bool stereo = false;  // side-by-side, each eye half the width
   float ipd_m = 0.064f;
   float min_point_px = 1.5f;
   float near_m = 0.05f, far_m = 100.0f;

@@ -82,8 +82,7 @@ cv::Mat DepthRawToMetres(const cv::Mat& raw, double scale, int invalid_raw) {
   return depth;
 }
 
-StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width,
-                                int expected_height) {
+StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width, int expected_height) {
   if (!FileExists(path)) return NotFoundError(path + ": colour image missing");
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
   if (bgr.empty()) return MalformedError(path + ": colour image cannot be decoded (corrupt?)");
@@ -129,8 +128,8 @@ StatusOr<std::vector<StampedPose>> LoadTumTrajectory(const std::string& path) {
   }
   for (std::size_t i = 1; i < out.size(); ++i) {
     if (out[i].t < out[i - 1].t) {
-      return MalformedError(path + ": timestamps are not sorted (line with t=" +
-                            std::to_string(out[i].t) + ")");
+      return MalformedError(
+          path + ": timestamps are not sorted (line with t=" + std::to_string(out[i].t) + ")");
     }
   }
   return out;
