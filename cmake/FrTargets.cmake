@@ -13,6 +13,14 @@ if(FR_SANITIZE_ADDRESS_UNDEFINED)
   # glibc's and ASan's malloc both align to 16 bytes on x86_64, so keep Eigen on plain malloc.
   target_compile_definitions(fr_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
+if(FR_BUILD_FUZZERS)
+  # Coverage feedback in every project library the fuzzers exercise, not only in their own
+  # translation units; ASan + UBSan catch what the inputs break.
+  target_compile_options(fr_build_flags INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+                                                  -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(fr_build_flags INTERFACE -fsanitize=address,undefined)
+  target_compile_definitions(fr_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 if(FR_SANITIZE_THREAD)
   target_compile_options(fr_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(fr_build_flags INTERFACE -fsanitize=thread)

@@ -27,6 +27,28 @@ StatusOr<CodecId> CodecIdFromString(const std::string& s) {
 
 bool IsKnownCodecId(std::uint8_t id) { return id >= 1 && id <= 3; }
 
+Status CheckFinite(const PointCloud& cloud, const char* codec_name) {
+  for (std::size_t i = 0; i < cloud.positions.size(); ++i) {
+    if (!cloud.positions[i].allFinite()) {
+      return MalformedError(std::string(codec_name) + " payload: position " + std::to_string(i) +
+                            " is not finite");
+    }
+  }
+  for (std::size_t i = 0; i < cloud.normals.size(); ++i) {
+    if (!cloud.normals[i].allFinite()) {
+      return MalformedError(std::string(codec_name) + " payload: normal " + std::to_string(i) +
+                            " is not finite");
+    }
+  }
+  for (std::size_t i = 0; i < cloud.radii_m.size(); ++i) {
+    if (!std::isfinite(cloud.radii_m[i]) || cloud.radii_m[i] < 0.0f) {
+      return MalformedError(std::string(codec_name) + " payload: radius " + std::to_string(i) +
+                            " is negative or not finite");
+    }
+  }
+  return Status::Ok();
+}
+
 Status CodecOptions::Validate() const {
   if (min_position_bits < 1 || min_position_bits > 30 || max_position_bits < min_position_bits ||
       max_position_bits > 30) {

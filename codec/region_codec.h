@@ -10,9 +10,12 @@
 // `step_fraction` of the region's voxel (the fovea uses its acuity size v0), so the fovea gets
 // the finest quantisation and the periphery the coarsest.
 //
-// Decoders treat their input as untrusted: sizes, counts and structure are checked, a truncated
-// or corrupt payload is an error (kMalformed), never a crash. Codecs hold no state between
-// calls and are safe to use from one thread each (create one per decoder thread).
+// Decoders treat their input as untrusted: sizes, counts and structure are checked before
+// anything is allocated for them, decoded positions must be finite, a truncated or corrupt
+// payload is an error (kMalformed), an allocation failure kResourceExhausted, never a crash.
+// (The PCL octree codec validates only its own framing: decode it from trusted peers only.)
+// Codecs hold no state between calls and are safe to use from one thread each (create one per
+// decoder thread).
 #pragma once
 
 #include <cstdint>
@@ -47,8 +50,13 @@ struct CodecOptions {
   Status Validate() const;
 };
 
+// What a decoder may produce from one untrusted payload. `declared_points` is the count the
+// chunk announced (0 = unknown): a payload that claims another count is refused before it is
+// decoded, so a few bytes can never make a decoder allocate for more than
+// min(declared_points, max_points) points.
 struct DecodeLimits {
-  std::uint32_t max_points = 8'000'000;  // per region
+  std::uint32_t max_points = 2'000'000;  // per chunk (the server splits larger regions)
+  std::uint32_t declared_points = 0;
 };
 
 // Per-region quantisation chosen by ChoosePositionBits.
@@ -72,6 +80,9 @@ class RegionCodec {
   virtual Status Decode(const std::uint8_t* data, std::size_t size, const DecodeLimits& limits,
                         PointCloud* out) = 0;
 };
+
+// Checks that every decoded position (and normal, radius) is finite.
+Status CheckFinite(const PointCloud& cloud, const char* codec_name);
 
 // Creates a codec; kPclOctree is unavailable when the build has no PCL (kUnavailable).
 StatusOr<std::unique_ptr<RegionCodec>> MakeCodec(CodecId id, const CodecOptions& options = {});

@@ -1,6 +1,23 @@
 #include "core/parallel_executor.h"
 
+#include <algorithm>
+#include <atomic>
+#include <numeric>
+
 namespace fr {
+
+void ParallelExecutor::ForEachLargestFirst(const std::vector<std::size_t>& sizes,
+                                           const ItemFn& fn) {
+  const std::size_t n = sizes.size();
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return sizes[a] > sizes[b]; });
+  std::atomic<std::size_t> next{0};
+  Run(workers(), [&](std::size_t worker, std::size_t, std::size_t) {
+    for (std::size_t k = next++; k < n; k = next++) fn(worker, order[k]);
+  });
+}
 
 ParallelExecutor::ParallelExecutor(std::size_t workers) {
   if (workers == 0) workers = std::max(1u, std::thread::hardware_concurrency());

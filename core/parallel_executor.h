@@ -28,6 +28,12 @@ class ParallelExecutor {
   using ChunkFn = std::function<void(std::size_t worker, std::size_t begin, std::size_t end)>;
   void Run(std::size_t n, const ChunkFn& fn);
 
+  // Calls fn(worker, i) once for every i in [0, sizes.size()), items pulled by whichever worker
+  // is free, the largest `sizes[i]` first: items that differ 10x in cost (regions of a frame)
+  // then finish together.
+  using ItemFn = std::function<void(std::size_t worker, std::size_t item)>;
+  void ForEachLargestFirst(const std::vector<std::size_t>& sizes, const ItemFn& fn);
+
  private:
   void WorkerLoop(std::size_t worker);
 

@@ -7,5 +7,7 @@ fr_add_library(foveation
     gaze_cone_partitioner.cc
     internal/voxel_accumulator.cc
     metrics.cc
+    quality_ladder.cc
+    region_byte_model.cc
   PUBLIC_DEPS fr::core Eigen3::Eigen)
 # nanoflann is header-only (Debian: /usr/include/nanoflann.hpp).

@@ -54,6 +54,18 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
   for (char c : text) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   Condition c;
   c.name = upper;
+  if (upper == "AUTO" || upper.rfind("AUTO:", 0) == 0) {
+    const std::string base_text = upper == "AUTO" ? std::string("F3") : text.substr(5);
+    FR_ASSIGN_OR_RETURN(Condition base, ParseCondition(base_text));
+    if (base.kind != ConditionKind::kBanded || base.objects != ObjectSelection::kNone ||
+        base.adaptive) {
+      return InvalidArgumentError("condition '" + text +
+                                  "': auto needs a banded base condition (F1, F2, F3 or bounds)");
+    }
+    base.adaptive = true;
+    base.name = "auto:" + base.name;
+    return base;
+  }
   if (upper == "F0") {
     c.kind = ConditionKind::kUniform;
   } else if (upper == "F1") {
@@ -92,7 +104,8 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
       if (end == token.c_str() || *end != '\0') {
         return InvalidArgumentError("condition '" + text +
                                     "': not F0..F3, FREF, continuous, an object condition (REF, "
-                                    "SEMA, GEOM, MERG, FOV, *_FOV) or a list of bounds "
+                                    "SEMA, GEOM, MERG, FOV, *_FOV), auto[:BASE] or a list of "
+                                    "bounds "
                                     "('" +
                                     token + "' is not a number)");
       }

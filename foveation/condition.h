@@ -7,6 +7,8 @@
 //   FREF the untouched cloud
 //   continuous  fovea {5} untouched, every other point thinned to its own acuity spacing
 //   custom "5,8,18,30" — any increasing list of bounds in (0, 90) degrees
+//   auto[:BASE]  a banded BASE (default F3) under the server's rate controller: the quality
+//                ladder (quality_ladder.h) coarsens it, periphery first, to fit the client's link
 //
 // Object level (thesis §4.5.1; they need the server's object layer):
 //   REF  the untouched raw cloud (as FREF)       FOV       F3 bounds on the raw cloud
@@ -48,6 +50,8 @@ struct Condition {
   ConditionKind kind = ConditionKind::kBanded;
   ObjectSelection objects = ObjectSelection::kNone;
   std::vector<double> bounds_deg;  // increasing, in (0, 90); empty for F0 / FREF
+  // `auto`: the rate controller picks a quality factor per frame (banded conditions only).
+  bool adaptive = false;
 
   // Regions this condition produces: bounds + 1 for banded; 1 for F0 and FREF; continuous
   // reports 1 + the number of levels used, decided per frame (see FoveatedSampler).

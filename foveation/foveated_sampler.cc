@@ -252,9 +252,11 @@ void FoveatedSampler::VoxelizeGroup(const PointCloud& cloud, int group, double v
 }
 
 void FoveatedSampler::Run(const PointCloud& cloud, const Gaze& gaze, const Condition& condition,
-                          FoveatedFrame* out) {
+                          FoveatedFrame* out, QualityPlanner* planner) {
   out->partition_ms = out->sampling_ms = 0.0;
   out->d0_is_fallback = false;
+  out->quality = 1.0;
+  out->stage = QualityStage::kBase;
   if (condition.kind == ConditionKind::kReference) {
     out->regions.resize(1);
     RegionCloud& r = out->regions[0];
@@ -270,7 +272,7 @@ void FoveatedSampler::Run(const PointCloud& cloud, const Gaze& gaze, const Condi
   if (condition.kind == ConditionKind::kContinuous) {
     RunContinuous(cloud, gaze, condition, out);
   } else {
-    RunBanded(cloud, gaze, condition, out);
+    RunBanded(cloud, gaze, condition, out, nullptr, planner);
   }
 }
 
@@ -283,6 +285,8 @@ void FoveatedSampler::RunObject(const PointCloud& cloud, const Gaze& gaze,
   }
   out->partition_ms = out->sampling_ms = 0.0;
   out->d0_is_fallback = false;
+  out->quality = 1.0;
+  out->stage = QualityStage::kBase;
   RunBanded(cloud, gaze, condition, out, &overrides);
 }
 
@@ -295,7 +299,8 @@ double FoveatedSampler::FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze
 }
 
 void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
-                                FoveatedFrame* out, const ObjectOverrides* overrides) {
+                                FoveatedFrame* out, const ObjectOverrides* overrides,
+                                QualityPlanner* planner) {
   Scratch& s = *scratch_;
   StageTimer timer;
   const bool uniform = c.kind == ConditionKind::kUniform;
@@ -335,27 +340,85 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
     return;
   }
   out->regions.resize(regions);
+  // The base condition's voxels (0 = the untouched fovea).
   for (int r = 0; r < regions; ++r) {
     RegionCloud& rc = out->regions[r];
     rc.index = r;
-    const std::size_t begin = s.offsets[r], end = s.offsets[r + 1];
-    rc.points_in = end - begin;
+    rc.points_in = s.offsets[r + 1] - s.offsets[r];
+    rc.keep_fraction = 1.0;
     // The geometric range of the region (the rest region reaches behind the eye).
     rc.eccentricity_lo_deg = r == 0 ? 0.0 : bounds[r - 1];
     rc.eccentricity_hi_deg = r == regions - 1 ? 180.0 : bounds[r];
-    if (r == 0) {  // the fovea is never touched
-      rc.voxel_size_m = 0.0;
-      CopyPoints(cloud, s.order, begin, end, &rc.cloud);
-      continue;
-    }
     double d = out->d0_m;
     if (options_.voxel_distance == VoxelDistance::kPerRegionCentroid && rc.points_in > 0) {
       d = (s.centroid[r] - gaze.origin_m.cast<double>()).norm();
     }
-    rc.voxel_size_m = BandVoxelSizeM(c, r, d);
-    VoxelizeGroup(cloud, r, rc.voxel_size_m, nullptr, &rc.cloud);
+    rc.voxel_size_m = r == 0 ? 0.0 : BandVoxelSizeM(c, r, d);
+  }
+  if (c.adaptive && regions >= 2) ApplyQualityLadder(planner, out);
+  for (int r = 0; r < regions; ++r) {
+    RegionCloud& rc = out->regions[r];
+    if (rc.voxel_size_m <= 0.0) {  // the fovea is untouched unless the ladder reached it
+      CopyPoints(cloud, s.order, s.offsets[r], s.offsets[r + 1], &rc.cloud);
+    } else {
+      VoxelizeGroup(cloud, r, rc.voxel_size_m, nullptr, &rc.cloud);
+    }
+    if (rc.keep_fraction < 1.0) KeepVoxelFraction(rc.voxel_size_m, rc.keep_fraction, &rc.cloud);
   }
   out->sampling_ms = timer.ElapsedMs();
+}
+
+void FoveatedSampler::ApplyQualityLadder(QualityPlanner* planner, FoveatedFrame* out) const {
+  const int regions = static_cast<int>(out->regions.size());
+  // The fovea may coarsen, at the very bottom, up to the rest region's (far-peripheral) voxel.
+  const double v_far = out->regions.back().voxel_size_m;
+  const double fovea_max = v_far > out->v0_m ? std::log2(v_far / out->v0_m) : 1.0;
+  const QualityLadder ladder(regions, fovea_max, options_.ladder);
+  std::vector<RegionPlan> plans(regions);
+  for (int r = 0; r < regions; ++r) {
+    plans[r].region = r;
+    plans[r].points_in = out->regions[r].points_in;
+    plans[r].base_voxel_m = r == 0 ? out->v0_m : out->regions[r].voxel_size_m;
+    plans[r].distance_m = out->d0_m;
+  }
+  const double q =
+      planner != nullptr ? std::clamp(planner->ChooseQuality(plans, ladder), 0.0, 1.0) : 1.0;
+  for (int r = 0; r < regions; ++r) {
+    const RegionAdjustment a = ladder.Adjust(r, q);
+    RegionCloud& rc = out->regions[r];
+    if (r == 0) {
+      rc.voxel_size_m = a.voxel_scale > 1.0 ? out->v0_m * a.voxel_scale : 0.0;
+    } else {
+      rc.voxel_size_m *= a.voxel_scale;
+    }
+    rc.keep_fraction = a.keep_fraction;
+  }
+  out->quality = q;
+  out->stage = ladder.Stage(q);
+}
+
+void FoveatedSampler::KeepVoxelFraction(double voxel_m, double keep, PointCloud* cloud) {
+  // World-aligned cells: the same cells survive from frame to frame (no flicker).
+  const double inv = 1.0 / std::max(voxel_m, 1e-6);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < cloud->size(); ++i) {
+    const Eigen::Vector3f& p = cloud->positions[i];
+    const double h = VoxelKeepHash(static_cast<std::int64_t>(std::floor(p.x() * inv)),
+                                   static_cast<std::int64_t>(std::floor(p.y() * inv)),
+                                   static_cast<std::int64_t>(std::floor(p.z() * inv)));
+    if (h >= keep) continue;
+    if (kept != i) {
+      cloud->positions[kept] = cloud->positions[i];
+      cloud->colours_rgb[kept] = cloud->colours_rgb[i];
+      if (cloud->has_normals()) cloud->normals[kept] = cloud->normals[i];
+      if (cloud->has_radii()) cloud->radii_m[kept] = cloud->radii_m[i];
+    }
+    ++kept;
+  }
+  cloud->positions.resize(kept);
+  cloud->colours_rgb.resize(kept);
+  if (cloud->has_normals()) cloud->normals.resize(kept);
+  if (cloud->has_radii()) cloud->radii_m.resize(kept);
 }
 
 void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, const Condition& c,

@@ -27,6 +27,7 @@
 #include "foveation/condition.h"
 #include "foveation/gaze.h"
 #include "foveation/gaze_cone_partitioner.h"
+#include "foveation/quality_ladder.h"
 
 namespace fr::foveation {
 
@@ -44,6 +45,8 @@ struct FoveationOptions {
   double fallback_distance_m = 1.0;
   // Continuous mode: highest level (voxel v_base·2^max_level). Default 12.
   int continuous_max_level = 12;
+  // The quality ladder of adaptive (`auto`) conditions.
+  QualityLadderOptions ladder;
   Status Validate() const;
 };
 
@@ -51,9 +54,10 @@ struct FoveationOptions {
 struct RegionCloud {
   int index = 0;
   double eccentricity_lo_deg = 0.0, eccentricity_hi_deg = 0.0;
-  double voxel_size_m = 0.0;  // 0 = untouched (fovea, FREF)
-  std::size_t points_in = 0;  // before sampling
-  PointCloud cloud;           // after sampling
+  double voxel_size_m = 0.0;   // 0 = untouched (fovea, FREF)
+  double keep_fraction = 1.0;  // adaptive conditions: share of the voxels kept (quality ladder)
+  std::size_t points_in = 0;   // before sampling
+  PointCloud cloud;            // after sampling
 };
 
 struct FoveatedFrame {
@@ -63,8 +67,28 @@ struct FoveatedFrame {
   double v0_m = 0.0;  // d0·tan(MAR0)
   double partition_ms = 0.0;
   double sampling_ms = 0.0;
+  // Adaptive conditions: the ladder's quality factor and stage this frame was made with.
+  double quality = 1.0;
+  QualityStage stage = QualityStage::kBase;
   std::size_t points_in() const;
   std::size_t points_out() const;
+};
+
+// One region of an adaptive frame as the planner sees it, after the partition and before any
+// sampling.
+struct RegionPlan {
+  int region = 0;
+  std::size_t points_in = 0;
+  double base_voxel_m = 0.0;  // the base condition's voxel; the fovea's acuity size v0 for r = 0
+  double distance_m = 0.0;    // eye to the region's points (its voxel-size distance)
+};
+
+// Chooses an adaptive frame's quality factor (the server's rate controller implements it).
+class QualityPlanner {
+ public:
+  virtual ~QualityPlanner() = default;
+  virtual double ChooseQuality(const std::vector<RegionPlan>& regions,
+                               const QualityLadder& ladder) = 0;
 };
 
 class FoveatedSampler {
@@ -76,9 +100,10 @@ class FoveatedSampler {
   const FoveationOptions& options() const { return options_; }
 
   // Foveates `cloud` (world frame) for `gaze` under `condition` into `out`, reusing its buffers.
+  // An adaptive condition asks `planner` for its quality factor (null: quality 1).
   // Not thread-safe: one sampler per pipeline thread.
   void Run(const PointCloud& cloud, const Gaze& gaze, const Condition& condition,
-           FoveatedFrame* out);
+           FoveatedFrame* out, QualityPlanner* planner = nullptr);
 
   // Per-object foveation (Algorithm 2): `d0_m` > 0 fixes the fovea distance (the whole scene's,
   // so that every object's voxels follow one acuity chain); `allow_fovea` false moves the points
@@ -100,12 +125,17 @@ class FoveatedSampler {
  private:
   struct Scratch;
   void RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c, FoveatedFrame* out,
-                 const ObjectOverrides* overrides = nullptr);
+                 const ObjectOverrides* overrides = nullptr, QualityPlanner* planner = nullptr);
   void RunContinuous(const PointCloud& cloud, const Gaze& gaze, const Condition& c,
                      FoveatedFrame* out);
   // Groups point indices by scratch labels (< groups; larger = culled) into scratch order /
   // offsets, with each group's centroid and bounding box; parallel when an executor is set.
   void GroupByLabel(const PointCloud& cloud, int groups);
+  // Adaptive conditions: asks the planner for the quality factor and applies the ladder to the
+  // regions' voxel sizes and keep fractions.
+  void ApplyQualityLadder(QualityPlanner* planner, FoveatedFrame* out) const;
+  // Keeps the share `keep` of `cloud`'s points, chosen per world-aligned cell of `voxel_m`.
+  static void KeepVoxelFraction(double voxel_m, double keep, PointCloud* cloud);
   // d0 from group 0 (the fovea), or the documented fallback.
   double FoveaDistance(const PointCloud& cloud, const Gaze& gaze, bool* is_fallback) const;
   // Voxelises group `group` into `out`; the grid starts at `origin` when given, else at the

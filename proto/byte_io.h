@@ -10,6 +10,9 @@
 
 namespace fr::proto {
 
+// messages.h's kMaxStringBytes (kept here so that this header stands alone).
+inline constexpr std::size_t kMaxStringBytesForReader = 4096;
+
 class ByteWriter {
  public:
   explicit ByteWriter(std::vector<std::uint8_t>* out) : out_(out) {}
@@ -18,7 +21,7 @@ class ByteWriter {
     const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
     out_->insert(out_->end(), p, p + sizeof(T));
   }
-  void PutString(const std::string& s);  // u16 length + bytes (truncated to 65535)
+  void PutString(const std::string& s);  // u16 length + bytes (truncated to kMaxStringBytes)
   void PutBytes(const std::uint8_t* data, std::size_t n) {
     out_->insert(out_->end(), data, data + n);
   }
@@ -38,7 +41,7 @@ class ByteReader {
     return true;
   }
   // u16 length + bytes; fails when the length exceeds `max_len` or the data.
-  bool GetString(std::string* s, std::size_t max_len = 4096);
+  bool GetString(std::string* s, std::size_t max_len = kMaxStringBytesForReader);
   std::size_t remaining() const { return size_ - pos_; }
   const std::uint8_t* cursor() const { return data_ + pos_; }
   void Skip(std::size_t n) { pos_ += n <= remaining() ? n : remaining(); }

@@ -6,10 +6,14 @@
 
 #include "proto/byte_io.h"
 
+static_assert(fr::proto::kMaxStringBytes == fr::proto::kMaxStringBytesForReader,
+              "writer and reader must agree on the longest wire string");
+
 namespace fr::proto {
 
 void ByteWriter::PutString(const std::string& s) {
-  const std::size_t n = std::min<std::size_t>(s.size(), 65535);
+  // The reader accepts at most kMaxStringBytes: never write what the peer would reject.
+  const std::size_t n = std::min<std::size_t>(s.size(), kMaxStringBytes);
   Put<std::uint16_t>(static_cast<std::uint16_t>(n));
   PutBytes(reinterpret_cast<const std::uint8_t*>(s.data()), n);
 }
@@ -44,8 +48,30 @@ const char* MessageTypeToString(MessageType t) {
       return "StreamJoin";
     case MessageType::kObjectFilter:
       return "ObjectFilter";
+    case MessageType::kFrameReceipt:
+      return "FrameReceipt";
   }
   return "Unknown";
+}
+
+const char* ByeCodeToString(ByeCode c) {
+  switch (c) {
+    case ByeCode::kEndOfStream:
+      return "end of stream";
+    case ByeCode::kClientFinished:
+      return "client finished";
+    case ByeCode::kServerShutdown:
+      return "server shutdown";
+    case ByeCode::kProtocolError:
+      return "protocol error";
+    case ByeCode::kRefused:
+      return "refused";
+    case ByeCode::kTimeout:
+      return "timeout";
+    case ByeCode::kInternalError:
+      return "internal error";
+  }
+  return "unknown";
 }
 
 const char* StreamModeToString(StreamMode m) {
@@ -73,6 +99,7 @@ struct TypeVisitor {
   MessageType operator()(const Bye&) const { return MessageType::kBye; }
   MessageType operator()(const StreamJoin&) const { return MessageType::kStreamJoin; }
   MessageType operator()(const ObjectFilter&) const { return MessageType::kObjectFilter; }
+  MessageType operator()(const FrameReceipt&) const { return MessageType::kFrameReceipt; }
 };
 
 void PutHeader(MessageType type, std::size_t payload, std::vector<std::uint8_t>* out) {
@@ -110,10 +137,15 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.object.confidence);
   for (std::uint16_t b : c.object.box) w.Put(b);
   w.PutString(c.object.class_name.substr(0, kMaxClassName));
+  w.Put(c.gaze_sequence);
+  w.Put(c.gaze_client_time_us);
+  w.Put(c.quality_scale);
+  w.Put(c.quality_stage);
+  w.Put(c.rate_estimate_bytes_per_s);
 }
 std::size_t ChunkFieldBytes(const RegionChunk& c) {
   return 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
-         std::min(c.object.class_name.size(), kMaxClassName);
+         std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4);
 }
 
 struct PayloadWriter {
@@ -126,6 +158,8 @@ struct PayloadWriter {
     w.Put(m.parallel_streams);
     w.PutString(m.auth_token);
     w.PutString(m.object_filter);
+    w.Put(m.max_message_bytes);
+    w.Put(m.target_latency_ms);
   }
   void operator()(const Welcome& m) const {
     w.Put(m.session_id);
@@ -146,6 +180,7 @@ struct PayloadWriter {
       w.Put<std::uint8_t>(static_cast<std::uint8_t>(c.bounds_deg.size()));
       for (float b : c.bounds_deg) w.Put(b);
     }
+    w.PutBytes(m.join_secret.data(), m.join_secret.size());
   }
   void operator()(const Gaze& m) const {
     w.Put(m.client_time_us);
@@ -170,7 +205,19 @@ struct PayloadWriter {
     w.Put(m.server_receive_us);
     w.Put(m.server_send_us);
   }
-  void operator()(const Bye& m) const { w.PutString(m.reason); }
+  void operator()(const Bye& m) const {
+    w.Put(static_cast<std::uint8_t>(m.code));
+    w.PutString(m.reason);
+  }
+  void operator()(const FrameReceipt& m) const {
+    w.Put(m.frame_id);
+    w.Put(m.bytes);
+    w.Put(m.chunks_received);
+    w.Put(m.chunk_count);
+    w.Put(m.first_rx_server_us);
+    w.Put(m.complete_server_us);
+    w.Put(m.client_processing_ms);
+  }
   void operator()(const ObjectFilter& m) const {
     w.Put(static_cast<std::uint8_t>(m.mode));
     w.Put<std::uint16_t>(static_cast<std::uint16_t>(std::min<std::size_t>(m.ids.size(), 1024)));
@@ -182,7 +229,7 @@ struct PayloadWriter {
   void operator()(const StreamJoin& m) const {
     w.Put(m.session_id);
     w.Put(m.stream_index);
-    w.PutString(m.auth_token);
+    w.PutBytes(m.join_secret.data(), m.join_secret.size());
   }
 };
 
@@ -197,7 +244,7 @@ Status Truncated(const char* type, const char* field) {
 
 template <typename A>
 bool GetArray(ByteReader& r, A* a) {
-  for (float& v : *a) {
+  for (auto& v : *a) {
     if (!r.Get(&v)) return false;
   }
   return true;
@@ -230,6 +277,8 @@ StatusOr<Message> DecodeHello(ByteReader& r) {
   FR_GET(r, &m.parallel_streams, "Hello", "parallel_streams");
   FR_GET_STRING(r, &m.auth_token, "Hello", "auth_token");
   FR_GET_STRING(r, &m.object_filter, "Hello", "object_filter");
+  FR_GET(r, &m.max_message_bytes, "Hello", "max_message_bytes");
+  FR_GET(r, &m.target_latency_ms, "Hello", "target_latency_ms");
   FR_RETURN_IF_ERROR(Finish(r, "Hello"));
   return Message(m);
 }
@@ -262,6 +311,7 @@ StatusOr<Message> DecodeWelcome(ByteReader& r) {
     for (float& b : c.bounds_deg) FR_GET(r, &b, "Welcome", "condition.bound");
     m.conditions.push_back(std::move(c));
   }
+  if (!GetArray(r, &m.join_secret)) return Truncated("Welcome", "join_secret");
   FR_RETURN_IF_ERROR(Finish(r, "Welcome"));
   return Message(m);
 }
@@ -317,6 +367,21 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   if (!r.GetString(&m.object.class_name, kMaxClassName)) {
     return Truncated("RegionChunk", "object.class_name");
   }
+  FR_GET(r, &m.gaze_sequence, "RegionChunk", "gaze_sequence");
+  FR_GET(r, &m.gaze_client_time_us, "RegionChunk", "gaze_client_time_us");
+  FR_GET(r, &m.quality_scale, "RegionChunk", "quality_scale");
+  FR_GET(r, &m.quality_stage, "RegionChunk", "quality_stage");
+  FR_GET(r, &m.rate_estimate_bytes_per_s, "RegionChunk", "rate_estimate_bytes_per_s");
+  if (!std::isfinite(m.quality_scale) || m.quality_scale < 0.0f || m.quality_scale > 1.0f) {
+    return MalformedError("RegionChunk: quality_scale is not in [0, 1]");
+  }
+  if (m.quality_stage > 3) {
+    return MalformedError("RegionChunk: quality_stage " + std::to_string(m.quality_stage) +
+                          " is not 0..3");
+  }
+  if (!std::isfinite(m.rate_estimate_bytes_per_s) || m.rate_estimate_bytes_per_s < 0.0f) {
+    return MalformedError("RegionChunk: rate_estimate_bytes_per_s is negative or not finite");
+  }
   if (m.object.kind > 3) {
     return MalformedError("RegionChunk: object.kind " + std::to_string(m.object.kind) +
                           " is not 0..3");
@@ -328,6 +393,9 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   }
   if (!std::isfinite(m.voxel_size_m) || m.voxel_size_m < 0) {
     return MalformedError("RegionChunk: voxel_size_m is negative or not finite");
+  }
+  if (!std::isfinite(m.eccentricity_lo_deg) || !std::isfinite(m.eccentricity_hi_deg)) {
+    return MalformedError("RegionChunk: eccentricity bounds are not finite");
   }
   m.payload.assign(r.cursor(), r.cursor() + r.remaining());
   return Message(std::move(m));
@@ -347,6 +415,8 @@ void EncodeMessage(const Message& m, std::vector<std::uint8_t>* out) {
   PutHeader(TypeOf(m), payload, &header);
   std::copy(header.begin(), header.end(), out->begin());
 }
+
+std::size_t RegionChunkFieldBytes(const RegionChunk& chunk) { return ChunkFieldBytes(chunk); }
 
 void EncodeRegionChunkPrefix(const RegionChunk& chunk, std::size_t payload_bytes,
                              std::vector<std::uint8_t>* out) {
@@ -379,7 +449,7 @@ StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
                                    " is not supported (this build speaks " +
                                    std::to_string(kProtocolVersion) + ")");
   }
-  if (type < 1 || type > static_cast<std::uint16_t>(MessageType::kObjectFilter)) {
+  if (type < 1 || type > static_cast<std::uint16_t>(MessageType::kFrameReceipt)) {
     return MalformedError("header: unknown message type " + std::to_string(type));
   }
   h.type = static_cast<MessageType>(type);
@@ -427,6 +497,12 @@ StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std:
     }
     case MessageType::kBye: {
       Bye m;
+      std::uint8_t code = 0;
+      FR_GET(r, &code, "Bye", "code");
+      if (code > kMaxByeCode)
+        return MalformedError("Bye: code " + std::to_string(code) + " is not 0.." +
+                              std::to_string(kMaxByeCode));
+      m.code = static_cast<ByeCode>(code);
       FR_GET_STRING(r, &m.reason, "Bye", "reason");
       FR_RETURN_IF_ERROR(Finish(r, "Bye"));
       return Message(m);
@@ -435,8 +511,32 @@ StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std:
       StreamJoin m;
       FR_GET(r, &m.session_id, "StreamJoin", "session_id");
       FR_GET(r, &m.stream_index, "StreamJoin", "stream_index");
-      FR_GET_STRING(r, &m.auth_token, "StreamJoin", "auth_token");
+      if (!GetArray(r, &m.join_secret)) return Truncated("StreamJoin", "join_secret");
       FR_RETURN_IF_ERROR(Finish(r, "StreamJoin"));
+      return Message(m);
+    }
+    case MessageType::kFrameReceipt: {
+      FrameReceipt m;
+      FR_GET(r, &m.frame_id, "FrameReceipt", "frame_id");
+      FR_GET(r, &m.bytes, "FrameReceipt", "bytes");
+      FR_GET(r, &m.chunks_received, "FrameReceipt", "chunks_received");
+      FR_GET(r, &m.chunk_count, "FrameReceipt", "chunk_count");
+      FR_GET(r, &m.first_rx_server_us, "FrameReceipt", "first_rx_server_us");
+      FR_GET(r, &m.complete_server_us, "FrameReceipt", "complete_server_us");
+      FR_GET(r, &m.client_processing_ms, "FrameReceipt", "client_processing_ms");
+      FR_RETURN_IF_ERROR(Finish(r, "FrameReceipt"));
+      if (!std::isfinite(m.client_processing_ms) || m.client_processing_ms < 0.0f ||
+          m.client_processing_ms > 60000.0f) {
+        return MalformedError("FrameReceipt: client_processing_ms is not in [0, 60000]");
+      }
+      if (m.chunk_count > kMaxRegions || m.chunks_received > m.chunk_count) {
+        return MalformedError("FrameReceipt: " + std::to_string(m.chunks_received) + " of " +
+                              std::to_string(m.chunk_count) + " chunks (at most " +
+                              std::to_string(kMaxRegions) + ")");
+      }
+      if (m.complete_server_us < m.first_rx_server_us) {
+        return MalformedError("FrameReceipt: complete_server_us is before first_rx_server_us");
+      }
       return Message(m);
     }
     case MessageType::kObjectFilter: {

@@ -16,12 +16,20 @@
 
 namespace fr::proto {
 
-inline constexpr std::uint32_t kMagic = 0x52564F46;   // "FOVR" on the wire
-inline constexpr std::uint16_t kProtocolVersion = 2;  // 2: object labels, ObjectFilter
+inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
+// 2: object labels, ObjectFilter. 3: join secrets, Bye codes, FrameReceipt, the client's message
+// limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk.
+inline constexpr std::uint16_t kProtocolVersion = 3;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
-// Chunks per frame: regions, or regions × objects for the object-level conditions.
+// Chunks per frame: regions (split to fit the client's message limit), or regions × objects for
+// the object-level conditions.
 inline constexpr std::uint16_t kMaxRegions = 2048;
+// Every wire string is at most this long, written and read alike.
+inline constexpr std::size_t kMaxStringBytes = 4096;
+// The per-session secret every StreamJoin must carry.
+inline constexpr std::size_t kJoinSecretBytes = 16;
+using JoinSecret = std::array<std::uint8_t, kJoinSecretBytes>;
 
 enum class MessageType : std::uint16_t {
   kHello = 1,
@@ -34,6 +42,7 @@ enum class MessageType : std::uint16_t {
   kBye = 8,
   kStreamJoin = 9,
   kObjectFilter = 10,
+  kFrameReceipt = 11,
 };
 const char* MessageTypeToString(MessageType t);
 
@@ -59,6 +68,12 @@ struct Hello {
   // Initial object filter (ParseObjectFilter syntax, e.g. "drop:background"); empty = all.
   // Given here so that the very first frame is already filtered; ObjectFilter changes it later.
   std::string object_filter;
+  // The largest message the client accepts (payload bytes); the server splits regions into
+  // chunks that fit. 0 = kMaxPayloadBytes.
+  std::uint32_t max_message_bytes = 0;
+  // Capture-to-display latency the client wants, ms; the rate controller of `auto` keeps each
+  // frame's transfer within it. 0 = the server's default (100 ms).
+  std::uint16_t target_latency_ms = 0;
 };
 
 struct ConditionEntry {
@@ -80,6 +95,7 @@ struct Welcome {
   std::string condition;                   // the condition in force
   std::uint8_t stream_count = 1;           // connections region chunks are spread over
   std::vector<ConditionEntry> conditions;  // the table the server offers
+  JoinSecret join_secret{};                // random per session; every StreamJoin carries it
 };
 
 // Client -> server: gaze and head pose in the world frame (metres).
@@ -124,6 +140,16 @@ struct RegionChunk {
   std::uint8_t codec = 0;  // codec::CodecId
   std::uint32_t point_count = 0;
   ObjectLabel object;
+  // The Gaze message this frame was foveated with (sequence 0 = none yet: the camera's view),
+  // echoed so that the client can measure gaze-to-photon latency in its own clock.
+  std::uint32_t gaze_sequence = 0;
+  std::int64_t gaze_client_time_us = 0;
+  // Rate control (condition `auto`): the quality factor the frame was made with (1 = the base
+  // condition untouched), the ladder stage (QualityStage) and the server's delivery-rate
+  // estimate for this client (bytes/s, 0 = none).
+  float quality_scale = 1.0f;
+  std::uint8_t quality_stage = 0;
+  float rate_estimate_bytes_per_s = 0.0f;
   std::vector<std::uint8_t> payload;
 };
 
@@ -138,15 +164,44 @@ struct Pong {
   std::int64_t server_receive_us = 0, server_send_us = 0;
 };
 
+// Why a connection ends. A client exits successfully only on kEndOfStream (or when it stopped
+// itself); every other code is an error for it.
+enum class ByeCode : std::uint8_t {
+  kEndOfStream = 0,     // the server's source ended and the last frame went out
+  kClientFinished = 1,  // the client is done
+  kServerShutdown = 2,  // the server is stopping
+  kProtocolError = 3,   // a malformed, oversized or unexpected message
+  kRefused = 4,         // version, authentication, capacity, condition
+  kTimeout = 5,         // a deadline passed (hello, idle, write progress)
+  kInternalError = 6,   // the server failed (encoding, resources)
+};
+inline constexpr std::uint8_t kMaxByeCode = 6;
+const char* ByeCodeToString(ByeCode c);
+
 struct Bye {
+  ByeCode code = ByeCode::kClientFinished;
   std::string reason;
 };
 
 // Client -> server, first message of each extra connection in parallel mode.
 struct StreamJoin {
   std::uint64_t session_id = 0;
-  std::uint8_t stream_index = 0;  // 1..stream_count-1 (0 is the control connection)
-  std::string auth_token;
+  std::uint8_t stream_index = 0;  // 1..stream_count (0 is the control connection)
+  JoinSecret join_secret{};       // Welcome's; compared in constant time
+};
+
+// Client -> server, once per frame the client finished receiving (complete, or superseded):
+// the rate controller's view of what the link delivered. Times are the server's clock as the
+// client estimates it (client clock + Ping/Pong offset); 0 before the first Pong.
+struct FrameReceipt {
+  std::uint64_t frame_id = 0;
+  std::uint32_t bytes = 0;  // wire bytes of the frame's chunks that arrived
+  std::uint16_t chunks_received = 0, chunk_count = 0;
+  std::int64_t first_rx_server_us = 0;  // first byte of the frame's first chunk
+  std::int64_t complete_server_us = 0;  // last byte of the frame's last chunk
+  // The client's own time per frame (decode + conversion + rendering of its latest frame, ms):
+  // what the rate controller leaves for it within the latency target.
+  float client_processing_ms = 0.0f;
 };
 
 // Client -> server: which objects to stream (thesis §4.5 use cases). Applies to object-level
@@ -168,7 +223,7 @@ struct ObjectFilter {
 StatusOr<ObjectFilter> ParseObjectFilter(const std::string& text);
 
 using Message = std::variant<Hello, Welcome, Gaze, SetCondition, RegionChunk, Ping, Pong, Bye,
-                             StreamJoin, ObjectFilter>;
+                             StreamJoin, ObjectFilter, FrameReceipt>;
 MessageType TypeOf(const Message& m);
 
 // Serialises `m` (header + payload) into `out` (overwritten).
@@ -177,6 +232,8 @@ void EncodeMessage(const Message& m, std::vector<std::uint8_t>* out);
 // covering `payload_bytes` that the caller sends right after (scatter-gather, no copy).
 void EncodeRegionChunkPrefix(const RegionChunk& chunk, std::size_t payload_bytes,
                              std::vector<std::uint8_t>* out);
+// Bytes of a RegionChunk's fields (everything but the codec payload), for message-size limits.
+std::size_t RegionChunkFieldBytes(const RegionChunk& chunk);
 
 // Parses a 12-byte header; rejects a bad magic, an unsupported version, an unknown type and a
 // length over `max_payload_bytes` (before any payload is read).

@@ -28,12 +28,14 @@ fr_add_library(remote_server
     sources/synthetic_source.cc
     sources/tum_layout_source.cc
     sources/tum_layout_writer.cc
+    streaming/admission.cc
     streaming/connection.cc
     streaming/frame_encoder.cc
+    streaming/rate_controller.cc
     streaming/scene_producer.cc
     streaming/session.cc
     streaming/stream_server.cc
-  PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+  PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation fr::net Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd opencv_dnn)
 if(OPENNI2_FOUND)
   target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
@@ -49,4 +51,4 @@ fr_add_executable(rgbd_log
 
 fr_add_executable(remote_server
   SOURCES remote_server_main.cc tools/source_cli.cc
-  DEPS fr::remote_server CLI11::CLI11)
+  DEPS fr::remote_server CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -11,7 +11,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include "core/clock.h"
+#include "net/secrets.h"
+#include "net/tls.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/stream_server.h"
 #include "remote_server/tools/source_cli.h"
@@ -68,7 +72,24 @@ int main(int argc, char** argv) {
   app.add_option("--eccentricity-sample", eccentricity_sample, "inner | mid | outer band edge");
   app.add_option("--acuity-slope", options.encoder.foveation.acuity.slope,
                  "MAR slope m (0.022..0.034)");
-  app.add_option("--auth-token", options.auth_token, "token clients must present");
+  std::string token_file, stats_json;
+  fr::net::TlsServerConfig tls;
+  app.add_option("--auth-token-file", token_file,
+                 "file holding the token clients must present (mode 600); default: $FR_AUTH_TOKEN");
+  app.add_option("--tls-cert", tls.certificate_chain_file, "TLS certificate chain (PEM)");
+  app.add_option("--tls-key", tls.private_key_file, "TLS private key (PEM)");
+  app.add_flag("--insecure", options.insecure,
+               "allow a non-loopback --bind without TLS and a token");
+  app.add_option("--notsent-lowat", options.notsent_lowat_bytes,
+                 "TCP_NOTSENT_LOWAT bytes: unsent data the kernel may hold per connection "
+                 "(0 = system default; default 16384)");
+  app.add_option("--tcp-congestion", options.tcp_congestion,
+                 "TCP congestion control for every connection (e.g. bbr, cubic)");
+  app.add_option("--idle-timeout", options.idle_timeout_s,
+                 "seconds without a message before a client is dropped");
+  app.add_option("--target-latency-ms", options.default_target_latency_ms,
+                 "latency target of `auto` for clients that name none (default 100)");
+  app.add_option("--stats-json", stats_json, "write the server's statistics as JSON at exit");
   app.add_option("--max-clients", options.max_clients, "simultaneous clients");
   app.add_option("--pipeline-threads", options.pipeline_threads,
                  "foveation/encoding threads per client");
@@ -120,6 +141,14 @@ int main(int argc, char** argv) {
   auto es = fr::foveation::EccentricitySampleFromString(eccentricity_sample);
   if (!es.ok()) return Fail(es.status());
   options.encoder.foveation.eccentricity_sample = *es;
+  auto token = fr::net::LoadAuthToken(token_file, fr::net::kAuthTokenEnv);
+  if (!token.ok()) return Fail(token.status().WithContext("--auth-token-file"));
+  options.auth_token = *token;
+  if (!tls.certificate_chain_file.empty() || !tls.private_key_file.empty()) {
+    auto context = fr::net::MakeServerTlsContext(tls);
+    if (!context.ok()) return Fail(context.status());
+    options.tls = *context;
+  }
   if (auto s = options.Validate(); !s.ok()) return Fail(s);
 
   auto source = fr::OpenSource(source_uri, source_cli.source);
@@ -147,10 +176,11 @@ int main(int argc, char** argv) {
   }
   if (auto s = server.Start(); !s.ok()) return Fail(s);
   if (!port_file.empty()) std::ofstream(port_file) << server.port() << "\n";
-  std::fprintf(stderr, "remote_server: %s (%s, %lld frames, %dx%d) on %s:%u, codec %s\n",
+  std::fprintf(stderr, "remote_server: %s (%s, %lld frames, %dx%d) on %s:%u, codec %s%s%s\n",
                info.uri.c_str(), info.kind.c_str(), static_cast<long long>(info.frame_count),
                info.intrinsics.width, info.intrinsics.height, options.bind_address.c_str(),
-               server.port(), codec.c_str());
+               server.port(), codec.c_str(), options.tls ? ", TLS" : "",
+               options.auth_token.empty() ? "" : ", token required");
 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -173,5 +203,24 @@ int main(int argc, char** argv) {
                static_cast<unsigned long long>(stats.frames_sent),
                static_cast<unsigned long long>(stats.frames_dropped),
                stats.tx_bytes / 1e6 / std::max(seconds, 1e-3));
+  if (!stats_json.empty()) {
+    const nlohmann::json j = {
+        {"wall_s", seconds},
+        {"frames_captured", producer.frames_published()},
+        {"sessions_opened", stats.sessions_opened},
+        {"frames_sent", stats.frames_sent},
+        {"frames_dropped", stats.frames_dropped},
+        {"tx_bytes", stats.tx_bytes},
+        {"rx_bytes", stats.rx_bytes},
+        {"connections_refused", stats.connections_refused},
+        {"joins_refused", stats.joins_refused},
+        {"accept_backoffs", stats.accept_backoffs},
+        {"max_frames_held", server.max_frames_held()},
+        {"send_queue_ms",
+         {{"median", stats.send_queue_ms.median}, {"p95", stats.send_queue_ms.p95}}}};
+    std::ofstream out(stats_json);
+    out << j.dump(2) << "\n";
+    if (!out) return Fail(fr::IoError(stats_json + ": cannot write statistics"));
+  }
   return 0;
 }

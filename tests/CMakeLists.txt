@@ -44,7 +44,11 @@ fr_add_test(codec_test
   SOURCES codec/region_codec_test.cc
   DEPS fr::codec fr::foveation)
 fr_add_test(proto_test SOURCES proto/messages_test.cc DEPS fr::proto)
-target_compile_definitions(proto_test PRIVATE FR_PROTO_CORPUS_DIR="${PROJECT_SOURCE_DIR}/proto/fuzz/corpus")
+fr_add_test(fuzz_corpus_test SOURCES fuzz/fuzz_corpus_test.cc DEPS fr_fuzz_targets)
+target_compile_definitions(fuzz_corpus_test PRIVATE FR_FUZZ_CORPUS_DIR="${PROJECT_SOURCE_DIR}/fuzz/corpus")
+fr_add_test(rate_control_test
+  SOURCES streaming/rate_controller_test.cc
+  DEPS fr::remote_server)
 fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
   DEPS fr::remote_server fr::user_client)

@@ -13,7 +13,7 @@ fr_add_library(user_client
     render/glfw_context.cc
     render/osmesa_context.cc
     render/point_renderer.cc
-  PUBLIC_DEPS fr::core fr::proto fr::codec Boost::headers nlohmann_json::nlohmann_json
+  PUBLIC_DEPS fr::core fr::proto fr::codec fr::net Boost::headers nlohmann_json::nlohmann_json
               opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
   PRIVATE_DEPS PkgConfig::OSMESA glfw)
 

@@ -22,12 +22,20 @@ Eigen::Isometry3f InitialHead(const proto::Welcome& w) {
   return T;
 }
 
+Status MakeDirectory(const std::string& dir, const char* what) {
+  if (dir.empty()) return Status::Ok();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return IoError(std::string(what) + " " + dir + ": " + ec.message());
+  return Status::Ok();
+}
+
 }  // namespace
 
 StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
-  if (!o.save_frames_dir.empty()) std::filesystem::create_directories(o.save_frames_dir);
-  if (!o.save_ply_dir.empty()) std::filesystem::create_directories(o.save_ply_dir);
-  FrameAssembler assembler(o.assembly_deadline_ms);
+  FR_RETURN_IF_ERROR(MakeDirectory(o.save_frames_dir, "--save-frames"));
+  FR_RETURN_IF_ERROR(MakeDirectory(o.save_ply_dir, "--save-ply"));
+  FrameAssembler assembler(o.assembly_deadline_ms, o.assembler);
   ClientSession session(o.session, &assembler);
   const std::int64_t start_us = SteadyNowMicros();
   FR_RETURN_IF_ERROR(session.Connect());
@@ -81,16 +89,26 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   }
   session.StartGaze(gaze.get());
 
-  DecoderPool decoder(static_cast<std::size_t>(o.decode_threads));
+  DecoderPool decoder(static_cast<std::size_t>(o.decode_threads), {}, o.trust_octree);
   ClientReport report;
   if (context) report.renderer = context->description();
   std::int64_t last_progress_us = SteadyNowMicros();
   int rendered = 0;
   cv::Mat image;
-  while (o.frames == 0 || rendered < o.frames) {
-    if (context && !context->PollEvents()) break;
+  while (true) {
+    if (o.frames > 0 && rendered >= o.frames) {
+      report.stopped_by_client = true;
+      break;
+    }
+    if (context && !context->PollEvents()) {
+      report.stopped_by_client = true;
+      break;
+    }
     const std::int64_t now = SteadyNowMicros();
-    if (o.max_run_s > 0 && (now - start_us) > o.max_run_s * 1e6) break;
+    if (o.max_run_s > 0 && (now - start_us) > o.max_run_s * 1e6) {
+      report.stopped_by_client = true;
+      break;
+    }
     if ((now - last_progress_us) > o.timeout_s * 1e6) {
       report.close_reason = "timed out: no frame for " + std::to_string(o.timeout_s) + " s";
       break;
@@ -155,7 +173,14 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       rec.rendering_ms = draw.ElapsedMs();
     }
     const std::int64_t done = SteadyNowMicros();
+    session.set_processing_ms(rec.decoding_ms + rec.conversion_client_ms + rec.rendering_ms);
     rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
+    if (frame.gaze_sequence != 0) {
+      rec.gaze_to_photon_ms = (done - frame.gaze_client_time_us) / 1000.0;
+    }
+    rec.quality_scale = frame.quality_scale;
+    rec.quality_stage = frame.quality_stage;
+    rec.rate_estimate_bytes_per_s = frame.rate_estimate_bytes_per_s;
     rec.rendered_at_s = (done - start_us) * 1e-6;
     report.frames.push_back(rec);
     ++rendered;
@@ -179,7 +204,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       }
       char name[64];
       std::snprintf(name, sizeof(name), "frame_%06d.ply", rendered - 1);
-      (void)WritePly((std::filesystem::path(o.save_ply_dir) / name).string(), all);
+      FR_RETURN_IF_ERROR(WritePly((std::filesystem::path(o.save_ply_dir) / name).string(), all));
     }
     if (o.on_rendered) o.on_rendered(rendered, session);
   }
@@ -187,6 +212,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   if (report.close_reason.empty())
     report.close_reason = session.closed() ? session.close_reason() : "done";
   const AssemblerStats astats = assembler.stats();
+  report.end = session.end();
   session.Close();
   ClientSummary& s = report.summary;
   s = Summarise(report.frames);

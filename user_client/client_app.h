@@ -30,6 +30,10 @@ struct ClientAppOptions {
   double max_run_s = 0.0;   // stop after this long in any case (0 = no limit)
   double assembly_deadline_ms = 100.0;
   int decode_threads = 2;
+  // Decode PCL-octree payloads (PCL's decoder trusts its input: only for a trusted server).
+  bool trust_octree = false;
+  // Bounds on what the server can make this client hold (frames being assembled).
+  AssemblerLimits assembler;
   std::string save_frames_dir;  // PNG per rendered frame (every save_every-th)
   int save_every = 1;
   std::string save_ply_dir;  // PLY of every received frame
@@ -46,6 +50,13 @@ struct ClientReport {
   std::vector<FrameRecord> frames;
   std::string close_reason;
   std::string renderer;  // GL renderer description
+  // The client stopped itself (--frames reached, --max-run, window closed).
+  bool stopped_by_client = false;
+  SessionEnd end;  // how the session ended otherwise
+  // A successful run: the client stopped itself or the server ended the stream.
+  bool ok() const {
+    return stopped_by_client || (end.by_server && end.code == proto::ByeCode::kEndOfStream);
+  }
 };
 
 StatusOr<ClientReport> RunClient(const ClientAppOptions& options);

@@ -1,77 +1,206 @@
 #include "user_client/client_session.h"
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 
+#include <openssl/ssl.h>
+#include <boost/asio/ssl/host_name_verification.hpp>
+
 #include "core/clock.h"
+#include "net/byte_stream.h"
+#include "net/tls.h"
 
 namespace fr {
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
+namespace {
+
+constexpr std::size_t kMaxQueuedControl = 256;
+constexpr std::size_t kMaxQueuedReceipts = 16;
+constexpr std::size_t kMaxArrivals = 16;
+constexpr std::size_t kGazeTimeRing = 1024;
+constexpr std::size_t kMinReadChunk = 64 * 1024;
+// Welcome and Bye are small; nothing larger is read before the session is established.
+constexpr std::uint32_t kMaxHandshakeBytes = 1u << 16;
+
+bool LooksLikeTls(const std::uint8_t* b) {
+  // A TLS record: content type 20..23 (alert 21, handshake 22) and major version 3.
+  return b[0] >= 20 && b[0] <= 23 && b[1] == 3;
+}
+
+std::string Seconds(double s) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g s", s);
+  return text;
+}
+
+}  // namespace
+
 struct ClientSession::Stream {
-  explicit Stream(asio::io_context& io) : socket(io) {}
-  tcp::socket socket;
+  explicit Stream(net::ByteStream s) : stream(std::move(s)) {}
+  net::ByteStream stream;
   std::array<std::uint8_t, proto::kHeaderBytes> header{};
+  proto::Header current;
   std::vector<std::uint8_t> payload;
+  std::size_t payload_read = 0;
+  std::int64_t header_rx_us = 0;
 };
 
+Status ClientSessionOptions::Validate() const {
+  if (!(gaze_rate_hz >= 1.0 && gaze_rate_hz <= 2000.0))
+    return InvalidArgumentError("gaze rate must be in [1, 2000] Hz");
+  if (!(ping_interval_s > 0.0)) return InvalidArgumentError("ping interval must be > 0 s");
+  if (!(connect_timeout_s > 0.0)) return InvalidArgumentError("connect timeout must be > 0 s");
+  if (max_incoming_bytes < (16u << 10) || max_incoming_bytes > proto::kMaxPayloadBytes)
+    return InvalidArgumentError("max message size must be in [16 KiB, 64 MiB]");
+  if (max_buffered_bytes < (1u << 20)) return InvalidArgumentError("buffer bound must be >= 1 MiB");
+  if (max_data_streams < 1) return InvalidArgumentError("max_data_streams must be >= 1");
+  return Status::Ok();
+}
+
 ClientSession::ClientSession(const ClientSessionOptions& options, FrameAssembler* assembler)
-    : options_(options), assembler_(assembler), gaze_timer_(io_), ping_timer_(io_) {}
+    : options_(options), assembler_(assembler), gaze_timer_(io_), ping_timer_(io_) {
+  options_.hello.max_message_bytes = options_.max_incoming_bytes;
+}
 
 ClientSession::~ClientSession() {
   Close();
   if (io_thread_.joinable()) io_thread_.join();
 }
 
-namespace {
-
-// Blocking helpers for the handshake (before the io thread runs).
-Status WriteAll(tcp::socket& socket, const proto::Message& m) {
-  std::vector<std::uint8_t> bytes;
-  proto::EncodeMessage(m, &bytes);
-  boost::system::error_code ec;
-  asio::write(socket, asio::buffer(bytes), ec);
-  if (ec)
-    return IoError("send " + std::string(proto::MessageTypeToString(proto::TypeOf(m))) + ": " +
-                   ec.message());
+Status ClientSession::RunUntil(const std::function<bool()>& done,
+                               std::chrono::steady_clock::time_point deadline,
+                               const std::string& what) {
+  io_.restart();
+  while (!done()) {
+    if (io_.run_one_until(deadline) == 0 && !done()) {
+      for (auto& s : streams_) s->stream.Close();
+      io_.restart();
+      io_.poll();  // the aborted operations' handlers
+      return UnavailableError(what + ": no answer within " + Seconds(options_.connect_timeout_s) +
+                              " (connect timeout)");
+    }
+  }
   return Status::Ok();
 }
 
-StatusOr<proto::Message> ReadOne(tcp::socket& socket, std::uint32_t max_bytes) {
-  std::array<std::uint8_t, proto::kHeaderBytes> header;
+Status ClientSession::ConnectStream(const std::shared_ptr<Stream>& stream,
+                                    const tcp::resolver::results_type& endpoints,
+                                    std::chrono::steady_clock::time_point deadline) {
+  const std::string where = options_.host + ":" + std::to_string(options_.port);
+  std::optional<boost::system::error_code> result;
+  asio::async_connect(stream->stream.lowest_layer(), endpoints,
+                      [&](boost::system::error_code ec, const tcp::endpoint&) { result = ec; });
+  FR_RETURN_IF_ERROR(RunUntil([&] { return result.has_value(); }, deadline, "connect to " + where));
+  if (*result) return UnavailableError("connect to " + where + ": " + result->message());
   boost::system::error_code ec;
-  asio::read(socket, asio::buffer(header), ec);
-  if (ec) return IoError("reading the server's answer: " + ec.message());
-  FR_ASSIGN_OR_RETURN(const proto::Header h,
-                      proto::DecodeHeader(header.data(), header.size(), max_bytes));
-  std::vector<std::uint8_t> payload(h.payload_bytes);
-  asio::read(socket, asio::buffer(payload), ec);
-  if (ec) return IoError("reading the server's answer: " + ec.message());
-  return proto::DecodePayload(h.type, payload.data(), payload.size());
+  stream->stream.lowest_layer().set_option(tcp::no_delay(true), ec);
+  if (auto* tls = stream->stream.tls()) {
+    boost::system::error_code ip_ec;
+    (void)asio::ip::make_address(options_.host, ip_ec);
+    if (ip_ec) SSL_set_tlsext_host_name(tls->native_handle(), options_.host.c_str());  // SNI
+    tls->set_verify_callback(asio::ssl::host_name_verification(options_.host));
+    result.reset();
+    stream->stream.async_handshake(asio::ssl::stream_base::client,
+                                   [&](boost::system::error_code e) { result = e; });
+    FR_RETURN_IF_ERROR(
+        RunUntil([&] { return result.has_value(); }, deadline, "TLS handshake with " + where));
+    if (*result) {
+      return UnavailableError("TLS handshake with " + where +
+                              " failed: " + net::DescribeTlsError(*result) +
+                              " (a server without TLS, or a certificate the CA does not sign "
+                              "for this host?)");
+    }
+  }
+  return Status::Ok();
 }
 
-}  // namespace
+Status ClientSession::WriteHandshakeMessage(const std::shared_ptr<Stream>& stream,
+                                            const proto::Message& m,
+                                            std::chrono::steady_clock::time_point deadline) {
+  std::vector<std::uint8_t> bytes;
+  proto::EncodeMessage(m, &bytes);
+  std::optional<boost::system::error_code> result;
+  asio::async_write(stream->stream, asio::buffer(bytes),
+                    [&](boost::system::error_code ec, std::size_t n) {
+                      tx_bytes_ += n;
+                      result = ec;
+                    });
+  const std::string what = std::string("send ") + proto::MessageTypeToString(proto::TypeOf(m));
+  FR_RETURN_IF_ERROR(RunUntil([&] { return result.has_value(); }, deadline, what));
+  if (*result) return IoError(what + ": " + result->message());
+  return Status::Ok();
+}
+
+Status ClientSession::ReadHandshakeMessage(const std::shared_ptr<Stream>& stream,
+                                           std::chrono::steady_clock::time_point deadline,
+                                           proto::Message* out) {
+  std::optional<boost::system::error_code> result;
+  asio::async_read(stream->stream, asio::buffer(stream->header),
+                   [&](boost::system::error_code ec, std::size_t n) {
+                     rx_bytes_ += n;
+                     result = ec;
+                   });
+  FR_RETURN_IF_ERROR(RunUntil([&] { return result.has_value(); }, deadline, "the server's answer"));
+  if (*result) {
+    return UnavailableError("reading the server's answer: " + result->message() +
+                            (stream->stream.is_tls()
+                                 ? std::string()
+                                 : std::string(" (if the server uses TLS, connect with --tls)")));
+  }
+  if (!stream->stream.is_tls() && LooksLikeTls(stream->header.data())) {
+    return UnavailableError("the server answered with TLS: connect with --tls");
+  }
+  FR_ASSIGN_OR_RETURN(
+      const proto::Header h,
+      proto::DecodeHeader(stream->header.data(), stream->header.size(),
+                          std::min(options_.max_incoming_bytes, kMaxHandshakeBytes)));
+  std::vector<std::uint8_t> payload(h.payload_bytes);
+  result.reset();
+  asio::async_read(stream->stream, asio::buffer(payload),
+                   [&](boost::system::error_code ec, std::size_t n) {
+                     rx_bytes_ += n;
+                     result = ec;
+                   });
+  FR_RETURN_IF_ERROR(RunUntil([&] { return result.has_value(); }, deadline, "the server's answer"));
+  if (*result) return UnavailableError("reading the server's answer: " + result->message());
+  FR_ASSIGN_OR_RETURN(*out, proto::DecodePayload(h.type, payload.data(), payload.size()));
+  return Status::Ok();
+}
 
 Status ClientSession::Connect() {
-  boost::system::error_code ec;
+  FR_RETURN_IF_ERROR(options_.Validate());
+  const auto deadline =
+      std::chrono::steady_clock::now() +
+      std::chrono::microseconds(static_cast<std::int64_t>(options_.connect_timeout_s * 1e6));
   tcp::resolver resolver(io_);
-  const auto endpoints = resolver.resolve(options_.host, std::to_string(options_.port), ec);
-  if (ec) return UnavailableError("resolve " + options_.host + ": " + ec.message());
-  auto connect_one = [&]() -> StatusOr<std::shared_ptr<Stream>> {
-    auto stream = std::make_shared<Stream>(io_);
-    asio::connect(stream->socket, endpoints, ec);
-    if (ec) {
-      return UnavailableError("connect to " + options_.host + ":" + std::to_string(options_.port) +
-                              ": " + ec.message());
-    }
-    stream->socket.set_option(tcp::no_delay(true), ec);
-    return stream;
+  std::optional<boost::system::error_code> resolved;
+  tcp::resolver::results_type endpoints;
+  resolver.async_resolve(options_.host, std::to_string(options_.port),
+                         [&](boost::system::error_code ec, tcp::resolver::results_type r) {
+                           resolved = ec;
+                           endpoints = std::move(r);
+                         });
+  FR_RETURN_IF_ERROR(
+      RunUntil([&] { return resolved.has_value(); }, deadline, "resolve " + options_.host));
+  if (*resolved) return UnavailableError("resolve " + options_.host + ": " + resolved->message());
+  auto make_stream = [&] {
+    tcp::socket socket(io_);
+    auto s =
+        std::make_shared<Stream>(options_.tls ? net::ByteStream(std::move(socket), options_.tls)
+                                              : net::ByteStream(std::move(socket)));
+    streams_.push_back(s);
+    return s;
   };
-  FR_ASSIGN_OR_RETURN(auto control, connect_one());
-  FR_RETURN_IF_ERROR(WriteAll(control->socket, options_.hello));
-  FR_ASSIGN_OR_RETURN(proto::Message answer, ReadOne(control->socket, options_.max_incoming_bytes));
+  auto control = make_stream();
+  FR_RETURN_IF_ERROR(ConnectStream(control, endpoints, deadline));
+  FR_RETURN_IF_ERROR(WriteHandshakeMessage(control, options_.hello, deadline));
+  proto::Message answer;
+  FR_RETURN_IF_ERROR(ReadHandshakeMessage(control, deadline, &answer));
   if (auto* bye = std::get_if<proto::Bye>(&answer)) {
+    end_ = {true, bye->code, bye->reason};
     return UnavailableError("server refused the session: " + bye->reason);
   }
   auto* welcome = std::get_if<proto::Welcome>(&answer);
@@ -79,16 +208,25 @@ Status ClientSession::Connect() {
     return MalformedError(std::string("expected Welcome, got ") +
                           proto::MessageTypeToString(proto::TypeOf(answer)));
   }
-  welcome_ = *welcome;
-  streams_.push_back(control);
-  for (std::uint8_t i = 1;
-       i <= welcome_.stream_count && options_.hello.stream_mode == proto::StreamMode::kParallel;
-       ++i) {
-    FR_ASSIGN_OR_RETURN(auto data, connect_one());
-    FR_RETURN_IF_ERROR(WriteAll(
-        data->socket, proto::StreamJoin{welcome_.session_id, i, options_.hello.auth_token}));
-    streams_.push_back(data);
+  const bool parallel = options_.hello.stream_mode == proto::StreamMode::kParallel;
+  const int allowed =
+      !parallel ? 0
+                : (options_.hello.parallel_streams > 0
+                       ? std::min<int>(options_.hello.parallel_streams, options_.max_data_streams)
+                       : options_.max_data_streams);
+  if (welcome->stream_count > allowed || (parallel && welcome->stream_count == 0)) {
+    return MalformedError("Welcome: stream_count " + std::to_string(welcome->stream_count) +
+                          " (this client accepts " + std::to_string(parallel ? 1 : 0) + ".." +
+                          std::to_string(allowed) + ")");
   }
+  welcome_ = *welcome;
+  for (std::uint8_t i = 1; i <= welcome_.stream_count; ++i) {
+    auto data = make_stream();
+    FR_RETURN_IF_ERROR(ConnectStream(data, endpoints, deadline));
+    FR_RETURN_IF_ERROR(WriteHandshakeMessage(
+        data, proto::StreamJoin{welcome_.session_id, i, welcome_.join_secret}, deadline));
+  }
+  io_.restart();
   for (auto& s : streams_) ReadHeader(s);
   PingTick();
   io_thread_ = std::thread([this] { io_.run(); });
@@ -97,33 +235,63 @@ Status ClientSession::Connect() {
 
 void ClientSession::ReadHeader(std::shared_ptr<Stream> stream) {
   asio::async_read(
-      stream->socket, asio::buffer(stream->header),
+      stream->stream, asio::buffer(stream->header),
       [this, stream](boost::system::error_code ec, std::size_t n) {
         if (closed_) return;
-        if (ec) return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
         rx_bytes_ += n;
+        if (ec) return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
+        stream->header_rx_us = SteadyNowMicros();
         auto h = proto::DecodeHeader(stream->header.data(), n, options_.max_incoming_bytes);
         if (!h.ok()) return Fail("protocol error: " + h.status().message());
-        stream->payload.resize(h->payload_bytes);
-        const proto::MessageType type = h->type;
-        asio::async_read(stream->socket, asio::buffer(stream->payload),
-                         [this, stream, type](boost::system::error_code ec2, std::size_t m) {
-                           if (closed_) return;
-                           if (ec2) return Fail("server closed mid-message: " + ec2.message());
-                           rx_bytes_ += m;
-                           auto message = proto::DecodePayload(type, stream->payload.data(),
-                                                               stream->payload.size());
-                           if (!message.ok())
-                             return Fail("protocol error: " + message.status().message());
-                           OnMessage(std::move(message).value());
-                           if (!closed_) ReadHeader(stream);
-                         });
+        stream->current = *h;
+        stream->payload.clear();
+        stream->payload_read = 0;
+        ReadPayload(stream);
       });
 }
 
-void ClientSession::OnMessage(proto::Message message) {
+void ClientSession::ReadPayload(std::shared_ptr<Stream> stream) {
+  const std::size_t total = stream->current.payload_bytes;
+  if (stream->payload_read == total) {
+    buffered_bytes_ -= stream->payload.size();
+    auto message =
+        proto::DecodePayload(stream->current.type, stream->payload.data(), stream->payload_read);
+    std::vector<std::uint8_t>().swap(stream->payload);
+    if (!message.ok()) return Fail("protocol error: " + message.status().message());
+    OnMessage(std::move(message).value(), stream->header_rx_us, proto::kHeaderBytes + total);
+    if (!closed_) ReadHeader(stream);
+    return;
+  }
+  if (stream->payload.size() == stream->payload_read) {
+    // Grow with what arrives (doubling), never by what a header claims.
+    const std::size_t grow =
+        std::min(total - stream->payload_read, std::max(kMinReadChunk, stream->payload_read));
+    if (buffered_bytes_ + grow > options_.max_buffered_bytes) {
+      return Fail("the server's messages exceed this client's " +
+                  std::to_string(options_.max_buffered_bytes) + "-byte receive bound");
+    }
+    buffered_bytes_ += grow;
+    stream->payload.resize(stream->payload_read + grow);
+  }
+  stream->stream.async_read_some(asio::buffer(stream->payload.data() + stream->payload_read,
+                                              stream->payload.size() - stream->payload_read),
+                                 [this, stream](boost::system::error_code ec, std::size_t n) {
+                                   if (closed_) return;
+                                   rx_bytes_ += n;
+                                   if (ec)
+                                     return Fail("server closed mid-message: " + ec.message());
+                                   stream->payload_read += n;
+                                   ReadPayload(stream);
+                                 });
+}
+
+void ClientSession::OnMessage(proto::Message message, std::int64_t header_rx_us,
+                              std::size_t wire_bytes) {
   if (auto* chunk = std::get_if<proto::RegionChunk>(&message)) {
-    assembler_->Add(std::move(*chunk), SteadyNowMicros());
+    const std::int64_t now = SteadyNowMicros();
+    NoteArrival(*chunk, header_rx_us, now, wire_bytes);
+    const Status added = assembler_->Add(std::move(*chunk), now);
+    if (!added.ok()) Fail("protocol error: " + added.message());
     return;
   }
   if (auto* pong = std::get_if<proto::Pong>(&message)) {
@@ -137,17 +305,77 @@ void ClientSession::OnMessage(proto::Message message) {
     }
     return;
   }
-  if (auto* bye = std::get_if<proto::Bye>(&message)) return Fail("server said bye: " + bye->reason);
+  if (auto* bye = std::get_if<proto::Bye>(&message)) {
+    {
+      std::lock_guard<std::mutex> lock(reason_mutex_);
+      end_ = {true, bye->code, bye->reason};
+    }
+    return Fail("server said bye (" + std::string(proto::ByeCodeToString(bye->code)) +
+                "): " + bye->reason);
+  }
   Fail(std::string("unexpected ") + proto::MessageTypeToString(proto::TypeOf(message)));
 }
 
-void ClientSession::SendOnControl(const proto::Message& message) {
+void ClientSession::NoteArrival(const proto::RegionChunk& chunk, std::int64_t first_rx_us,
+                                std::int64_t last_rx_us, std::size_t wire_bytes) {
+  // Frames older than this chunk's and still incomplete were superseded: report them now.
+  for (auto it = arrivals_.begin(); it != arrivals_.end() && it->first < chunk.frame_id;) {
+    SendReceipt(it->first, it->second);
+    it = arrivals_.erase(it);
+  }
+  if (arrivals_.size() >= kMaxArrivals && arrivals_.count(chunk.frame_id) == 0) return;
+  FrameArrival& a = arrivals_[chunk.frame_id];
+  if (a.chunks == 0) a.first_rx_us = first_rx_us;
+  a.first_rx_us = std::min(a.first_rx_us, first_rx_us);
+  a.last_rx_us = std::max(a.last_rx_us, last_rx_us);
+  a.bytes += static_cast<std::uint32_t>(std::min<std::size_t>(wire_bytes, UINT32_MAX - a.bytes));
+  ++a.chunks;
+  a.count = chunk.region_count;
+  if (a.chunks >= a.count) {
+    SendReceipt(chunk.frame_id, a);
+    arrivals_.erase(chunk.frame_id);
+  }
+}
+
+void ClientSession::SendReceipt(std::uint64_t frame_id, const FrameArrival& a) {
+  proto::FrameReceipt r;
+  r.frame_id = frame_id;
+  r.bytes = a.bytes;
+  r.chunks_received = std::min(a.chunks, a.count);
+  r.chunk_count = a.count;
+  r.client_processing_ms = std::clamp(processing_ms_.load(), 0.0f, 60000.0f);
+  if (has_clock_offset()) {
+    r.first_rx_server_us = a.first_rx_us + clock_offset_us_;
+    r.complete_server_us = a.last_rx_us + clock_offset_us_;
+  }
+  ++receipts_sent_;
+  SendOnControl(r, WriteClass::kReceipt);
+}
+
+void ClientSession::SendOnControl(const proto::Message& message, WriteClass cls) {
   if (closed_ || streams_.empty()) return;
   std::vector<std::uint8_t> bytes;
   proto::EncodeMessage(message, &bytes);
-  // Gaze is latest-wins: never let more than a few control messages queue up.
-  if (write_queue_.size() > 8) write_queue_.pop_front();
-  write_queue_.push_back(std::move(bytes));
+  // Gaze and Ping are latest-wins: a waiting one is replaced. Receipts keep the newest few.
+  if (cls == WriteClass::kGaze || cls == WriteClass::kPing) {
+    write_queue_.erase(std::remove_if(write_queue_.begin(), write_queue_.end(),
+                                      [&](const Queued& q) { return q.cls == cls; }),
+                       write_queue_.end());
+  } else if (cls == WriteClass::kReceipt) {
+    const auto receipts =
+        std::count_if(write_queue_.begin(), write_queue_.end(),
+                      [](const Queued& q) { return q.cls == WriteClass::kReceipt; });
+    if (static_cast<std::size_t>(receipts) >= kMaxQueuedReceipts) {
+      write_queue_.erase(
+          std::find_if(write_queue_.begin(), write_queue_.end(),
+                       [](const Queued& q) { return q.cls == WriteClass::kReceipt; }));
+    }
+  }
+  if (write_queue_.size() >= kMaxQueuedControl) {
+    return Fail("the server does not read its control connection (" +
+                std::to_string(write_queue_.size()) + " messages queued)");
+  }
+  write_queue_.push_back({std::move(bytes), cls});
   if (!writing_) WriteNext();
 }
 
@@ -158,10 +386,11 @@ void ClientSession::WriteNext() {
     return;
   }
   writing_ = true;
-  auto bytes = std::make_shared<std::vector<std::uint8_t>>(std::move(write_queue_.front()));
+  auto bytes = std::make_shared<std::vector<std::uint8_t>>(std::move(write_queue_.front().bytes));
   write_queue_.pop_front();
-  asio::async_write(streams_[0]->socket, asio::buffer(*bytes),
+  asio::async_write(streams_[0]->stream, asio::buffer(*bytes),
                     [this, bytes](boost::system::error_code ec, std::size_t n) {
+                      if (closed_) return;
                       if (ec) return Fail("send failed: " + ec.message());
                       tx_bytes_ += n;
                       WriteNext();
@@ -186,7 +415,12 @@ void ClientSession::GazeTick() {
   for (int i = 0; i < 3; ++i) g.origin[i] = s.origin_m[i], g.direction[i] = s.direction[i];
   const Eigen::Matrix4f m = s.T_world_head.matrix();
   for (int i = 0; i < 16; ++i) g.head_pose[i] = m(i / 4, i % 4);
-  SendOnControl(g);
+  {
+    std::lock_guard<std::mutex> lock(gaze_times_mutex_);
+    if (gaze_times_.size() < kGazeTimeRing) gaze_times_.resize(kGazeTimeRing);
+    gaze_times_[g.sequence % kGazeTimeRing] = {g.sequence, now};
+  }
+  SendOnControl(g, WriteClass::kGaze);
   ++gaze_sent_;
   gaze_timer_.expires_after(
       std::chrono::microseconds(static_cast<std::int64_t>(1e6 / options_.gaze_rate_hz)));
@@ -195,9 +429,16 @@ void ClientSession::GazeTick() {
   });
 }
 
+std::int64_t ClientSession::GazeSendTimeUs(std::uint32_t sequence) const {
+  std::lock_guard<std::mutex> lock(gaze_times_mutex_);
+  if (sequence == 0 || gaze_times_.empty()) return 0;
+  const auto& e = gaze_times_[sequence % kGazeTimeRing];
+  return e.first == sequence ? e.second : 0;
+}
+
 void ClientSession::PingTick() {
   if (closed_ || closing_) return;
-  SendOnControl(proto::Ping{SteadyNowMicros(), ++ping_sequence_});
+  SendOnControl(proto::Ping{SteadyNowMicros(), ++ping_sequence_}, WriteClass::kPing);
   ping_timer_.expires_after(
       std::chrono::microseconds(static_cast<std::int64_t>(options_.ping_interval_s * 1e6)));
   ping_timer_.async_wait([this](boost::system::error_code ec) {
@@ -206,22 +447,25 @@ void ClientSession::PingTick() {
 }
 
 void ClientSession::SetCondition(const std::string& condition) {
-  asio::post(io_, [this, condition] { SendOnControl(proto::SetCondition{condition}); });
+  asio::post(io_, [this, condition] {
+    SendOnControl(proto::SetCondition{condition}, WriteClass::kAlways);
+  });
+}
+
+void ClientSession::SetObjectFilter(const proto::ObjectFilter& filter) {
+  asio::post(io_, [this, filter] { SendOnControl(filter, WriteClass::kAlways); });
 }
 
 void ClientSession::Fail(const std::string& reason) {
   if (closed_.exchange(true)) return;
   {
     std::lock_guard<std::mutex> lock(reason_mutex_);
-    close_reason_ = reason;
+    if (end_.reason.empty()) end_.reason = reason;
+    if (!end_.by_server) end_.reason = reason;
   }
-  boost::system::error_code ec;
   gaze_timer_.cancel();
   ping_timer_.cancel();
-  for (auto& s : streams_) {
-    s->socket.shutdown(tcp::socket::shutdown_both, ec);
-    s->socket.close(ec);
-  }
+  for (auto& s : streams_) s->stream.Close();
   assembler_->Interrupt();
 }
 
@@ -232,7 +476,8 @@ void ClientSession::Close() {
       // Bye goes out after whatever is queued; WriteNext closes once the queue drains.
       gaze_timer_.cancel();
       ping_timer_.cancel();
-      SendOnControl(proto::Bye{"client finished"});
+      SendOnControl(proto::Bye{proto::ByeCode::kClientFinished, "client finished"},
+                    WriteClass::kAlways);
       closing_ = true;
       if (!writing_) Fail("closed by the client");
     });
@@ -248,7 +493,21 @@ void ClientSession::Close() {
 
 std::string ClientSession::close_reason() const {
   std::lock_guard<std::mutex> lock(reason_mutex_);
-  return close_reason_;
+  if (end_.by_server) {
+    return "server said bye (" + std::string(proto::ByeCodeToString(end_.code)) +
+           "): " + end_.reason;
+  }
+  return end_.reason;
+}
+
+SessionEnd ClientSession::end() const {
+  std::lock_guard<std::mutex> lock(reason_mutex_);
+  return end_;
+}
+
+double ClientSession::best_rtt_ms() const {
+  const std::int64_t rtt = best_rtt_us_;
+  return rtt == INT64_MAX ? 0.0 : rtt / 1000.0;
 }
 
 }  // namespace fr

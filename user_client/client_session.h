@@ -1,12 +1,21 @@
 // ClientSession: the user_client's network side. Connects (control connection, plus the data
-// streams in parallel mode), says Hello, reads Welcome, then on its own io thread: reads region
-// chunks into a FrameAssembler, sends Gaze at `gaze_rate_hz` from a GazeSource, and exchanges
-// Ping/Pong to estimate the server clock offset (NTP-style, minimum-RTT sample).
+// streams in parallel mode, each joined with the session's secret), optionally over TLS, says
+// Hello and reads Welcome — all within `connect_timeout_s` — then on its own io thread: reads
+// region chunks into a FrameAssembler and reports each received frame (FrameReceipt), sends
+// Gaze at `gaze_rate_hz` from a GazeSource, and exchanges Ping/Pong to estimate the server
+// clock offset (NTP-style, minimum-RTT sample).
+//
+// The server is not trusted: a message over `max_incoming_bytes` ends the session before its
+// payload is read; payloads are read as their bytes arrive (never allocated from the header
+// alone) within `max_buffered_bytes` across all streams; a Welcome asking for more data streams
+// than requested (or than `max_data_streams`) is refused.
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -15,6 +24,7 @@
 #include <vector>
 
 #include <boost/asio.hpp>
+#include <boost/asio/ssl/context.hpp>
 
 #include "proto/messages.h"
 #include "user_client/frame_assembler.h"
@@ -28,8 +38,21 @@ struct ClientSessionOptions {
   proto::Hello hello;
   double gaze_rate_hz = 120.0;  // >= 100 Hz, as the thesis' ROS bridge
   double ping_interval_s = 0.25;
-  double connect_timeout_s = 5.0;
-  std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;
+  double connect_timeout_s = 5.0;  // connect + TLS + Hello/Welcome + joins
+  std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;  // per message (sent in Hello)
+  std::size_t max_buffered_bytes = std::size_t{256} << 20;     // partly read payloads
+  std::uint8_t max_data_streams = 16;
+  // TLS when set (net/tls.h MakeClientTlsContext); the server's certificate is checked
+  // against the host name.
+  std::shared_ptr<boost::asio::ssl::context> tls;
+  Status Validate() const;
+};
+
+// How a session ended.
+struct SessionEnd {
+  bool by_server = false;  // the server sent Bye
+  proto::ByeCode code = proto::ByeCode::kClientFinished;
+  std::string reason;
 };
 
 class ClientSession {
@@ -38,30 +61,62 @@ class ClientSession {
   ClientSession(const ClientSessionOptions& options, FrameAssembler* assembler);
   ~ClientSession();
 
-  // Blocking: connect, Hello -> Welcome, join the data streams. Then starts the io thread.
+  // Connect, Hello -> Welcome, join the data streams (blocking, within connect_timeout_s).
+  // Then starts the io thread.
   Status Connect();
   // Starts sending gaze from `gaze` (not owned, must outlive the session), t = 0 now.
   void StartGaze(const GazeSource* gaze);
-  // Switches the condition at run time (thread-safe).
+  // Switches the condition / object filter at run time (thread-safe).
   void SetCondition(const std::string& condition);
+  void SetObjectFilter(const proto::ObjectFilter& filter);
   // Sends Bye and closes every connection (thread-safe, idempotent).
   void Close();
 
   const proto::Welcome& welcome() const { return welcome_; }
   bool closed() const { return closed_; }
   std::string close_reason() const;
-  // server_clock ≈ client_clock + offset; valid once a Pong arrived.
+  SessionEnd end() const;
+  // server_clock ≈ client_clock + offset; valid once a Pong arrived (has_clock_offset()).
   std::int64_t clock_offset_us() const { return clock_offset_us_; }
-  double best_rtt_ms() const { return best_rtt_us_ / 1000.0; }
+  bool has_clock_offset() const { return best_rtt_us_ != INT64_MAX; }
+  double best_rtt_ms() const;
   std::uint64_t rx_bytes() const { return rx_bytes_; }
   std::uint64_t tx_bytes() const { return tx_bytes_; }
   std::uint64_t gaze_sent() const { return gaze_sent_; }
+  std::uint64_t receipts_sent() const { return receipts_sent_; }
+  // The client's processing time per frame (decode + conversion + rendering), reported to the
+  // server with each FrameReceipt (thread-safe).
+  void set_processing_ms(double ms) { processing_ms_ = static_cast<float>(ms); }
+  // Time (client clock) the gaze message with `sequence` was sent; 0 if unknown (too old).
+  std::int64_t GazeSendTimeUs(std::uint32_t sequence) const;
 
  private:
   struct Stream;
+  struct FrameArrival {
+    std::int64_t first_rx_us = 0, last_rx_us = 0;
+    std::uint32_t bytes = 0;
+    std::uint16_t chunks = 0, count = 0;
+  };
+  enum class WriteClass { kAlways, kGaze, kPing, kReceipt };
+
+  Status ConnectStream(const std::shared_ptr<Stream>& stream,
+                       const boost::asio::ip::tcp::resolver::results_type& endpoints,
+                       std::chrono::steady_clock::time_point deadline);
+  Status ReadHandshakeMessage(const std::shared_ptr<Stream>& stream,
+                              std::chrono::steady_clock::time_point deadline, proto::Message* out);
+  Status WriteHandshakeMessage(const std::shared_ptr<Stream>& stream, const proto::Message& m,
+                               std::chrono::steady_clock::time_point deadline);
+  // Runs io_ until `done` holds or the deadline passes (then closes every stream).
+  Status RunUntil(const std::function<bool()>& done, std::chrono::steady_clock::time_point deadline,
+                  const std::string& what);
   void ReadHeader(std::shared_ptr<Stream> stream);
-  void OnMessage(proto::Message message);
-  void SendOnControl(const proto::Message& message);
+  void ReadPayload(std::shared_ptr<Stream> stream);
+  void OnMessage(proto::Message message, std::int64_t header_rx_us, std::size_t wire_bytes);
+  void NoteArrival(const proto::RegionChunk& chunk, std::int64_t first_rx_us,
+                   std::int64_t last_rx_us, std::size_t wire_bytes);
+  void SendReceipt(std::uint64_t frame_id, const FrameArrival& a);
+  void SendOnControl(const proto::Message& message, WriteClass cls);
+  void WriteNext();
   void GazeTick();
   void PingTick();
   void Fail(const std::string& reason);
@@ -78,15 +133,24 @@ class ClientSession {
   std::uint32_t gaze_sequence_ = 0, ping_sequence_ = 0;
   std::atomic<bool> closed_{false};
   mutable std::mutex reason_mutex_;
-  std::string close_reason_;
+  SessionEnd end_;
   std::atomic<std::int64_t> clock_offset_us_{0};
   std::atomic<std::int64_t> best_rtt_us_{INT64_MAX};
-  std::atomic<std::uint64_t> rx_bytes_{0}, tx_bytes_{0}, gaze_sent_{0};
-  // Control-connection writes are queued: one in flight.
-  std::deque<std::vector<std::uint8_t>> write_queue_;
+  std::atomic<std::uint64_t> rx_bytes_{0}, tx_bytes_{0}, gaze_sent_{0}, receipts_sent_{0};
+  std::atomic<float> processing_ms_{0.0f};
+  std::size_t buffered_bytes_ = 0;  // io thread: payload buffers across streams
+  // Control-connection writes: one in flight, the rest queued by class.
+  struct Queued {
+    std::vector<std::uint8_t> bytes;
+    WriteClass cls;
+  };
+  std::deque<Queued> write_queue_;
   bool writing_ = false;
   bool closing_ = false;
-  void WriteNext();
+  std::map<std::uint64_t, FrameArrival> arrivals_;  // frames being received (bounded)
+  // Send times of recent gaze messages, by sequence (ring), for gaze-to-photon latency.
+  mutable std::mutex gaze_times_mutex_;
+  std::vector<std::pair<std::uint32_t, std::int64_t>> gaze_times_;
 };
 
 }  // namespace fr

@@ -34,13 +34,22 @@ Percentiles ComputePercentiles(std::vector<double> v) {
 ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
-  std::vector<double> e2e, points, bytes;
+  std::vector<double> e2e, points, bytes, g2p, rate, quality;
+  int last_stage = -1;
   std::map<std::string, std::vector<double>> stages;
   std::vector<std::vector<double>> per_region;
   for (const auto& f : frames) {
     s.frames_partial += !f.complete;
     s.failed_regions += f.failed_regions;
     e2e.push_back(f.e2e_ms);
+    if (f.gaze_to_photon_ms >= 0) g2p.push_back(f.gaze_to_photon_ms);
+    if (f.rate_estimate_bytes_per_s > 0) {
+      s.adaptive = true;
+      rate.push_back(f.rate_estimate_bytes_per_s * 8.0);
+      quality.push_back(f.quality_scale);
+      if (last_stage >= 0 && f.quality_stage != last_stage) ++s.condition_switches;
+      last_stage = f.quality_stage;
+    }
     points.push_back(static_cast<double>(f.points));
     bytes.push_back(static_cast<double>(f.payload_bytes));
     const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
@@ -62,6 +71,12 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     }
   }
   s.e2e_ms = ComputePercentiles(e2e);
+  s.gaze_to_photon_ms = ComputePercentiles(g2p);
+  s.rate_estimate_bps = ComputePercentiles(rate);
+  if (!quality.empty()) {
+    s.quality_scale_median = ComputePercentiles(quality).median;
+    s.quality_scale_min = *std::min_element(quality.begin(), quality.end());
+  }
   s.points_per_frame = ComputePercentiles(points);
   s.bytes_per_frame = ComputePercentiles(bytes);
   for (auto& [name, v] : stages) s.stage_ms[name] = ComputePercentiles(v);
@@ -95,11 +110,17 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"clock_offset_ms", s.clock_offset_ms},
                       {"best_rtt_ms", s.best_rtt_ms},
                       {"e2e_ms", pct(s.e2e_ms)},
+                      {"gaze_to_photon_ms", pct(s.gaze_to_photon_ms)},
                       {"stage_ms", stage_median},
                       {"stage_ms_p95", stage_p95},
                       {"points_per_frame", pct(s.points_per_frame)},
                       {"bytes_per_frame", pct(s.bytes_per_frame)},
                       {"points_per_region_median", s.points_per_region_median}};
+  if (s.adaptive) {
+    j["rate_estimate_bps"] = {{"median", s.rate_estimate_bps.median}};
+    j["quality_scale"] = {{"median", s.quality_scale_median}, {"min", s.quality_scale_min}};
+    j["condition_switches"] = s.condition_switches;
+  }
   if (!s.objects.empty()) {
     static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
     nlohmann::json objects = nlohmann::json::array();
@@ -124,6 +145,10 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"points_per_region", f.points_per_region},
                       {"e2e_ms", f.e2e_ms},
                       {"rendered_at_s", f.rendered_at_s},
+                      {"gaze_to_photon_ms", f.gaze_to_photon_ms},
+                      {"quality_scale", f.quality_scale},
+                      {"quality_stage", f.quality_stage},
+                      {"rate_estimate_bps", f.rate_estimate_bytes_per_s * 8.0},
                       {"stage_ms",
                        {{"log_read", f.log_read_ms},
                         {"conversion_server", f.conversion_server_ms},
@@ -166,6 +191,17 @@ std::string SummaryTable(const ClientSummary& s) {
   std::snprintf(line, sizeof(line), "| end to end | %.2f | %.2f |\n", s.e2e_ms.median,
                 s.e2e_ms.p95);
   os << line;
+  std::snprintf(line, sizeof(line), "| gaze to photon | %.2f | %.2f |\n",
+                s.gaze_to_photon_ms.median, s.gaze_to_photon_ms.p95);
+  os << line;
+  if (s.adaptive) {
+    std::snprintf(line, sizeof(line),
+                  "auto: rate estimate median %.2f Mbit/s, quality median %.2f (min %.2f), %zu "
+                  "stage switches\n",
+                  s.rate_estimate_bps.median / 1e6, s.quality_scale_median, s.quality_scale_min,
+                  s.condition_switches);
+    os << line;
+  }
   if (!s.objects.empty()) {
     static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
     os << "\n| object id | kind | class | frames | mean points |\n|---|---|---|---|---|\n";

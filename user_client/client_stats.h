@@ -33,6 +33,14 @@ struct FrameRecord {
   double transfer_ms = 0, decoding_ms = 0, conversion_client_ms = 0, rendering_ms = 0;
   double e2e_ms = 0;         // capture (server clock) -> frame rendered (client clock + offset)
   double rendered_at_s = 0;  // since the client started
+  // Display time minus the time of the Gaze message the frame was foveated with (client clock);
+  // < 0 when the frame was foveated before the server had any gaze.
+  double gaze_to_photon_ms = -1;
+  // Rate control (auto conditions): the frame's quality factor and ladder stage, the server's
+  // rate estimate (bytes/s); bytes this frame brought over the wire.
+  double quality_scale = 1;
+  int quality_stage = 0;
+  double rate_estimate_bytes_per_s = 0;
 };
 
 struct Percentiles {
@@ -49,6 +57,12 @@ struct ClientSummary {
   double rx_bytes_per_s = 0, tx_bytes_per_s = 0;
   double clock_offset_ms = 0, best_rtt_ms = 0;
   Percentiles e2e_ms, points_per_frame, bytes_per_frame;
+  Percentiles gaze_to_photon_ms;
+  // Auto conditions (adaptive = some frame carried a rate estimate).
+  bool adaptive = false;
+  Percentiles rate_estimate_bps;  // bits/s
+  double quality_scale_median = 1, quality_scale_min = 1;
+  std::size_t condition_switches = 0;  // changes of the quality ladder's stage between frames
   std::map<std::string, Percentiles> stage_ms;  // per stage name
   std::vector<double> points_per_region_median;
   struct ObjectSeen {

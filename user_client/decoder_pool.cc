@@ -26,8 +26,11 @@ int DecodedFrame::failed_regions() const {
   return n;
 }
 
-DecoderPool::DecoderPool(std::size_t threads, codec::DecodeLimits limits)
-    : executor_(threads), limits_(limits), codecs_(executor_.workers()) {}
+DecoderPool::DecoderPool(std::size_t threads, codec::DecodeLimits limits, bool trust_octree)
+    : executor_(threads),
+      limits_(limits),
+      trust_octree_(trust_octree),
+      codecs_(executor_.workers()) {}
 
 codec::RegionCodec* DecoderPool::CodecFor(std::size_t worker, std::uint8_t id) {
   if (!codec::IsKnownCodecId(id)) return nullptr;
@@ -50,19 +53,20 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
   const std::size_t n = frame.chunks.size();
   out->regions.resize(n);
   if (n > 0) {
-    out->capture_time_us = frame.chunks[0].capture_time_us;
-    out->send_time_us = frame.chunks[0].send_time_us;
-    out->server = frame.chunks[0].timings;
+    const proto::RegionChunk& c = frame.chunks[0];
+    out->capture_time_us = c.capture_time_us;
+    out->send_time_us = c.send_time_us;
+    out->server = c.timings;
+    out->gaze_sequence = c.gaze_sequence;
+    out->gaze_client_time_us = c.gaze_client_time_us;
+    out->quality_scale = c.quality_scale;
+    out->quality_stage = c.quality_stage;
+    out->rate_estimate_bytes_per_s = c.rate_estimate_bytes_per_s;
   }
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return frame.chunks[a].payload.size() > frame.chunks[b].payload.size();
-  });
-  std::atomic<std::size_t> next{0};
-  executor_.Run(executor_.workers(), [&](std::size_t worker, std::size_t, std::size_t) {
-    for (std::size_t k = next++; k < n; k = next++) {
-      const std::size_t i = order[k];
+  std::vector<std::size_t> sizes(n);
+  for (std::size_t i = 0; i < n; ++i) sizes[i] = frame.chunks[i].payload.size();
+  executor_.ForEachLargestFirst(sizes, [&](std::size_t worker, std::size_t i) {
+    {
       const proto::RegionChunk& c = frame.chunks[i];
       DecodedRegion& r = out->regions[i];
       r.index = c.region_index;
@@ -77,10 +81,21 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
         r.status = MalformedError("region " + std::to_string(c.region_index) + ": unknown codec " +
                                   std::to_string(c.codec));
         r.cloud.clear();
-        continue;
+        return;
       }
-      r.status = codec->Decode(c.payload.data(), c.payload.size(), limits_, &r.cloud);
-      if (r.status.ok() && r.cloud.size() != c.point_count && c.codec != 3) {
+      const bool octree = c.codec == static_cast<std::uint8_t>(codec::CodecId::kPclOctree);
+      if (octree && !trust_octree_) {
+        r.status = UnavailableError("region " + std::to_string(c.region_index) +
+                                    ": octree payloads are decoded only from a trusted server "
+                                    "(PCL's decoder does not validate its input)");
+        r.cloud.clear();
+        return;
+      }
+      codec::DecodeLimits limits = limits_;
+      limits.declared_points = c.point_count;
+      r.status = codec->Decode(c.payload.data(), c.payload.size(), limits, &r.cloud);
+      // The octree codec quantises to its own voxel grid: its count may differ from the input's.
+      if (r.status.ok() && !octree && r.cloud.size() != c.point_count) {
         r.status = MalformedError("region " + std::to_string(c.region_index) + ": decoded " +
                                   std::to_string(r.cloud.size()) + " points, chunk declared " +
                                   std::to_string(c.point_count));

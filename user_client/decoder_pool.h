@@ -1,6 +1,7 @@
 // DecoderPool: decodes the regions of one assembled frame in parallel (largest first), each
-// worker with its own codec instances, and checks every region's decoded point count against
-// the count its chunk declared.
+// worker with its own codec instances. Every payload must hold the point count its chunk
+// declared (checked before decoding, so that a payload cannot make a decoder allocate for more);
+// octree payloads (PCL's decoder trusts its input) only when `trust_octree` is set.
 #pragma once
 
 #include <array>
@@ -31,6 +32,12 @@ struct DecodedFrame {
   std::int64_t capture_time_us = 0, send_time_us = 0;  // server clock
   std::int64_t first_rx_us = 0, last_rx_us = 0;        // client clock
   proto::ServerTimings server;
+  // The gaze the frame was foveated with (client clock; sequence 0 = none) and rate control.
+  std::uint32_t gaze_sequence = 0;
+  std::int64_t gaze_client_time_us = 0;
+  float quality_scale = 1.0f;
+  std::uint8_t quality_stage = 0;
+  float rate_estimate_bytes_per_s = 0.0f;
   std::vector<DecodedRegion> regions;  // those that arrived, in region order
   double decode_ms = 0.0;
   std::size_t points() const;
@@ -40,7 +47,8 @@ struct DecodedFrame {
 
 class DecoderPool {
  public:
-  explicit DecoderPool(std::size_t threads, codec::DecodeLimits limits = {});
+  explicit DecoderPool(std::size_t threads, codec::DecodeLimits limits = {},
+                       bool trust_octree = false);
   void Decode(const AssembledFrame& frame, DecodedFrame* out);
 
  private:
@@ -48,6 +56,7 @@ class DecoderPool {
 
   ParallelExecutor executor_;
   codec::DecodeLimits limits_;
+  bool trust_octree_;
   // [worker][codec id]
   std::vector<std::array<std::unique_ptr<codec::RegionCodec>, 4>> codecs_;
 };

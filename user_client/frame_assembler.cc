@@ -6,12 +6,44 @@
 
 namespace fr {
 
-void FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
+Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (chunk.frame_id <= last_emitted_) {
       ++stats_.late_chunks;
-      return;
+      return Status::Ok();
+    }
+    if (newest_seen_ > 0 && chunk.frame_id > newest_seen_ &&
+        chunk.frame_id - newest_seen_ > limits_.max_frame_id_jump) {
+      return MalformedError("RegionChunk: frame id jumped from " + std::to_string(newest_seen_) +
+                            " to " + std::to_string(chunk.frame_id) + " (more than " +
+                            std::to_string(limits_.max_frame_id_jump) + " frames ahead)");
+    }
+    newest_seen_ = std::max(newest_seen_, chunk.frame_id);
+    const std::size_t bytes = chunk.payload.size();
+    if (bytes > limits_.max_pending_bytes) {
+      return ResourceExhaustedError("RegionChunk of frame " + std::to_string(chunk.frame_id) +
+                                    " holds " + std::to_string(bytes) + " bytes, over the " +
+                                    std::to_string(limits_.max_pending_bytes) +
+                                    "-byte bound for frames being assembled");
+    }
+    // Make room: older frames go first; a newer frame than everything waiting displaces the
+    // oldest when the frame count is at its bound.
+    if (pending_.count(chunk.frame_id) == 0 && pending_.size() >= limits_.max_pending_frames) {
+      if (chunk.frame_id < pending_.begin()->first) {
+        ++stats_.late_chunks;
+        return Status::Ok();
+      }
+      EvictOldestLocked();
+    }
+    while (pending_bytes_ + bytes > limits_.max_pending_bytes && !pending_.empty() &&
+           pending_.begin()->first != chunk.frame_id) {
+      EvictOldestLocked();
+    }
+    if (pending_bytes_ + bytes > limits_.max_pending_bytes) {
+      return ResourceExhaustedError("frame " + std::to_string(chunk.frame_id) + " exceeds the " +
+                                    std::to_string(limits_.max_pending_bytes) +
+                                    "-byte bound for frames being assembled");
     }
     AssembledFrame& f = pending_[chunk.frame_id];
     if (f.chunks.empty()) {
@@ -25,12 +57,26 @@ void FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
     });
     if (duplicate || chunk.region_count != f.region_count) {
       ++stats_.late_chunks;
-      return;
+      return Status::Ok();
     }
+    pending_bytes_ += bytes;
     f.chunks.push_back(std::move(chunk));
     f.complete = f.chunks.size() == f.region_count;
   }
   cv_.notify_all();
+  return Status::Ok();
+}
+
+void FrameAssembler::EvictOldestLocked() {
+  auto oldest = pending_.begin();
+  for (const auto& c : oldest->second.chunks) pending_bytes_ -= c.payload.size();
+  pending_.erase(oldest);
+  ++stats_.evicted_frames;
+}
+
+std::size_t FrameAssembler::pending_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return pending_bytes_;
 }
 
 std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
@@ -49,6 +95,10 @@ std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
   AssembledFrame out = std::move(ready->second);
   // Older frames are superseded. Every id between the last frame handed on and this one is a
   // dropped frame: superseded here, replaced on the server, or skipped by its pipeline.
+  for (auto it = pending_.begin(); it != ready; ++it) {
+    for (const auto& c : it->second.chunks) pending_bytes_ -= c.payload.size();
+  }
+  for (const auto& c : out.chunks) pending_bytes_ -= c.payload.size();
   pending_.erase(pending_.begin(), ready);
   pending_.erase(ready);
   if (last_emitted_ > 0) stats_.frames_dropped += out.frame_id - last_emitted_ - 1;

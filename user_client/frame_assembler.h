@@ -5,6 +5,12 @@
 // one still waiting (they are dropped), and chunks of frames older than the last one handed on
 // are discarded, so an older frame is never rendered after a newer one. Thread-safe: the
 // network thread adds, the render thread pops. No I/O.
+//
+// The server is not trusted: at most `max_pending_frames` frames wait (the oldest is dropped
+// for a newer one), their chunks hold at most `max_pending_bytes` (older frames are dropped to
+// make room; one frame larger than that is an error), and a frame id more than
+// `max_frame_id_jump` past the newest seen is an error — such a chunk would otherwise make
+// every later frame look old.
 #pragma once
 
 #include <condition_variable>
@@ -31,13 +37,23 @@ struct AssemblerStats {
   std::uint64_t frames_partial = 0;
   std::uint64_t frames_dropped = 0;  // superseded before they were handed on, or never seen
   std::uint64_t late_chunks = 0;     // for a frame already handed on or superseded
+  std::uint64_t evicted_frames = 0;  // dropped to stay within the pending bounds
+};
+
+struct AssemblerLimits {
+  std::size_t max_pending_frames = 8;
+  std::size_t max_pending_bytes = std::size_t{512} << 20;
+  std::uint64_t max_frame_id_jump = 1'000'000;  // 9 hours of frames at 30 Hz
 };
 
 class FrameAssembler {
  public:
-  explicit FrameAssembler(double deadline_ms = 100.0) : deadline_us_(deadline_ms * 1000.0) {}
+  explicit FrameAssembler(double deadline_ms = 100.0, AssemblerLimits limits = {})
+      : deadline_us_(deadline_ms * 1000.0), limits_(limits) {}
 
-  void Add(proto::RegionChunk chunk, std::int64_t now_us);
+  // Not OK when the chunk breaks a bound that dropping frames cannot restore (the stream is
+  // then unusable: the caller ends the session with this message).
+  Status Add(proto::RegionChunk chunk, std::int64_t now_us);
   // The next frame to render, if one is ready at `now_us`.
   std::optional<AssembledFrame> Pop(std::int64_t now_us);
   // Waits up to `timeout_ms` for a ready frame (re-checking deadlines as they expire).
@@ -46,11 +62,16 @@ class FrameAssembler {
   void Interrupt();
 
   AssemblerStats stats() const;
+  std::size_t pending_bytes() const;
 
  private:
   std::optional<AssembledFrame> PopLocked(std::int64_t now_us);
+  void EvictOldestLocked();
 
   double deadline_us_;
+  AssemblerLimits limits_;
+  std::size_t pending_bytes_ = 0;
+  std::uint64_t newest_seen_ = 0;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::map<std::uint64_t, AssembledFrame> pending_;

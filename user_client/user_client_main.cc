@@ -7,6 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "net/secrets.h"
+#include "net/tls.h"
 #include "user_client/client_app.h"
 
 namespace {
@@ -30,7 +32,20 @@ int main(int argc, char** argv) {
   app.add_option("--streams", streams, "single | parallel (one connection per region)");
   app.add_option("--parallel-streams", o.session.hello.parallel_streams,
                  "data connections in parallel mode (0 = one per region)");
-  app.add_option("--auth-token", o.session.hello.auth_token, "token the server requires");
+  std::string token_file;
+  bool tls = false;
+  fr::net::TlsClientConfig tls_config;
+  app.add_option("--auth-token-file", token_file,
+                 "file holding the token the server requires (mode 600); default: $FR_AUTH_TOKEN");
+  app.add_flag("--tls", tls, "connect over TLS (the server runs with --tls-cert/--tls-key)");
+  app.add_option("--tls-ca", tls_config.ca_file,
+                 "CA certificates (PEM) to verify the server with (default: the system store)");
+  app.add_option("--target-latency-ms", o.session.hello.target_latency_ms,
+                 "capture-to-display latency the auto conditions aim for (default 100)");
+  app.add_option("--connect-timeout", o.session.connect_timeout_s,
+                 "seconds to connect and complete the handshake (default 5)");
+  app.add_flag("--trust-octree", o.trust_octree,
+               "decode PCL-octree payloads (PCL does not validate them: trusted servers only)");
   app.add_option("--gaze", o.gaze,
                  "fixed[:yaw,pitch] | scanpath[:seed] | csv:<file> | vive:<file> | mouse (window)");
   app.add_option("--gaze-rate", o.session.gaze_rate_hz, "gaze messages per second (>= 100)");
@@ -60,6 +75,14 @@ int main(int argc, char** argv) {
                  "background-only (LIST: object ids or class names, e.g. drop:background, "
                  "only:chair, priority:person,7)");
   CLI11_PARSE(app, argc, argv);
+  auto token = fr::net::LoadAuthToken(token_file, fr::net::kAuthTokenEnv);
+  if (!token.ok()) return Fail(token.status().WithContext("--auth-token-file"));
+  o.session.hello.auth_token = *token;
+  if (tls || !tls_config.ca_file.empty()) {
+    auto context = fr::net::MakeClientTlsContext(tls_config);
+    if (!context.ok()) return Fail(context.status());
+    o.session.tls = *context;
+  }
   if (!objects.empty()) {
     auto filter = fr::proto::ParseObjectFilter(objects);
     if (!filter.ok()) return Fail(filter.status().WithContext("--objects"));
@@ -84,5 +107,12 @@ int main(int argc, char** argv) {
   std::printf("%s", fr::SummaryTable(report->summary).c_str());
   if (!report->renderer.empty()) std::printf("renderer: %s\n", report->renderer.c_str());
   std::printf("stream ended: %s\n", report->close_reason.c_str());
+  // Success only when the client stopped itself or the server ended the stream; a session
+  // ended for any other reason (refused, protocol error, timeout, shutdown) is an error.
+  if (!report->ok()) {
+    std::fprintf(stderr, "user_client: the session ended early: %s\n",
+                 report->close_reason.c_str());
+    return 3;
+  }
   return report->summary.frames_rendered > 0 ? 0 : 2;
 }

@@ -3,6 +3,8 @@
 // range / (2^bits - 1) and the reconstruction error at most half of it per axis. An empty region
 // is an empty payload (Draco cannot code zero points). Draco's kd-tree coder reorders points.
 #include <cstring>
+#include <new>
+#include <stdexcept>
 
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
@@ -15,6 +17,105 @@ namespace {
 
 constexpr int kNormalBits = 8;
 constexpr int kRadiusBits = 10;
+
+// Reads Draco's varint (LEB128, at most 5 bytes for 32 bits).
+bool ReadVarint(const std::uint8_t* data, std::size_t size, std::size_t* pos, std::uint32_t* out) {
+  std::uint64_t value = 0;
+  for (int shift = 0; shift < 35; shift += 7) {
+    if (*pos >= size) return false;
+    const std::uint8_t b = data[(*pos)++];
+    value |= static_cast<std::uint64_t>(b & 0x7f) << shift;
+    if ((b & 0x80) == 0) {
+      if (value > 0xffffffffull) return false;
+      *out = static_cast<std::uint32_t>(value);
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+// Draco's point-cloud decoders size their attribute buffers from counts in the payload, so
+// those counts are checked here before Draco sees the bytes. The layout (Draco bitstream 2.x,
+// draco/compression/point_cloud/point_cloud_decoder.cc and attributes/attributes_decoder.cc):
+//   "DRACO" | u8 major | u8 minor | u8 geometry type (0 = point cloud) | u8 method (0
+//   sequential, 1 kd-tree) | u16 flags (0x8000 = metadata) | i32 point count |
+//   u8 attribute-decoder count | varint attribute count | per attribute: u8 type, u8 data type,
+//   u8 components, u8 normalized, varint unique id | ...
+// Only what this codec writes is accepted: version 2, no metadata, one attribute decoder, at
+// most four attributes (position, colour, normal, generic radius) of at most three components
+// of at most four bytes, and a point count equal to the chunk's and within the limit.
+Status CheckDracoHeader(const std::uint8_t* data, std::size_t size, const DecodeLimits& limits) {
+  constexpr std::size_t kFixed = 5 + 1 + 1 + 1 + 1 + 2 + 4 + 1;
+  if (size < kFixed)
+    return MalformedError("draco payload: " + std::to_string(size) + " bytes, header needs " +
+                          std::to_string(kFixed));
+  if (std::memcmp(data, "DRACO", 5) != 0) return MalformedError("draco payload: bad magic");
+  if (data[5] != 2) {
+    return UnsupportedVersionError("draco payload: bitstream version " + std::to_string(data[5]) +
+                                   "." + std::to_string(data[6]) + " (2.x expected)");
+  }
+  if (data[7] != 0) return MalformedError("draco payload: not a point cloud");
+  if (data[8] > 1)
+    return MalformedError("draco payload: unknown method " + std::to_string(data[8]));
+  std::uint16_t flags;
+  std::memcpy(&flags, data + 9, 2);
+  if (flags != 0) return MalformedError("draco payload: unexpected flags " + std::to_string(flags));
+  std::int32_t points;
+  std::memcpy(&points, data + 11, 4);
+  if (points < 0) return MalformedError("draco payload: negative point count");
+  const auto n = static_cast<std::uint32_t>(points);
+  if (n > limits.max_points) {
+    return ResourceExhaustedError("draco payload: " + std::to_string(n) + " points exceeds the " +
+                                  std::to_string(limits.max_points) + " limit");
+  }
+  if (limits.declared_points != 0 && n != limits.declared_points) {
+    return MalformedError("draco payload: " + std::to_string(n) + " points, the chunk declared " +
+                          std::to_string(limits.declared_points));
+  }
+  if (data[15] != 1) {
+    return MalformedError("draco payload: " + std::to_string(data[15]) +
+                          " attribute decoders (1 expected)");
+  }
+  std::size_t pos = 16;
+  std::uint32_t attributes = 0;
+  if (!ReadVarint(data, size, &pos, &attributes))
+    return MalformedError("draco payload: truncated attribute count");
+  if (attributes < 2 || attributes > 4) {
+    return MalformedError("draco payload: " + std::to_string(attributes) +
+                          " attributes (2..4 expected)");
+  }
+  for (std::uint32_t a = 0; a < attributes; ++a) {
+    if (pos + 4 > size) return MalformedError("draco payload: truncated attribute descriptor");
+    const std::uint8_t type = data[pos], data_type = data[pos + 1], components = data[pos + 2];
+    pos += 4;
+    std::uint32_t unique_id;
+    if (!ReadVarint(data, size, &pos, &unique_id))
+      return MalformedError("draco payload: truncated attribute id");
+    // Exactly the attributes Encode() writes: float32 xyz positions and normals, uint8 RGB,
+    // one float32 radius. (Other types reach Draco conversions that are undefined for
+    // arbitrary bytes, e.g. bool values other than 0 and 1.)
+    const bool ok = (type == draco::GeometryAttribute::POSITION && data_type == draco::DT_FLOAT32 &&
+                     components == 3) ||
+                    (type == draco::GeometryAttribute::NORMAL && data_type == draco::DT_FLOAT32 &&
+                     components == 3) ||
+                    (type == draco::GeometryAttribute::COLOR && data_type == draco::DT_UINT8 &&
+                     components == 3) ||
+                    (type == draco::GeometryAttribute::GENERIC && data_type == draco::DT_FLOAT32 &&
+                     components == 1);
+    if (!ok) {
+      return MalformedError("draco payload: attribute " + std::to_string(a) + " (type " +
+                            std::to_string(type) + ", data type " + std::to_string(data_type) +
+                            ", " + std::to_string(components) +
+                            " components) is not one this "
+                            "codec writes");
+    }
+  }
+  return Status::Ok();
+}
+
+namespace {
 
 class DracoCodec final : public RegionCodec {
  public:
@@ -69,22 +170,30 @@ class DracoCodec final : public RegionCodec {
   Status Decode(const std::uint8_t* data, std::size_t size, const DecodeLimits& limits,
                 PointCloud* out) override {
     out->clear();
-    if (size == 0) return Status::Ok();
-    if (size < 5 || std::memcmp(data, "DRACO", 5) != 0) {
-      return MalformedError("draco payload: bad magic (" + std::to_string(size) + " bytes)");
+    if (size == 0) {
+      if (limits.declared_points != 0) {
+        return MalformedError("draco payload: empty, the chunk declared " +
+                              std::to_string(limits.declared_points) + " points");
+      }
+      return Status::Ok();
     }
+    FR_RETURN_IF_ERROR(CheckDracoHeader(data, size, limits));
     draco::DecoderBuffer buffer;
     buffer.Init(reinterpret_cast<const char*>(data), size);
-    const auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
-    if (!type.ok() || type.value() != draco::POINT_CLOUD) {
-      return MalformedError("draco payload: not a point cloud");
+    std::unique_ptr<draco::PointCloud> pc;
+    try {
+      draco::Decoder decoder;
+      auto decoded = decoder.DecodePointCloudFromBuffer(&buffer);
+      if (!decoded.ok()) {
+        return MalformedError(std::string("draco payload: ") + decoded.status().error_msg());
+      }
+      pc = std::move(decoded).value();
+    } catch (const std::bad_alloc&) {
+      return ResourceExhaustedError("draco payload: out of memory while decoding " +
+                                    std::to_string(size) + " bytes");
+    } catch (const std::length_error&) {
+      return ResourceExhaustedError("draco payload: a buffer size out of range");
     }
-    draco::Decoder decoder;
-    auto decoded = decoder.DecodePointCloudFromBuffer(&buffer);
-    if (!decoded.ok()) {
-      return MalformedError(std::string("draco payload: ") + decoded.status().error_msg());
-    }
-    const std::unique_ptr<draco::PointCloud> pc = std::move(decoded).value();
     const std::uint32_t n = pc->num_points();
     if (n > limits.max_points) {
       return ResourceExhaustedError("draco payload: " + std::to_string(n) + " points exceeds the " +
@@ -113,6 +222,10 @@ class DracoCodec final : public RegionCodec {
       if (out->has_normals())
         nor->ConvertValue<float, 3>(nor->mapped_index(pi), out->normals[i].data());
       if (out->has_radii()) rad->ConvertValue<float, 1>(rad->mapped_index(pi), &out->radii_m[i]);
+    }
+    if (Status s = CheckFinite(*out, "draco"); !s.ok()) {
+      out->clear();
+      return s;
     }
     return Status::Ok();
   }

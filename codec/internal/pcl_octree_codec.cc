@@ -5,9 +5,14 @@
 // valid CRC is not defended against — use this codec only between trusted peers.
 #include "codec/internal/codecs.h"
 
-#ifdef FR_HAVE_PCL
 #include <cstring>
+
+#include <zlib.h>
+
+#ifdef FR_HAVE_PCL
+#include <new>
 #include <sstream>
+#include <stdexcept>
 
 #include <pcl/compression/octree_pointcloud_compression.h>
 #include <pcl/point_types.h>
@@ -15,6 +20,36 @@
 #endif
 
 namespace fr::codec::internal {
+
+Status CheckOctreeFraming(const std::uint8_t* data, std::size_t size, const DecodeLimits& limits) {
+  static constexpr char kFrameMagic[4] = {'F', 'R', 'O', 'C'};
+  static constexpr char kTag[] = "<PCL-OCT-COMPRESSED>";
+  constexpr std::size_t kFrameHeader = 12, kTagBytes = sizeof(kTag) - 1;
+  if (size < kFrameHeader || std::memcmp(data, kFrameMagic, 4) != 0) {
+    return MalformedError("octree payload: bad header (" + std::to_string(size) + " bytes)");
+  }
+  std::uint32_t n, crc;
+  std::memcpy(&n, data + 4, 4);
+  std::memcpy(&crc, data + 8, 4);
+  if (n > limits.max_points) {
+    return ResourceExhaustedError("octree payload: " + std::to_string(n) + " points exceeds " +
+                                  std::to_string(limits.max_points));
+  }
+  if (limits.declared_points != 0 && n != limits.declared_points) {
+    return MalformedError("octree payload: " + std::to_string(n) + " points, the chunk declared " +
+                          std::to_string(limits.declared_points));
+  }
+  const std::uint32_t actual = static_cast<std::uint32_t>(
+      crc32(0L, data + kFrameHeader, static_cast<uInt>(size - kFrameHeader)));
+  if (actual != crc) return MalformedError("octree payload: CRC mismatch (corrupt or truncated)");
+  if (n == 0) return Status::Ok();
+  // PCL scans its stream for this tag and never stops at the end of a stream without one:
+  // the stream must open with it.
+  if (size - kFrameHeader < kTagBytes || std::memcmp(data + kFrameHeader, kTag, kTagBytes) != 0) {
+    return MalformedError("octree payload: the PCL stream does not start with its tag");
+  }
+  return Status::Ok();
+}
 
 #ifdef FR_HAVE_PCL
 namespace {
@@ -59,25 +94,21 @@ class PclOctreeCodec final : public RegionCodec {
   Status Decode(const std::uint8_t* data, std::size_t size, const DecodeLimits& limits,
                 PointCloud* out) override {
     out->clear();
-    if (size < kHeader || std::memcmp(data, kMagic, 4) != 0) {
-      return MalformedError("octree payload: bad header (" + std::to_string(size) + " bytes)");
-    }
-    std::uint32_t n, crc;
+    FR_RETURN_IF_ERROR(CheckOctreeFraming(data, size, limits));
+    std::uint32_t n;
     std::memcpy(&n, data + 4, 4);
-    std::memcpy(&crc, data + 8, 4);
-    if (n > limits.max_points) {
-      return ResourceExhaustedError("octree payload: " + std::to_string(n) + " points exceeds " +
-                                    std::to_string(limits.max_points));
-    }
-    const std::uint32_t actual =
-        static_cast<std::uint32_t>(crc32(0L, data + kHeader, static_cast<uInt>(size - kHeader)));
-    if (actual != crc) return MalformedError("octree payload: CRC mismatch (corrupt or truncated)");
     if (n == 0) return Status::Ok();
     std::stringstream stream(
         std::string(reinterpret_cast<const char*>(data + kHeader), size - kHeader));
     auto pcl_cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZRGBA>>();
-    Compression decoder(pcl::io::MED_RES_ONLINE_COMPRESSION_WITH_COLOR, false);
-    decoder.decodePointCloud(stream, pcl_cloud);
+    try {
+      Compression decoder(pcl::io::MED_RES_ONLINE_COMPRESSION_WITH_COLOR, false);
+      decoder.decodePointCloud(stream, pcl_cloud);
+    } catch (const std::bad_alloc&) {
+      return ResourceExhaustedError("octree payload: out of memory while decoding");
+    } catch (const std::exception& e) {
+      return MalformedError(std::string("octree payload: ") + e.what());
+    }
     if (pcl_cloud->size() > limits.max_points) {
       return ResourceExhaustedError("octree payload: decoded more points than allowed");
     }
@@ -87,6 +118,10 @@ class PclOctreeCodec final : public RegionCodec {
       const auto& p = (*pcl_cloud)[i];
       out->positions[i] = Eigen::Vector3f(p.x, p.y, p.z);
       out->colours_rgb[i] = {p.r, p.g, p.b};
+    }
+    if (Status s = CheckFinite(*out, "octree"); !s.ok()) {
+      out->clear();
+      return s;
     }
     return Status::Ok();
   }

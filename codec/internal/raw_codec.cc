@@ -28,11 +28,12 @@ class RawCodec final : public RegionCodec {
     p[6] = p[7] = 0;
     std::memcpy(p + 8, &n, 4);
     p += kHeader;
+    if (used != nullptr) *used = Quantisation{32, 0.0};
+    if (n == 0) return Status::Ok();
     std::memcpy(p, cloud.positions.data(), n * 12), p += n * 12;
     std::memcpy(p, cloud.colours_rgb.data(), n * 3), p += n * 3;
     if (flags & 1) std::memcpy(p, cloud.normals.data(), n * 12), p += n * 12;
     if (flags & 2) std::memcpy(p, cloud.radii_m.data(), n * 4);
-    if (used != nullptr) *used = Quantisation{32, 0.0};
     return Status::Ok();
   }
 
@@ -53,6 +54,10 @@ class RawCodec final : public RegionCodec {
       return ResourceExhaustedError("raw payload: " + std::to_string(n) + " points exceeds the " +
                                     std::to_string(limits.max_points) + " limit");
     }
+    if (limits.declared_points != 0 && n != limits.declared_points) {
+      return MalformedError("raw payload: " + std::to_string(n) + " points, the chunk declared " +
+                            std::to_string(limits.declared_points));
+    }
     const std::size_t per_point = 15 + (flags & 1 ? 12 : 0) + (flags & 2 ? 4 : 0);
     if (size != kHeader + static_cast<std::size_t>(n) * per_point) {
       return MalformedError("raw payload: " + std::to_string(size) + " bytes for " +
@@ -62,6 +67,7 @@ class RawCodec final : public RegionCodec {
     }
     const std::uint8_t* p = data + kHeader;
     out->clear();
+    if (n == 0) return Status::Ok();  // (memcpy into an empty vector's null data() is UB)
     out->positions.resize(n);
     out->colours_rgb.resize(n);
     std::memcpy(out->positions.data(), p, n * 12), p += n * 12;
@@ -73,6 +79,10 @@ class RawCodec final : public RegionCodec {
     if (flags & 2) {
       out->radii_m.resize(n);
       std::memcpy(out->radii_m.data(), p, n * 4);
+    }
+    if (Status s = CheckFinite(*out, "raw"); !s.ok()) {
+      out->clear();
+      return s;
     }
     return Status::Ok();
   }

@@ -58,10 +58,12 @@ proto::ObjectLabel Label(const objects::ObjectInstance& o) {
 
 }  // namespace
 
-Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const foveation::Gaze& gaze,
-                                   const foveation::Condition& condition,
-                                   const proto::ObjectFilter& filter, EncodedFrame* out) {
+Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest& request,
+                                   float* partition_ms_out, float* sampling_ms_out) {
   using foveation::ObjectSelection;
+  const foveation::Gaze& gaze = request.gaze;
+  const foveation::Condition& condition = request.condition;
+  const proto::ObjectFilter& filter = request.filter;
   using objects::ObjectKind;
   if (scene.objects == nullptr) {
     return InvalidArgumentError("condition " + condition.name +
@@ -166,11 +168,42 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const foveation::Gaz
     object_clouds_.emplace_back();
     jobs_.push_back(ChunkJob{&object_clouds_.back(), 0.0, 0.0f, 0.0f, 180.0f, {}});
   }
-  return EncodeJobs(scene, static_cast<float>(partition_ms), static_cast<float>(sampling_ms), out);
+  *partition_ms_out = static_cast<float>(partition_ms);
+  *sampling_ms_out = static_cast<float>(sampling_ms);
+  return Status::Ok();
 }
 
-Status FrameEncoder::EncodeJobs(const SceneFrame& scene, float partition_ms, float sampling_ms,
-                                EncodedFrame* out) {
+void FrameEncoder::SplitLargeJobs(std::uint32_t max_message_bytes) {
+  // Room for the chunk's fields (a class name of at most 64 bytes) below the client's limit.
+  const std::size_t room = max_message_bytes > 1024 ? max_message_bytes - 1024 : 0;
+  const std::size_t max_points = std::max<std::size_t>(1, room / kMaxPayloadBytesPerPoint);
+  slices_.clear();
+  std::vector<ChunkJob> split;
+  for (const ChunkJob& j : jobs_) {
+    const std::size_t n = j.cloud->size();
+    if (n <= max_points) {
+      split.push_back(j);
+      continue;
+    }
+    for (std::size_t begin = 0; begin < n; begin += max_points) {
+      const std::size_t end = std::min(n, begin + max_points);
+      PointCloud& slice = slices_.emplace_back();
+      const PointCloud& c = *j.cloud;
+      slice.positions.assign(c.positions.begin() + begin, c.positions.begin() + end);
+      slice.colours_rgb.assign(c.colours_rgb.begin() + begin, c.colours_rgb.begin() + end);
+      if (c.has_normals()) slice.normals.assign(c.normals.begin() + begin, c.normals.begin() + end);
+      if (c.has_radii()) slice.radii_m.assign(c.radii_m.begin() + begin, c.radii_m.begin() + end);
+      ChunkJob part = j;
+      part.cloud = &slice;
+      split.push_back(part);
+    }
+  }
+  jobs_ = std::move(split);
+}
+
+Status FrameEncoder::EncodeJobs(const SceneFrame& scene, const EncodeRequest& request,
+                                float partition_ms, float sampling_ms, EncodedFrame* out) {
+  SplitLargeJobs(request.max_message_bytes);
   const std::size_t count = jobs_.size();
   if (count > proto::kMaxRegions) {
     return ResourceExhaustedError("frame has " + std::to_string(count) + " chunks, more than " +
@@ -181,23 +214,17 @@ Status FrameEncoder::EncodeJobs(const SceneFrame& scene, float partition_ms, flo
   out->capture_time_us = scene.capture_time_us;
   out->chunks.resize(count);
   std::vector<Status> status(count);
-  std::vector<std::size_t> order(count);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return jobs_[a].cloud->size() > jobs_[b].cloud->size();
-  });
-  std::atomic<std::size_t> next{0};
-  auto work = [&](std::size_t worker, std::size_t, std::size_t) {
-    for (std::size_t k = next++; k < count; k = next++) {
-      const std::size_t r = order[k];
-      status[r] =
-          codecs_[worker]->Encode(*jobs_[r].cloud, jobs_[r].voxel_m, &out->chunks[r].payload);
-    }
+  // Largest clouds first, pulled by whichever worker is free: regions differ by 10x in size.
+  std::vector<std::size_t> sizes(count);
+  for (std::size_t r = 0; r < count; ++r) sizes[r] = jobs_[r].cloud->size();
+  const std::size_t workers = executor_ != nullptr && count > 1 ? executor_->workers() : 1;
+  auto encode = [&](std::size_t worker, std::size_t r) {
+    status[r] = codecs_[worker]->Encode(*jobs_[r].cloud, jobs_[r].voxel_m, &out->chunks[r].payload);
   };
-  if (executor_ != nullptr && count > 1) {
-    executor_->Run(executor_->workers(), work);
+  if (workers > 1) {
+    executor_->ForEachLargestFirst(sizes, encode);
   } else {
-    work(0, 0, 1);
+    for (std::size_t r = 0; r < count; ++r) encode(0, r);
   }
   const float encoding_ms = static_cast<float>(encode_timer.ElapsedMs());
   out->points = out->payload_bytes = 0;
@@ -220,79 +247,84 @@ Status FrameEncoder::EncodeJobs(const SceneFrame& scene, float partition_ms, flo
     c.codec = static_cast<std::uint8_t>(options_.codec);
     c.point_count = static_cast<std::uint32_t>(j.cloud->size());
     c.object = j.object;
+    c.gaze_sequence = request.gaze_sequence;
+    c.gaze_client_time_us = request.gaze_client_time_us;
+    c.quality_scale = static_cast<float>(out->quality);
+    c.quality_stage = static_cast<std::uint8_t>(out->stage);
+    c.rate_estimate_bytes_per_s = request.rate_estimate_bytes_per_s;
+    const std::size_t message = proto::RegionChunkFieldBytes(c) + c.payload.size();
+    if (message > request.max_message_bytes) {
+      return ResourceExhaustedError("chunk " + std::to_string(r) + " of frame " +
+                                    std::to_string(scene.frame_id) + " is " +
+                                    std::to_string(message) + " bytes, over the client's " +
+                                    std::to_string(request.max_message_bytes) + "-byte limit");
+    }
     out->points += j.cloud->size();
     out->payload_bytes += c.payload.size();
   }
+  out->ready_us = SteadyNowMicros();
   return Status::Ok();
 }
 
 Status FrameEncoder::Encode(const SceneFrame& scene, const foveation::Gaze& gaze,
                             const foveation::Condition& condition, EncodedFrame* out,
                             const proto::ObjectFilter& filter) {
+  EncodeRequest request;
+  request.gaze = gaze;
+  request.condition = condition;
+  request.filter = filter;
+  return Encode(scene, request, out);
+}
+
+Status FrameEncoder::Encode(const SceneFrame& scene, const EncodeRequest& request,
+                            EncodedFrame* out) {
   FR_RETURN_IF_ERROR(init_status_);
+  const foveation::Condition& condition = request.condition;
+  out->quality = 1.0;
+  out->stage = foveation::QualityStage::kBase;
+  out->regions.clear();
   // REF and FOV without a filter are the thesis' references — the system not applied — and
   // stream the whole cloud as FREF and F3 do; with a filter they need the object path.
   const bool reference = condition.objects == foveation::ObjectSelection::kAll &&
-                         filter.mode == proto::ObjectFilterMode::kAll;
+                         request.filter.mode == proto::ObjectFilterMode::kAll;
+  float partition_ms = 0.0f, sampling_ms = 0.0f;
   if (condition.objects != foveation::ObjectSelection::kNone && !reference) {
-    return EncodeObjects(scene, gaze, condition, filter, out);
+    FR_RETURN_IF_ERROR(EncodeObjects(scene, request, &partition_ms, &sampling_ms));
+    return EncodeJobs(scene, request, partition_ms, sampling_ms, out);
   }
-  sampler_.Run(scene.cloud, gaze, condition, &foveated_);
-  const StageTimer encode_timer;
-  const std::size_t regions = foveated_.regions.size();
-  if (regions > proto::kMaxRegions) {
-    return ResourceExhaustedError("frame has " + std::to_string(regions) + " regions, more than " +
-                                  std::to_string(proto::kMaxRegions));
+  sampler_.Run(scene.cloud, request.gaze, condition, &foveated_, request.planner);
+  out->quality = foveated_.quality;
+  out->stage = foveated_.stage;
+  jobs_.clear();
+  for (const auto& region : foveated_.regions) {
+    // Foveated quantisation: the untouched fovea (voxel 0) quantises against v0, its acuity size.
+    const double voxel = region.voxel_size_m > 0.0 ? region.voxel_size_m : foveated_.v0_m;
+    jobs_.push_back(ChunkJob{&region.cloud,
+                             voxel,
+                             static_cast<float>(region.voxel_size_m),
+                             static_cast<float>(region.eccentricity_lo_deg),
+                             static_cast<float>(region.eccentricity_hi_deg),
+                             {}});
   }
-  out->frame_id = scene.frame_id;
-  out->capture_time_us = scene.capture_time_us;
-  out->chunks.resize(regions);
-  std::vector<Status> status(regions);
-  // Largest regions first, pulled by whichever worker is free: regions differ by 10x in size.
-  std::vector<std::size_t> order(regions);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return foveated_.regions[a].cloud.size() > foveated_.regions[b].cloud.size();
-  });
-  std::atomic<std::size_t> next{0};
-  auto work = [&](std::size_t worker, std::size_t, std::size_t) {
-    for (std::size_t k = next++; k < regions; k = next++) {
-      const std::size_t r = order[k];
+  FR_RETURN_IF_ERROR(EncodeJobs(scene, request, static_cast<float>(foveated_.partition_ms),
+                                static_cast<float>(foveated_.sampling_ms), out));
+  // Per-region statistics for the byte model (chunks are regions unless split).
+  if (out->chunks.size() == foveated_.regions.size()) {
+    for (std::size_t r = 0; r < foveated_.regions.size(); ++r) {
       const auto& region = foveated_.regions[r];
-      // Foveated quantisation: the fovea (voxel 0) quantises against v0, its acuity size.
-      const double voxel = region.voxel_size_m > 0.0 ? region.voxel_size_m : foveated_.v0_m;
-      status[r] = codecs_[worker]->Encode(region.cloud, voxel, &out->chunks[r].payload);
+      out->regions.push_back({static_cast<int>(r), region.points_in, region.cloud.size(),
+                              region.voxel_size_m, region.keep_fraction,
+                              out->chunks[r].payload.size()});
     }
-  };
-  if (executor_ != nullptr && regions > 1) {
-    executor_->Run(executor_->workers(), work);
-  } else {
-    work(0, 0, 1);
-  }
-  const float encoding_ms = static_cast<float>(encode_timer.ElapsedMs());
-  out->points = out->payload_bytes = 0;
-  for (std::size_t r = 0; r < regions; ++r) {
-    FR_RETURN_IF_ERROR(status[r]);
-    const auto& region = foveated_.regions[r];
-    proto::RegionChunk& c = out->chunks[r];
-    c.frame_id = scene.frame_id;
-    c.region_index = static_cast<std::uint16_t>(r);
-    c.region_count = static_cast<std::uint16_t>(regions);
-    c.capture_time_us = scene.capture_time_us;
-    c.timings.log_read_ms = scene.log_read_ms;
-    c.timings.conversion_ms = scene.conversion_ms;
-    c.timings.partition_ms = static_cast<float>(foveated_.partition_ms);
-    c.timings.sampling_ms = static_cast<float>(foveated_.sampling_ms);
-    c.timings.encoding_ms = encoding_ms;
-    c.voxel_size_m = static_cast<float>(region.voxel_size_m);
-    c.eccentricity_lo_deg = static_cast<float>(region.eccentricity_lo_deg);
-    c.eccentricity_hi_deg = static_cast<float>(region.eccentricity_hi_deg);
-    c.codec = static_cast<std::uint8_t>(options_.codec);
-    c.point_count = static_cast<std::uint32_t>(region.cloud.size());
-    out->points += region.cloud.size();
-    out->payload_bytes += c.payload.size();
   }
   return Status::Ok();
+}
+
+std::size_t EncodedFrame::wire_bytes() const {
+  std::size_t n = 0;
+  for (const auto& c : chunks)
+    n += proto::kHeaderBytes + proto::RegionChunkFieldBytes(c) + c.payload.size();
+  return n;
 }
 
 }  // namespace fr

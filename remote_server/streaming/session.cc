@@ -3,43 +3,85 @@
 #include <cstdio>
 
 #include "core/clock.h"
+#include "net/secrets.h"
 #include "remote_server/streaming/stream_server.h"
 
 namespace fr {
 namespace asio = boost::asio;
 
+namespace {
+
+constexpr std::size_t kMaxLinkEvents = 256;
+constexpr std::size_t kMaxSendQueueSamples = 100'000;
+// TCP_INFO is sampled this often while an `auto` session has a frame in flight.
+constexpr auto kLinkPollInterval = std::chrono::milliseconds(5);
+
+foveation::Gaze ToGaze(const proto::Gaze& g) {
+  foveation::Gaze out;
+  out.origin_m = Eigen::Vector3f(g.origin[0], g.origin[1], g.origin[2]);
+  out.direction = Eigen::Vector3f(g.direction[0], g.direction[1], g.direction[2]).normalized();
+  return out;
+}
+
+std::vector<foveation::RegionObservation> Observations(const EncodedFrame& frame) {
+  std::vector<foveation::RegionObservation> out;
+  for (const auto& r : frame.regions) {
+    out.push_back(
+        {r.region, r.points_in, r.points_out, r.voxel_size_m, r.keep_fraction, r.payload_bytes});
+  }
+  return out;
+}
+
+// What the pipeline thread needs, copied so that it never touches the Session or the server.
+struct PipelineContext {
+  std::uint64_t session_id = 0;
+  SceneProducer* producer = nullptr;
+  asio::io_context* io = nullptr;
+  FrameEncoderOptions encoder;
+  int threads = 2;
+  RateControllerOptions rate_control;
+  std::function<void(std::uint64_t)> before_encode;
+  std::uint32_t max_message_bytes = proto::kMaxPayloadBytes;
+  double target_latency_s = 0.1;
+  double fx = 0.0;  // the source's focal length, pixels
+};
+
+}  // namespace
+
 Session::Session(StreamServer* server, std::uint64_t id, std::shared_ptr<Connection> control,
-                 const proto::Hello& hello, foveation::Condition condition,
-                 std::uint8_t data_streams)
+                 const proto::Hello& hello, NewSession plan, const proto::JoinSecret& secret)
     : server_(server),
       id_(id),
       hello_(hello),
-      data_streams_(data_streams),
+      plan_(std::move(plan)),
+      secret_(secret),
+      client_label_(net::SanitizeForLog(hello.client_name)),
       join_timer_(server->io()),
-      condition_(std::move(condition)) {
-  // Validated by the server before the session exists.
-  if (auto f = proto::ParseObjectFilter(hello.object_filter);
-      f.ok() && !hello.object_filter.empty()) {
-    object_filter_ = *f;
-  }
-  connections_.resize(1 + data_streams);
+      link_timer_(server->io()),
+      inputs_(std::make_shared<Inputs>()) {
+  inputs_->condition = plan_.condition;
+  inputs_->filter = plan_.filter;
+  inputs_->adaptive = plan_.condition.adaptive;
+  connections_.resize(1 + plan_.data_streams);
   connections_[0] = std::move(control);
 }
 
 Session::~Session() {
-  stop_ = true;
-  server_->producer()->WakeAll();
-  if (pipeline_.joinable()) pipeline_.join();
+  inputs_->stop = true;
+  inputs_->ready_cv.notify_all();
+  if (pipeline_.joinable()) server_->Reap(std::move(pipeline_));
 }
 
 void Session::Start() {
   std::weak_ptr<Session> weak = weak_from_this();
-  connections_[0]->Start(
+  Connection& control = *connections_[0];
+  control.set_max_incoming_bytes(server_->options().max_incoming_bytes);
+  control.Start(
       [weak](proto::Message m) {
         if (auto s = weak.lock()) s->OnControlMessage(std::move(m));
       },
       [weak](const std::string& reason) {
-        if (auto s = weak.lock()) s->Close(reason);
+        if (auto s = weak.lock()) s->Close(proto::ByeCode::kProtocolError, reason);
       });
   const SourceInfo& info = server_->producer()->source_info();
   proto::Welcome welcome;
@@ -52,221 +94,346 @@ void Session::Start() {
   welcome.fy = static_cast<float>(info.intrinsics.fy);
   welcome.cx = static_cast<float>(info.intrinsics.cx);
   welcome.cy = static_cast<float>(info.intrinsics.cy);
-  std::optional<Eigen::Isometry3d> view = server_->producer()->first_pose();
-  if (view) {
+  if (std::optional<Eigen::Isometry3d> view = server_->producer()->first_pose()) {
     const Eigen::Matrix4d m = view->matrix();
     for (int r = 0; r < 4; ++r) {
       for (int c = 0; c < 4; ++c) welcome.initial_view[r * 4 + c] = static_cast<float>(m(r, c));
     }
   }
-  welcome.condition = condition_.name;
-  welcome.stream_count = data_streams_;
+  welcome.condition = plan_.condition.name;
+  welcome.stream_count = plan_.data_streams;
   for (const auto& c : foveation::ThesisConditions()) {
     welcome.conditions.push_back(
         {c.name, std::vector<float>(c.bounds_deg.begin(), c.bounds_deg.end())});
   }
   welcome.conditions.push_back({"continuous", {5.0f}});
-  connections_[0]->SendMessage(welcome);
-  if (data_streams_ > 0) {
-    join_timer_.expires_after(
-        std::chrono::milliseconds(static_cast<int>(server_->options().hello_timeout_s * 1000)));
+  welcome.conditions.push_back({"auto", {5.0f, 8.0f, 18.0f, 30.0f, 60.0f}});
+  welcome.join_secret = secret_;
+  control.SendMessage(welcome);
+  if (plan_.data_streams > 0) {
+    join_timer_.expires_after(std::chrono::microseconds(
+        static_cast<std::int64_t>(server_->options().hello_timeout_s * 1e6)));
     join_timer_.async_wait([weak](boost::system::error_code ec) {
       auto s = weak.lock();
-      if (!ec && s && !s->Ready()) s->Close("parallel data streams did not all join in time");
+      if (!ec && s && !s->closed_) {
+        bool ready;
+        {
+          std::lock_guard<std::mutex> lock(s->inputs_->mutex);
+          ready = s->inputs_->ready;
+        }
+        if (!ready) {
+          s->Close(proto::ByeCode::kTimeout, "parallel data streams did not all join in time");
+        }
+      }
     });
+  } else {
+    SetReady();
   }
-  pipeline_ = std::thread([this] { PipelineLoop(); });
+
+  PipelineContext ctx;
+  ctx.session_id = id_;
+  ctx.producer = server_->producer();
+  ctx.io = &server_->io();
+  ctx.encoder = server_->options().encoder;
+  ctx.threads = server_->options().pipeline_threads;
+  ctx.rate_control = server_->options().rate_control;
+  ctx.before_encode = server_->options().before_encode_for_test;
+  ctx.max_message_bytes = plan_.max_message_bytes;
+  ctx.target_latency_s = plan_.target_latency_s;
+  ctx.fx = info.intrinsics.fx;
+  pipeline_ = std::thread([ctx, inputs = inputs_, weak] {
+    ParallelExecutor pool(static_cast<std::size_t>(ctx.threads));
+    FrameEncoder encoder(ctx.encoder, &pool);
+    RateController rate(ctx.rate_control);
+    // The byte model's prior: a camera's pixels lie 1/fx apart per metre of depth.
+    AdaptivePlanner planner(1.0, ctx.fx > 0 ? 1.0 / ctx.fx : 1.0 / 525.0);
+    {  // Frames only once every data stream joined: none are encoded to be dropped.
+      std::unique_lock<std::mutex> lock(inputs->mutex);
+      inputs->ready_cv.wait(lock, [&] { return inputs->ready || inputs->stop; });
+    }
+    std::uint64_t last = 0;
+    std::int64_t last_capture_us = 0;
+    double frame_interval_s = 1.0 / 30.0;
+    double processing_s = 0.0;
+    while (!inputs->stop) {
+      auto scene = ctx.producer->WaitNewer(last, inputs->stop);
+      if (!scene) {
+        if (!inputs->stop && ctx.producer->finished()) {
+          asio::post(*ctx.io, [weak] {
+            if (auto s = weak.lock()) {
+              s->end_of_stream_ = true;
+              s->MaybeFinish();
+            }
+          });
+        }
+        break;
+      }
+      last = scene->frame_id;
+      if (last_capture_us > 0 && scene->capture_time_us > last_capture_us) {
+        const double dt = (scene->capture_time_us - last_capture_us) * 1e-6;
+        frame_interval_s += 0.1 * (std::clamp(dt, 0.002, 1.0) - frame_interval_s);
+      }
+      last_capture_us = scene->capture_time_us;
+      EncodeRequest request;
+      std::deque<LinkEvent> events;
+      {
+        std::lock_guard<std::mutex> lock(inputs->mutex);
+        request.condition = inputs->condition;
+        request.filter = inputs->filter;
+        if (inputs->gaze) {
+          request.gaze = ToGaze(*inputs->gaze);
+          request.gaze_sequence = inputs->gaze->sequence;
+          request.gaze_client_time_us = inputs->gaze->client_time_us;
+        } else if (scene->T_world_camera) {  // until the client speaks: the camera's own view
+          request.gaze.origin_m = scene->T_world_camera->translation().cast<float>();
+          request.gaze.direction = scene->T_world_camera->linear().col(2).cast<float>();
+        }
+        events.swap(inputs->link_events);
+      }
+      for (const LinkEvent& e : events) {
+        if (auto* sent = std::get_if<SentEvent>(&e)) {
+          rate.OnFrameSent(sent->frame_id, sent->wire_bytes, sent->dispatch_us, sent->written_us);
+        } else if (auto* receipt = std::get_if<proto::FrameReceipt>(&e)) {
+          rate.OnReceipt(*receipt);
+        } else {
+          rate.OnTcpSample(std::get<LinkSample>(e));
+        }
+      }
+      request.max_message_bytes = ctx.max_message_bytes;
+      if (request.condition.adaptive) {
+        // The transfer must fit what the client's latency target leaves after this server's
+        // stages (the previous frame's) and the client's decoding and rendering (its receipt).
+        const double transfer_limit_s =
+            ctx.target_latency_s - processing_s - rate.client_processing_s();
+        planner.set_budget_bytes(rate.BudgetBytes(frame_interval_s, transfer_limit_s,
+                                                  inputs->queued_frame_bytes.load(), processing_s));
+        request.planner = &planner;
+        request.rate_estimate_bytes_per_s = static_cast<float>(rate.rate_bytes_per_s());
+      }
+      if (ctx.before_encode) ctx.before_encode(ctx.session_id);
+      if (inputs->stop) break;
+      auto frame = std::make_shared<EncodedFrame>();
+      const Status s = encoder.Encode(*scene, request, frame.get());
+      if (!s.ok()) {
+        const std::string reason = "encoding failed: " + s.message();
+        asio::post(*ctx.io, [weak, reason] {
+          if (auto session = weak.lock()) session->Close(proto::ByeCode::kInternalError, reason);
+        });
+        break;
+      }
+      if (request.condition.adaptive) planner.Observe(Observations(*frame));
+      if (!frame->chunks.empty()) {
+        const proto::ServerTimings& t = frame->chunks[0].timings;
+        // Capture time is stamped after reading and conversion: e2e counts from there on.
+        processing_s = (t.partition_ms + t.sampling_ms + t.encoding_ms) * 1e-3;
+      }
+      asio::post(*ctx.io, [weak, frame] {
+        if (auto session = weak.lock()) session->Deliver(frame);
+      });
+    }
+  });
 }
 
-bool Session::Ready() const {
-  for (const auto& c : connections_) {
-    if (!c) return false;
+void Session::SetReady() {
+  {
+    std::lock_guard<std::mutex> lock(inputs_->mutex);
+    inputs_->ready = true;
   }
-  return true;
+  inputs_->ready_cv.notify_all();
 }
 
-void Session::AttachStream(std::uint8_t index, std::shared_ptr<Connection> connection) {
-  if (closed_) return connection->Close("session is closed");
-  if (index < 1 || index > data_streams_ || connections_[index]) {
-    connection->Close("StreamJoin: invalid or duplicate stream index " + std::to_string(index));
-    return Close("a data stream joined with an invalid index");
+void Session::AttachStream(const proto::StreamJoin& join, std::shared_ptr<Connection> connection) {
+  if (closed_) return connection->Close(proto::ByeCode::kRefused, "session is closed");
+  std::vector<bool> joined(plan_.data_streams);
+  for (std::size_t i = 0; i < joined.size(); ++i) joined[i] = connections_[i + 1] != nullptr;
+  const Status valid = ValidateJoin(secret_, plan_.data_streams, joined, join);
+  if (!valid.ok()) {
+    server_->NoteJoinRefused();
+    std::fprintf(stderr, "remote_server: refused a join from %s: %s\n", connection->peer().c_str(),
+                 valid.message().c_str());
+    return connection->Close(proto::ByeCode::kRefused, valid.message());
   }
-  connections_[index] = connection;
+  connections_[join.stream_index] = connection;
+  connection->set_max_incoming_bytes(server_->options().max_incoming_bytes);
   std::weak_ptr<Session> weak = weak_from_this();
   connection->Start(
       [weak](proto::Message m) {
         auto s = weak.lock();
         if (!s) return;
-        if (std::holds_alternative<proto::Bye>(m)) return s->Close("client said bye");
-        s->Close(std::string("unexpected ") + proto::MessageTypeToString(proto::TypeOf(m)) +
-                 " on a data stream");
+        if (std::holds_alternative<proto::Bye>(m)) {
+          return s->Close(proto::ByeCode::kClientFinished, "client said bye");
+        }
+        s->Close(proto::ByeCode::kProtocolError, std::string("unexpected ") +
+                                                     proto::MessageTypeToString(proto::TypeOf(m)) +
+                                                     " on a data stream");
       },
       [weak](const std::string& reason) {
-        if (auto s = weak.lock()) s->Close("data stream closed: " + reason);
+        if (auto s = weak.lock())
+          s->Close(proto::ByeCode::kProtocolError, "data stream closed: " + reason);
       });
-  if (Ready()) join_timer_.cancel();
+  for (std::size_t i = 1; i < connections_.size(); ++i) {
+    if (!connections_[i]) return;
+  }
+  join_timer_.cancel();
+  SetReady();
 }
 
 void Session::OnControlMessage(proto::Message message) {
-  if (auto* gaze = std::get_if<proto::Gaze>(&message)) {
-    foveation::Gaze g;
-    g.origin_m = Eigen::Vector3f(gaze->origin[0], gaze->origin[1], gaze->origin[2]);
-    g.direction =
-        Eigen::Vector3f(gaze->direction[0], gaze->direction[1], gaze->direction[2]).normalized();
-    std::lock_guard<std::mutex> lock(state_mutex_);
-    gaze_ = g;
-    return;
-  }
-  if (auto* set = std::get_if<proto::SetCondition>(&message)) {
-    auto c = foveation::ParseCondition(set->condition);
-    if (!c.ok()) return Close("SetCondition: " + c.status().message());
-    if (c->objects != foveation::ObjectSelection::kNone && !server_->producer()->has_objects()) {
-      return Close("SetCondition: " + c->name +
-                   " needs the server's object layer (remote_server --objects)");
-    }
-    std::lock_guard<std::mutex> lock(state_mutex_);
-    condition_ = *c;
-    return;
-  }
-  if (auto* filter = std::get_if<proto::ObjectFilter>(&message)) {
-    std::lock_guard<std::mutex> lock(state_mutex_);
-    object_filter_ = *filter;
-    return;
-  }
-  if (auto* ping = std::get_if<proto::Ping>(&message)) {
+  if (closed_) return;
+  ControlAction action = InterpretControl(message, server_->producer()->has_objects());
+  if (auto* gaze = std::get_if<GazeUpdate>(&action)) {
+    std::lock_guard<std::mutex> lock(inputs_->mutex);
+    inputs_->gaze = gaze->gaze;
+  } else if (auto* change = std::get_if<ConditionChange>(&action)) {
+    std::lock_guard<std::mutex> lock(inputs_->mutex);
+    inputs_->adaptive = change->condition.adaptive;
+    inputs_->condition = std::move(change->condition);
+  } else if (auto* filter = std::get_if<FilterChange>(&action)) {
+    std::lock_guard<std::mutex> lock(inputs_->mutex);
+    inputs_->filter = filter->filter;
+  } else if (auto* ping = std::get_if<PingRequest>(&action)) {
     proto::Pong pong;
-    pong.client_time_us = ping->client_time_us;
-    pong.sequence = ping->sequence;
+    pong.client_time_us = ping->ping.client_time_us;
+    pong.sequence = ping->ping.sequence;
     pong.server_receive_us = SteadyNowMicros();
     pong.server_send_us = SteadyNowMicros();
-    connections_[0]->SendMessage(pong);
-    return;
+    // A peer that pings without reading keeps at most a few Pongs queued (kLatest).
+    connections_[0]->SendMessage(pong, SendClass::kLatest);
+  } else if (auto* receipt = std::get_if<ReceiptReport>(&action)) {
+    if (inputs_->adaptive) PushLinkEvent(receipt->receipt);
+  } else if (auto* bye = std::get_if<ClientBye>(&action)) {
+    Close(proto::ByeCode::kClientFinished, "client said bye: " + net::SanitizeForLog(bye->reason));
+  } else {
+    const Refusal& r = std::get<Refusal>(action);
+    Close(r.code, r.reason);
   }
-  if (std::holds_alternative<proto::Bye>(message)) return Close("client said bye");
-  Close(std::string("unexpected ") + proto::MessageTypeToString(proto::TypeOf(message)) +
-        " from the client");
 }
 
-void Session::PipelineLoop() {
-  ParallelExecutor pool(static_cast<std::size_t>(server_->options().pipeline_threads));
-  FrameEncoder encoder(server_->options().encoder, &pool);
-  SceneProducer* producer = server_->producer();
-  std::weak_ptr<Session> weak = weak_from_this();
-  asio::io_context& io = server_->io();
-  std::uint64_t last = 0;
-  while (!stop_) {
-    auto scene = producer->WaitNewer(last, stop_);
-    if (!scene) {
-      if (!stop_ && producer->finished()) {
-        asio::post(io, [weak] {
-          if (auto s = weak.lock()) {
-            s->end_of_stream_ = true;
-            s->MaybeFinish();
-          }
-        });
-      }
-      break;
-    }
-    last = scene->frame_id;
-    foveation::Gaze gaze;
-    foveation::Condition condition;
-    proto::ObjectFilter filter;
-    {
-      std::lock_guard<std::mutex> lock(state_mutex_);
-      condition = condition_;
-      filter = object_filter_;
-      if (gaze_) {
-        gaze = *gaze_;
-      } else if (scene->T_world_camera) {  // until the client speaks: the camera's own view
-        gaze.origin_m = scene->T_world_camera->translation().cast<float>();
-        gaze.direction = scene->T_world_camera->linear().col(2).cast<float>();
-      }
-    }
-    auto frame = std::make_shared<EncodedFrame>();
-    const Status s = encoder.Encode(*scene, gaze, condition, frame.get(), filter);
-    if (!s.ok()) {
-      const std::string reason = "encoding failed: " + s.message();
-      asio::post(io, [weak, reason] {
-        if (auto session = weak.lock()) session->Close(reason);
-      });
-      break;
-    }
-    asio::post(io, [weak, frame] {
-      if (auto session = weak.lock()) session->Deliver(frame);
-    });
-  }
+void Session::PushLinkEvent(LinkEvent event) {
+  std::lock_guard<std::mutex> lock(inputs_->mutex);
+  if (inputs_->link_events.size() >= kMaxLinkEvents) inputs_->link_events.pop_front();
+  inputs_->link_events.push_back(std::move(event));
 }
 
 void Session::Deliver(std::shared_ptr<EncodedFrame> frame) {
   if (closed_) return;
-  if (!Ready()) {
-    ++frames_dropped_;
-    return;
-  }
   if (inflight_) {
     if (pending_) ++frames_dropped_;
     pending_ = std::move(frame);
+    server_->NoteFramesHeld(2);
     return;
   }
+  server_->NoteFramesHeld(1);
   Dispatch(std::move(frame));
 }
 
 void Session::Dispatch(std::shared_ptr<EncodedFrame> frame) {
   inflight_ = frame;
   inflight_remaining_ = frame->chunks.size();
-  const std::int64_t now = SteadyNowMicros();
+  inflight_dispatch_us_ = SteadyNowMicros();
   std::weak_ptr<Session> weak = weak_from_this();
+  std::size_t bytes = 0;
   for (auto& chunk : frame->chunks) {
-    chunk.send_time_us = now;
+    chunk.send_time_us = inflight_dispatch_us_;
     OutgoingMessage m;
     proto::EncodeRegionChunkPrefix(chunk, chunk.payload.size(), &m.head);
     m.keep_alive = frame;
     m.body = chunk.payload.data();
     m.body_size = chunk.payload.size();
+    m.send_class = SendClass::kFrame;
     m.on_sent = [weak] {
       if (auto s = weak.lock()) s->OnChunkSent();
     };
-    const std::size_t stream = data_streams_ == 0 ? 0 : 1 + chunk.region_index % data_streams_;
-    connections_[stream]->Send(std::move(m));
+    bytes += m.bytes();
+    const std::size_t stream =
+        plan_.data_streams == 0 ? 0 : 1 + chunk.region_index % plan_.data_streams;
+    if (!connections_[stream]->Send(std::move(m))) return;  // the connection is closing
   }
-  if (frame->chunks.empty()) OnChunkSent();
+  inputs_->queued_frame_bytes = bytes;
+  if (frame->chunks.empty()) return OnChunkSent();
+  if (inputs_->adaptive && !link_polling_) {
+    link_polling_ = true;
+    PollLink();
+  }
+}
+
+void Session::PollLink() {
+  if (closed_) return;
+  LinkSample sample;
+  sample.time_us = SteadyNowMicros();
+  for (const auto& c : connections_) {
+    if (!c) continue;
+    if (auto info = c->tcp_info()) {
+      sample.bytes_acked += info->bytes_acked;
+      sample.in_flight_bytes += info->unacked_bytes() + info->notsent_bytes;
+      sample.rtt_us = std::max(sample.rtt_us, info->rtt_us);
+    }
+  }
+  PushLinkEvent(sample);
+  // Poll while anything is in flight: the sender-side rate samples need a backlog.
+  if (!inflight_ && sample.in_flight_bytes == 0) {
+    link_polling_ = false;
+    return;
+  }
+  std::weak_ptr<Session> weak = weak_from_this();
+  link_timer_.expires_after(kLinkPollInterval);
+  link_timer_.async_wait([weak](boost::system::error_code ec) {
+    if (auto s = weak.lock(); s && !ec) s->PollLink();
+  });
 }
 
 void Session::OnChunkSent() {
   if (inflight_remaining_ > 0) --inflight_remaining_;
-  if (inflight_remaining_ > 0) return;
+  if (inflight_remaining_ > 0 || !inflight_) return;
   ++frames_sent_;
+  const std::int64_t now = SteadyNowMicros();
+  if (send_queue_ms_.size() < kMaxSendQueueSamples) {
+    send_queue_ms_.push_back((now - inflight_->ready_us) / 1000.0);
+  }
+  if (inputs_->adaptive) {
+    PushLinkEvent(
+        SentEvent{inflight_->frame_id, inflight_->wire_bytes(), inflight_dispatch_us_, now});
+  }
   inflight_.reset();
+  inputs_->queued_frame_bytes = 0;
   if (pending_) {
-    Dispatch(std::move(pending_));
+    auto next = std::move(pending_);
     pending_.reset();
+    Dispatch(std::move(next));
     return;
   }
   MaybeFinish();
 }
 
 void Session::MaybeFinish() {
-  if (end_of_stream_ && !inflight_ && !pending_) Close("end of stream");
+  if (end_of_stream_ && !inflight_ && !pending_) {
+    Close(proto::ByeCode::kEndOfStream, "end of stream");
+  }
 }
 
-void Session::Close(const std::string& reason) {
+void Session::Close(proto::ByeCode code, const std::string& reason) {
   if (closed_) return;
   auto self = shared_from_this();  // OnSessionClosed drops the server's reference
   closed_ = true;
-  stop_ = true;
+  inputs_->stop = true;
+  inputs_->ready_cv.notify_all();
   join_timer_.cancel();
+  link_timer_.cancel();
   server_->producer()->WakeAll();
   std::fprintf(stderr, "remote_server: session %llu (%s) closed: %s\n",
-               static_cast<unsigned long long>(id_), hello_.client_name.c_str(), reason.c_str());
+               static_cast<unsigned long long>(id_), client_label_.c_str(),
+               net::SanitizeForLog(reason, 200).c_str());
   for (auto& c : connections_) {
     if (!c) continue;
     tx_closed_ += c->tx_bytes();
     rx_closed_ += c->rx_bytes();
-    c->Close(reason);
+    c->Close(code, reason);
   }
   inflight_.reset();
   pending_.reset();
-  server_->OnSessionClosed(id_, stats());
+  // The pipeline may be in the middle of an encode: it is joined on the reaper, not here.
+  if (pipeline_.joinable()) server_->Reap(std::move(pipeline_));
+  server_->OnSessionClosed(id_, stats(), std::move(send_queue_ms_));
 }
 
 StreamServerStats Session::stats() const {

@@ -1,19 +1,51 @@
 #include "remote_server/streaming/stream_server.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <future>
 
+#include "net/secrets.h"
+#include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/connection.h"
 #include "remote_server/streaming/session.h"
 
 namespace fr {
 namespace asio = boost::asio;
 
+namespace {
+
+QuantileSummary Quantiles(std::vector<double> v) {
+  QuantileSummary q;
+  q.count = v.size();
+  if (v.empty()) return q;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) {
+    const double pos = p * (v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(pos);
+    const double f = pos - i;
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  q.median = at(0.5);
+  q.p95 = at(0.95);
+  return q;
+}
+
+constexpr std::size_t kMaxClosedSamples = 1'000'000;
+
+}  // namespace
+
+bool IsLoopbackAddress(const std::string& address) {
+  boost::system::error_code ec;
+  const auto a = asio::ip::make_address(address, ec);
+  return !ec && a.is_loopback();
+}
+
 Status StreamServerOptions::Validate() const {
   FR_RETURN_IF_ERROR(encoder.Validate());
+  FR_RETURN_IF_ERROR(rate_control.Validate());
   FR_RETURN_IF_ERROR(foveation::ParseCondition(default_condition).status());
   if (max_clients < 1) return InvalidArgumentError("max_clients must be >= 1");
-  if (!(hello_timeout_s > 0) || !(write_timeout_s > 0)) {
+  if (!(hello_timeout_s > 0) || !(write_timeout_s > 0) || !(idle_timeout_s > 0)) {
     return InvalidArgumentError("timeouts must be > 0 s");
   }
   if (pipeline_threads < 1 || pipeline_threads > 64) {
@@ -21,11 +53,30 @@ Status StreamServerOptions::Validate() const {
                                 std::to_string(pipeline_threads));
   }
   if (max_parallel_streams < 1) return InvalidArgumentError("max_parallel_streams must be >= 1");
+  if (max_pending_handshakes < 1 || max_pending_per_address < 1 ||
+      max_connections_per_address < 1) {
+    return InvalidArgumentError("connection limits must be >= 1");
+  }
+  if (max_pending_bytes < 1024 || max_incoming_bytes < max_pending_bytes) {
+    return InvalidArgumentError("max_pending_bytes must be >= 1024 and at most max_incoming_bytes");
+  }
+  if (!(default_target_latency_ms >= 10.0 && default_target_latency_ms <= 10000.0)) {
+    return InvalidArgumentError("default_target_latency_ms must be in [10, 10000]");
+  }
+  if (!IsLoopbackAddress(bind_address) && !insecure && (!tls || auth_token.empty())) {
+    return InvalidArgumentError(
+        "refusing to serve " + bind_address +
+        " without TLS (--tls-cert, --tls-key) and an auth "
+        "token (--auth-token-file or $" +
+        std::string(net::kAuthTokenEnv) +
+        "): anyone on that network could watch the stream and end sessions; pass --insecure "
+        "to do it anyway");
+  }
   return Status::Ok();
 }
 
 StreamServer::StreamServer(SceneProducer* producer, const StreamServerOptions& options)
-    : producer_(producer), options_(options), acceptor_(io_) {}
+    : producer_(producer), options_(options), acceptor_(io_), accept_backoff_timer_(io_) {}
 
 StreamServer::~StreamServer() { Stop(); }
 
@@ -46,6 +97,7 @@ Status StreamServer::Start() {
   port_ = acceptor_.local_endpoint().port();
   Accept();
   started_ = true;
+  reaper_ = std::thread([this] { ReaperLoop(); });
   io_thread_ = std::thread([this] { io_.run(); });
   return Status::Ok();
 }
@@ -56,12 +108,13 @@ void StreamServer::Stop() {
   asio::post(io_, [this] {
     boost::system::error_code ec;
     acceptor_.close(ec);
+    accept_backoff_timer_.cancel();
     std::map<std::uint64_t, std::shared_ptr<Session>> copy;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       copy = sessions_;
     }
-    for (auto& [id, s] : copy) s->Close("server shutting down");
+    for (auto& [id, s] : copy) s->Close(proto::ByeCode::kServerShutdown, "server shutting down");
   });
   WaitForNoSessions(1.0);
   // Let the Byes flush briefly, then stop the io thread.
@@ -73,98 +126,177 @@ void StreamServer::Stop() {
     std::lock_guard<std::mutex> lock(mutex_);
     left.swap(sessions_);
   }
-  left.clear();
+  left.clear();  // their pipeline threads go to the reaper
+  {
+    std::lock_guard<std::mutex> lock(reaper_mutex_);
+    reaper_stop_ = true;
+  }
+  reaper_cv_.notify_all();
+  if (reaper_.joinable()) reaper_.join();
+}
+
+void StreamServer::Reap(std::thread thread) {
+  {
+    std::lock_guard<std::mutex> lock(reaper_mutex_);
+    to_reap_.push_back(std::move(thread));
+  }
+  reaper_cv_.notify_all();
+}
+
+void StreamServer::ReaperLoop() {
+  std::unique_lock<std::mutex> lock(reaper_mutex_);
+  while (true) {
+    reaper_cv_.wait(lock, [this] { return reaper_stop_ || !to_reap_.empty(); });
+    std::vector<std::thread> batch;
+    batch.swap(to_reap_);
+    const bool stop = reaper_stop_;
+    lock.unlock();
+    for (auto& t : batch) {
+      if (t.joinable()) t.join();
+    }
+    lock.lock();
+    if (stop && to_reap_.empty()) return;
+  }
+}
+
+ConnectionLimits StreamServer::PendingLimits() const {
+  ConnectionLimits l;
+  l.max_incoming_bytes = options_.max_pending_bytes;
+  l.first_message_timeout_s = options_.hello_timeout_s;
+  l.idle_timeout_s = options_.idle_timeout_s;
+  l.write_stall_timeout_s = options_.write_timeout_s;
+  l.close_linger_s = std::min(1.0, options_.write_timeout_s);
+  return l;
+}
+
+void StreamServer::TrackConnection(const std::string& address, int delta) {
+  int& n = connections_by_address_[address];
+  n += delta;
+  if (n <= 0) connections_by_address_.erase(address);
 }
 
 void StreamServer::Accept() {
   acceptor_.async_accept([this](boost::system::error_code ec, asio::ip::tcp::socket socket) {
     if (!acceptor_.is_open()) return;
-    if (!ec) {
-      auto connection = std::make_shared<Connection>(std::move(socket), options_.max_incoming_bytes,
-                                                     options_.write_timeout_s);
-      auto timer = std::make_shared<asio::steady_timer>(io_);
-      timer->expires_after(
-          std::chrono::milliseconds(static_cast<int>(options_.hello_timeout_s * 1000)));
-      std::weak_ptr<Connection> weak = connection;
-      timer->async_wait([weak](boost::system::error_code e) {
-        auto c = weak.lock();
-        if (!e && c) c->Close("no Hello or StreamJoin in time");
-      });
-      // The first message decides what the connection is; the session then takes it over.
-      connection->Start(
-          [this, weak, timer](proto::Message m) {
-            timer->cancel();
-            if (auto c = weak.lock()) OnFirstMessage(c, std::move(m));
-          },
-          [timer](const std::string&) { timer->cancel(); });
+    if (ec) {
+      // Out of descriptors or memory: accepting again at once would spin on the same error.
+      const bool exhausted = ec == asio::error::no_descriptors || ec.value() == ENFILE ||
+                             ec == asio::error::no_buffer_space || ec == asio::error::no_memory;
+      if (exhausted) {
+        ++backoffs_;
+        accept_backoff_s_ = std::clamp(accept_backoff_s_ * 2.0, 0.05, 1.0);
+        std::fprintf(stderr, "remote_server: accept: %s; pausing %.0f ms\n", ec.message().c_str(),
+                     accept_backoff_s_ * 1000);
+        accept_backoff_timer_.expires_after(
+            std::chrono::microseconds(static_cast<std::int64_t>(accept_backoff_s_ * 1e6)));
+        accept_backoff_timer_.async_wait([this](boost::system::error_code e) {
+          if (!e) Accept();
+        });
+        return;
+      }
+    } else {
+      accept_backoff_s_ = 0.0;
+      OnAccepted(std::move(socket));
     }
     Accept();
   });
 }
 
+void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
+  boost::system::error_code ec;
+  const auto remote = socket.remote_endpoint(ec);
+  if (ec) return;  // already gone
+  const std::string address = remote.address().to_string();
+  const bool over = pending_ >= static_cast<std::size_t>(options_.max_pending_handshakes) ||
+                    pending_by_address_[address] >= options_.max_pending_per_address ||
+                    connections_by_address_[address] >= options_.max_connections_per_address;
+  if (over) {
+    // Closed at once, before anything is read or allocated for it.
+    ++refused_;
+    if (pending_by_address_[address] == 0) pending_by_address_.erase(address);
+    if (connections_by_address_[address] == 0) connections_by_address_.erase(address);
+    socket.close(ec);
+    return;
+  }
+  net::ByteStream stream = options_.tls ? net::ByteStream(std::move(socket), options_.tls)
+                                        : net::ByteStream(std::move(socket));
+  auto connection = std::make_shared<Connection>(std::move(stream), PendingLimits());
+  if (options_.notsent_lowat_bytes > 0)
+    (void)connection->SetNotSentLowat(options_.notsent_lowat_bytes);
+  if (!options_.tcp_congestion.empty()) {
+    if (const Status s = connection->SetCongestionControl(options_.tcp_congestion); !s.ok()) {
+      std::fprintf(stderr, "remote_server: %s\n", s.message().c_str());
+    }
+  }
+  ++pending_;
+  ++pending_by_address_[address];
+  TrackConnection(address, +1);
+  auto pending = std::make_shared<bool>(true);  // until its first message decided it
+  auto done_pending = [this, address, pending] {
+    if (!*pending) return;
+    *pending = false;
+    --pending_;
+    if (--pending_by_address_[address] <= 0) pending_by_address_.erase(address);
+  };
+  connection->AddCloseObserver([this, address, done_pending] {
+    done_pending();
+    TrackConnection(address, -1);
+  });
+  std::weak_ptr<Connection> weak = connection;
+  // The first message decides what the connection is; a session then takes it over.
+  connection->Start(
+      [this, weak, done_pending](proto::Message m) {
+        done_pending();
+        if (auto c = weak.lock()) OnFirstMessage(c, std::move(m));
+      },
+      [](const std::string&) {});
+}
+
 void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto::Message message) {
-  const std::string& token = options_.auth_token;
-  if (auto* join = std::get_if<proto::StreamJoin>(&message)) {
-    if (!token.empty() && join->auth_token != token) {
-      return connection->Close("StreamJoin: authentication failed");
-    }
-    auto session = FindSession(join->session_id);
+  AdmissionContext context;
+  context.options = &options_;
+  context.active_sessions = active_sessions();
+  context.has_objects = producer_->has_objects();
+  Admission admission = Admit(context, message);
+  if (auto* refusal = std::get_if<Refusal>(&admission)) {
+    return connection->Close(refusal->code, refusal->reason);
+  }
+  if (auto* join = std::get_if<JoinRequest>(&admission)) {
+    auto session = FindSession(join->join.session_id);
     if (!session) {
-      return connection->Close("StreamJoin: no session " + std::to_string(join->session_id));
+      ++joins_refused_;
+      return connection->Close(proto::ByeCode::kRefused,
+                               "StreamJoin: no session " + std::to_string(join->join.session_id));
     }
-    return session->AttachStream(join->stream_index, connection);
+    return session->AttachStream(join->join, connection);
   }
-  auto* hello = std::get_if<proto::Hello>(&message);
-  if (hello == nullptr) {
-    return connection->Close(std::string("expected Hello or StreamJoin, got ") +
-                             proto::MessageTypeToString(proto::TypeOf(message)));
-  }
-  if (hello->protocol_version != proto::kProtocolVersion) {
-    return connection->Close("Hello: protocol version " + std::to_string(hello->protocol_version) +
-                             " is not supported (server speaks " +
-                             std::to_string(proto::kProtocolVersion) + ")");
-  }
-  if (!token.empty() && hello->auth_token != token) {
-    return connection->Close("Hello: authentication failed");
-  }
-  if (active_sessions() >= static_cast<std::size_t>(options_.max_clients)) {
-    return connection->Close("server full (" + std::to_string(options_.max_clients) + " clients)");
-  }
-  auto condition = foveation::ParseCondition(hello->condition.empty() ? options_.default_condition
-                                                                      : hello->condition);
-  if (!condition.ok()) return connection->Close("Hello: " + condition.status().message());
-  if (!hello->object_filter.empty()) {
-    auto f = proto::ParseObjectFilter(hello->object_filter);
-    if (!f.ok()) return connection->Close("Hello: " + f.status().message());
-  }
-  if (condition->objects != foveation::ObjectSelection::kNone && !producer_->has_objects()) {
-    return connection->Close("Hello: condition " + condition->name +
-                             " needs the server's object layer (remote_server --objects)");
-  }
-  std::uint8_t streams = 0;
-  if (hello->stream_mode == proto::StreamMode::kParallel) {
-    const int regions = condition->kind == foveation::ConditionKind::kBanded
-                            ? condition->banded_region_count()
-                            : (condition->kind == foveation::ConditionKind::kContinuous ? 6 : 1);
-    const int wanted = hello->parallel_streams > 0 ? hello->parallel_streams : regions;
-    streams = static_cast<std::uint8_t>(std::clamp<int>(wanted, 1, options_.max_parallel_streams));
-  }
+  NewSession plan = std::move(std::get<NewSession>(admission));
+  auto secret = net::RandomBytes(proto::kJoinSecretBytes);
+  if (!secret.ok())
+    return connection->Close(proto::ByeCode::kInternalError, secret.status().message());
+  proto::JoinSecret join_secret;
+  std::copy(secret->begin(), secret->end(), join_secret.begin());
+  const auto& hello = std::get<proto::Hello>(message);
   const std::uint64_t id = next_session_id_++;
-  auto session = std::make_shared<Session>(this, id, connection, *hello,
-                                           std::move(condition).value(), streams);
+  const std::uint8_t streams = plan.data_streams;
+  const std::string condition = plan.condition.name;
+  auto session =
+      std::make_shared<Session>(this, id, connection, hello, std::move(plan), join_secret);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     sessions_[id] = session;
     ++closed_totals_.sessions_opened;
   }
-  std::fprintf(stderr, "remote_server: session %llu from %s (%s, %s, %s, %d data streams)\n",
+  std::fprintf(stderr, "remote_server: session %llu from %s (%s, %s, %s%s, %d data streams)\n",
                static_cast<unsigned long long>(id), connection->peer().c_str(),
-               hello->client_name.c_str(), hello->condition.c_str(),
-               proto::StreamModeToString(hello->stream_mode), streams);
+               net::SanitizeForLog(hello.client_name).c_str(), condition.c_str(),
+               proto::StreamModeToString(hello.stream_mode), connection->is_tls() ? ", TLS" : "",
+               streams);
   session->Start();
 }
 
-void StreamServer::OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats) {
+void StreamServer::OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats,
+                                   std::vector<double> send_queue_ms) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (sessions_.erase(id) == 0) return;
   ++closed_totals_.sessions_closed;
@@ -172,6 +304,9 @@ void StreamServer::OnSessionClosed(std::uint64_t id, const StreamServerStats& fi
   closed_totals_.frames_dropped += final_stats.frames_dropped;
   closed_totals_.tx_bytes += final_stats.tx_bytes;
   closed_totals_.rx_bytes += final_stats.rx_bytes;
+  const std::size_t room = kMaxClosedSamples - std::min(kMaxClosedSamples, send_queue_ms_.size());
+  send_queue_ms_.insert(send_queue_ms_.end(), send_queue_ms.begin(),
+                        send_queue_ms.begin() + std::min(room, send_queue_ms.size()));
 }
 
 std::shared_ptr<Session> StreamServer::FindSession(std::uint64_t id) {
@@ -180,18 +315,32 @@ std::shared_ptr<Session> StreamServer::FindSession(std::uint64_t id) {
   return it == sessions_.end() ? nullptr : it->second;
 }
 
+void StreamServer::NoteFramesHeld(std::size_t frames) {
+  std::size_t seen = max_frames_held_.load();
+  while (frames > seen && !max_frames_held_.compare_exchange_weak(seen, frames)) {
+  }
+}
+
 StreamServerStats StreamServer::stats() const {
   // Connection counters belong to the io thread: read them there when it runs.
   auto gather = [this] {
     std::lock_guard<std::mutex> lock(mutex_);
     StreamServerStats s = closed_totals_;
+    std::vector<double> samples = send_queue_ms_;
     for (const auto& [id, session] : sessions_) {
       const StreamServerStats live = session->stats();
       s.frames_sent += live.frames_sent;
       s.frames_dropped += live.frames_dropped;
       s.tx_bytes += live.tx_bytes;
       s.rx_bytes += live.rx_bytes;
+      const auto& more = session->send_queue_samples_ms();
+      samples.insert(samples.end(), more.begin(), more.end());
     }
+    s.send_queue_ms = Quantiles(std::move(samples));
+    s.connections_refused = refused_;
+    s.accept_backoffs = backoffs_;
+    s.joins_refused = joins_refused_;
+    s.pending_handshakes = pending_;
     return s;
   };
   if (!started_ || io_.stopped()) return gather();

@@ -1,28 +1,41 @@
-// StreamServer: the Asio TCP server that streams foveated frames to every connected client.
+// StreamServer: the Asio TCP (or TLS) server that streams foveated frames to every client.
 //
 // Per client (a Session): its own gaze and condition, a pipeline thread that foveates and
 // encodes each new scene for that client, and one or more connections (single mode: all region
-// chunks on the control connection; parallel mode: region r on data stream 1 + r % N). At most
-// one frame is being written and one waits per client: a newer frame replaces the waiting one
-// and the replaced frame counts as dropped, so a slow client never makes frames queue.
-// A client that misbehaves (malformed or unexpected message, bad condition, failed auth, write
-// timeout) is sent a Bye with the reason and dropped; the server goes on.
+// chunks on the control connection; parallel mode: chunk r on data stream 1 + r % N, each
+// joined with the session's secret from the Welcome). At most one frame is being written and
+// one waits per client: a newer frame replaces the waiting one and the replaced frame counts as
+// dropped. With TCP_NOTSENT_LOWAT the kernel holds only a few kilobytes beyond what is in
+// flight, so frames wait where they can still be replaced (docs/streaming.md).
 //
-// Threads: one io thread runs every socket; each session adds a pipeline thread. Public methods
-// are thread-safe.
+// Before a connection is authenticated it is bounded: `max_pending_handshakes` at once (and
+// `max_pending_per_address` from one address), `max_pending_bytes` per message, and its first
+// message within `hello_timeout_s` of connecting; every connection is closed after
+// `idle_timeout_s` without a message or `write_timeout_s` without write progress. A client that
+// misbehaves is sent a Bye with a code and the reason and dropped; the server and the other
+// clients go on. Binding a non-loopback address needs TLS and a token, or `insecure`.
+//
+// Threads: one io thread runs every socket; each session adds a pipeline thread, joined off the
+// io thread when the session ends. Public methods are thread-safe.
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <boost/asio.hpp>
+#include <boost/asio/ssl/context.hpp>
 
+#include "remote_server/streaming/connection.h"
 #include "remote_server/streaming/frame_encoder.h"
+#include "remote_server/streaming/rate_controller.h"
 #include "remote_server/streaming/scene_producer.h"
 
 namespace fr {
@@ -32,14 +45,36 @@ struct StreamServerOptions {
   std::uint16_t port = 0;  // 0 = any free port (see StreamServer::port())
   FrameEncoderOptions encoder;
   std::string default_condition = "F2";  // when Hello names none
-  std::string auth_token;                // required in Hello/StreamJoin when not empty
+  std::string auth_token;                // required in Hello when not empty (constant-time)
+  // TLS for every connection when set (net/tls.h MakeServerTlsContext).
+  std::shared_ptr<boost::asio::ssl::context> tls;
+  // Allows a non-loopback bind without TLS and a token.
+  bool insecure = false;
   int max_clients = 16;
-  double hello_timeout_s = 5.0;   // first message and parallel-stream joins must arrive by then
-  double write_timeout_s = 10.0;  // a write blocked this long drops the client
-  std::uint32_t max_incoming_bytes = 1u << 16;  // client messages are small
-  int pipeline_threads = 2;                     // per client: foveation and encoding workers
+  double hello_timeout_s = 5.0;   // first message (TLS handshake included) and parallel joins
+  double idle_timeout_s = 30.0;   // no message from a client for this long closes it
+  double write_timeout_s = 10.0;  // a write that makes no progress this long drops the client
+  std::uint32_t max_incoming_bytes = 1u << 16;  // per message of an authenticated client
+  std::uint32_t max_pending_bytes = 20u << 10;  // per message before authentication
+  int max_pending_handshakes = 128;
+  int max_pending_per_address = 32;
+  int max_connections_per_address = 64;  // pending and established
+  int pipeline_threads = 2;              // per client: foveation and encoding workers
   std::uint8_t max_parallel_streams = 16;
+  // Latency-bounded sending: TCP_NOTSENT_LOWAT on every connection, bytes (0 = off).
+  std::uint32_t notsent_lowat_bytes = 16u << 10;
+  std::string tcp_congestion;  // TCP_CONGESTION for every connection ("" = system default)
+  double default_target_latency_ms = 100.0;  // when a Hello asks for none
+  RateControllerOptions rate_control;
+  // Tests only: called on a session's pipeline thread before it encodes each frame.
+  std::function<void(std::uint64_t session_id)> before_encode_for_test;
   Status Validate() const;
+};
+
+// Percentiles of one quantity over a run (median and 95th percentile; 0 when empty).
+struct QuantileSummary {
+  double median = 0.0, p95 = 0.0;
+  std::size_t count = 0;
 };
 
 struct StreamServerStats {
@@ -49,6 +84,12 @@ struct StreamServerStats {
   std::uint64_t frames_dropped = 0;  // replaced before they were sent
   std::uint64_t tx_bytes = 0;
   std::uint64_t rx_bytes = 0;
+  std::uint64_t connections_refused = 0;  // over the pre-authentication limits
+  std::uint64_t accept_backoffs = 0;      // accept paused (descriptors exhausted)
+  std::uint64_t joins_refused = 0;
+  // Encoded -> last byte taken by the kernel, per frame sent, ms (every session).
+  QuantileSummary send_queue_ms;
+  std::size_t pending_handshakes = 0;
 };
 
 class Session;
@@ -68,6 +109,8 @@ class StreamServer {
   std::size_t active_sessions() const;
   // Bytes held in send queues of all sessions (bounded by the one-frame policy).
   std::size_t queued_bytes() const;
+  // The most frames any session held at once (in flight + waiting) since the start.
+  std::size_t max_frames_held() const { return max_frames_held_; }
   // Blocks until no session is open, or the timeout passes; true when none is open.
   bool WaitForNoSessions(double timeout_s) const;
 
@@ -75,24 +118,51 @@ class StreamServer {
   const StreamServerOptions& options() const { return options_; }
   SceneProducer* producer() const { return producer_; }
   boost::asio::io_context& io() { return io_; }
-  void OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats);
+  void OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats,
+                       std::vector<double> send_queue_ms);
   std::shared_ptr<Session> FindSession(std::uint64_t id);
+  // Joins `thread` on the reaper thread (never on the io thread).
+  void Reap(std::thread thread);
+  void NoteFramesHeld(std::size_t frames);
+  void NoteJoinRefused() { ++joins_refused_; }
+  // Connections of `address` now open (pending or in sessions), maintained by Track/Untrack.
+  void TrackConnection(const std::string& address, int delta);
 
  private:
   void Accept();
-  void OnFirstMessage(std::shared_ptr<class Connection> connection, proto::Message message);
+  void OnAccepted(boost::asio::ip::tcp::socket socket);
+  void OnFirstMessage(std::shared_ptr<Connection> connection, proto::Message message);
+  void ReaperLoop();
+  ConnectionLimits PendingLimits() const;
 
   SceneProducer* producer_;
   StreamServerOptions options_;
   boost::asio::io_context io_;
   boost::asio::ip::tcp::acceptor acceptor_;
+  boost::asio::steady_timer accept_backoff_timer_;
+  double accept_backoff_s_ = 0.0;
   std::thread io_thread_;
   std::uint16_t port_ = 0;
   std::atomic<std::uint64_t> next_session_id_{1};
   mutable std::mutex mutex_;
   std::map<std::uint64_t, std::shared_ptr<Session>> sessions_;
   StreamServerStats closed_totals_;
+  std::vector<double> send_queue_ms_;  // closed sessions' samples (bounded)
+  // io thread only: pre-authentication bookkeeping.
+  std::size_t pending_ = 0;
+  std::map<std::string, int> pending_by_address_, connections_by_address_;
+  std::atomic<std::uint64_t> refused_{0}, backoffs_{0}, joins_refused_{0};
+  std::atomic<std::size_t> max_frames_held_{0};
+  // Reaper: pipeline threads of ended sessions, joined here.
+  std::mutex reaper_mutex_;
+  std::condition_variable reaper_cv_;
+  std::vector<std::thread> to_reap_;
+  bool reaper_stop_ = false;
+  std::thread reaper_;
   bool started_ = false;
 };
+
+// Whether `address` is a loopback address (127.0.0.0/8, ::1).
+bool IsLoopbackAddress(const std::string& address);
 
 }  // namespace fr

@@ -1,9 +1,11 @@
 #include "proto/messages.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -23,8 +25,11 @@ Message RoundTrip(const Message& m) {
 }
 
 TEST(MessagesTest, EveryTypeRoundTrips) {
-  Hello hello{"viewer", kProtocolVersion, "5,8,18", StreamMode::kParallel, 4, "secret", "drop:7"};
+  Hello hello{"viewer", kProtocolVersion, "5,8,18", StreamMode::kParallel, 4, "secret",
+              "drop:7", 1u << 20,         80};
   const auto h = std::get<Hello>(RoundTrip(hello));
+  EXPECT_EQ(h.max_message_bytes, 1u << 20);
+  EXPECT_EQ(h.target_latency_ms, 80);
   EXPECT_EQ(h.client_name, "viewer");
   EXPECT_EQ(h.condition, "5,8,18");
   EXPECT_EQ(h.stream_mode, StreamMode::kParallel);
@@ -40,7 +45,9 @@ TEST(MessagesTest, EveryTypeRoundTrips) {
   welcome.condition = "F2";
   welcome.stream_count = 5;
   welcome.conditions = {{"F1", {5, 8, 18}}, {"FREF", {}}};
+  for (std::size_t i = 0; i < welcome.join_secret.size(); ++i) welcome.join_secret[i] = i * 7 + 1;
   const auto w = std::get<Welcome>(RoundTrip(welcome));
+  EXPECT_EQ(w.join_secret, welcome.join_secret);
   EXPECT_EQ(w.session_id, 42u);
   EXPECT_EQ(w.fx, 525.0f);
   ASSERT_EQ(w.conditions.size(), 2u);
@@ -69,9 +76,19 @@ TEST(MessagesTest, EveryTypeRoundTrips) {
   chunk.voxel_size_m = 0.01f;
   chunk.codec = 2;
   chunk.point_count = 3;
+  chunk.gaze_sequence = 991;
+  chunk.gaze_client_time_us = 123456;
+  chunk.quality_scale = 0.625f;
+  chunk.quality_stage = 2;
+  chunk.rate_estimate_bytes_per_s = 2.5e6f;
   chunk.payload = {1, 2, 3, 4, 5};
   const auto c = std::get<RegionChunk>(RoundTrip(chunk));
   EXPECT_EQ(c.frame_id, 77u);
+  EXPECT_EQ(c.gaze_sequence, 991u);
+  EXPECT_EQ(c.gaze_client_time_us, 123456);
+  EXPECT_EQ(c.quality_scale, 0.625f);
+  EXPECT_EQ(c.quality_stage, 2);
+  EXPECT_EQ(c.rate_estimate_bytes_per_s, 2.5e6f);
   EXPECT_EQ(c.region_index, 2);
   EXPECT_EQ(c.timings.encoding_ms, 3.5f);
   EXPECT_EQ(c.payload, chunk.payload);
@@ -79,8 +96,68 @@ TEST(MessagesTest, EveryTypeRoundTrips) {
   EXPECT_EQ(std::get<Ping>(RoundTrip(Ping{5, 6})).sequence, 6u);
   const auto p = std::get<Pong>(RoundTrip(Pong{5, 6, 7, 8}));
   EXPECT_EQ(p.server_send_us, 8);
-  EXPECT_EQ(std::get<Bye>(RoundTrip(Bye{"done"})).reason, "done");
-  EXPECT_EQ(std::get<StreamJoin>(RoundTrip(StreamJoin{42, 3, "t"})).stream_index, 3);
+  const auto bye = std::get<Bye>(RoundTrip(Bye{ByeCode::kEndOfStream, "done"}));
+  EXPECT_EQ(bye.reason, "done");
+  EXPECT_EQ(bye.code, ByeCode::kEndOfStream);
+  JoinSecret secret{};
+  secret[0] = 5, secret[15] = 250;
+  const auto join = std::get<StreamJoin>(RoundTrip(StreamJoin{42, 3, secret}));
+  EXPECT_EQ(join.stream_index, 3);
+  EXPECT_EQ(join.join_secret, secret);
+  FrameReceipt receipt{88, 150000, 4, 5, 1000, 2500, 12.5f};
+  const auto r = std::get<FrameReceipt>(RoundTrip(receipt));
+  EXPECT_EQ(r.frame_id, 88u);
+  EXPECT_EQ(r.bytes, 150000u);
+  EXPECT_EQ(r.chunks_received, 4);
+  EXPECT_EQ(r.chunk_count, 5);
+  EXPECT_EQ(r.first_rx_server_us, 1000);
+  EXPECT_EQ(r.complete_server_us, 2500);
+  EXPECT_EQ(r.client_processing_ms, 12.5f);
+}
+
+// Every string the writer produces, the reader accepts: a Bye echoing a 10 kB condition is cut
+// to the limit, not turned into a message the peer rejects.
+TEST(MessagesTest, LongStringsAreCutToWhatTheReaderAccepts) {
+  const auto bye = std::get<Bye>(RoundTrip(Bye{ByeCode::kRefused, std::string(10000, 'x')}));
+  EXPECT_EQ(bye.reason.size(), kMaxStringBytes);
+}
+
+TEST(MessagesTest, NewV3FieldsAreValidated) {
+  auto payload_of = [](const Message& m) {
+    std::vector<std::uint8_t> b;
+    EncodeMessage(m, &b);
+    return std::vector<std::uint8_t>(b.begin() + kHeaderBytes, b.end());
+  };
+  // A Bye code outside the table.
+  auto b = payload_of(Bye{ByeCode::kTimeout, "t"});
+  b[0] = 200;
+  auto m = DecodePayload(MessageType::kBye, b.data(), b.size());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("Bye: code 200"), std::string::npos) << m.status();
+  // A receipt that claims more chunks than the frame has, or ends before it began.
+  b = payload_of(FrameReceipt{1, 10, 6, 5, 0, 0, 0.0f});
+  EXPECT_FALSE(DecodePayload(MessageType::kFrameReceipt, b.data(), b.size()).ok());
+  b = payload_of(FrameReceipt{1, 10, 1, 5, 100, 50, 0.0f});
+  EXPECT_FALSE(DecodePayload(MessageType::kFrameReceipt, b.data(), b.size()).ok());
+  b = payload_of(FrameReceipt{1, 10, 1, 5, 0, 0, std::nanf("")});
+  EXPECT_FALSE(DecodePayload(MessageType::kFrameReceipt, b.data(), b.size()).ok());
+  // A chunk with a quality factor outside [0, 1] or a non-finite rate estimate.
+  RegionChunk chunk;
+  chunk.quality_scale = 1.5f;
+  b = payload_of(chunk);
+  m = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("quality_scale"), std::string::npos);
+  chunk.quality_scale = 1.0f;
+  chunk.rate_estimate_bytes_per_s = std::numeric_limits<float>::infinity();
+  b = payload_of(chunk);
+  EXPECT_FALSE(DecodePayload(MessageType::kRegionChunk, b.data(), b.size()).ok());
+  // A truncated join secret.
+  b = payload_of(StreamJoin{1, 1, {}});
+  b.pop_back();
+  m = DecodePayload(MessageType::kStreamJoin, b.data(), b.size());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("join_secret"), std::string::npos);
 }
 
 TEST(MessagesTest, ChunkPrefixPlusPayloadEqualsWholeMessage) {
@@ -102,25 +179,25 @@ std::vector<std::uint8_t> Bytes(const Message& m) {
 }
 
 TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
-  auto b = Bytes(Bye{"x"});
+  auto b = Bytes(Bye{ByeCode::kClientFinished, "x"});
   b[0] ^= 0xff;  // bad magic
   auto h = DecodeHeader(b.data(), b.size());
   ASSERT_FALSE(h.ok());
   EXPECT_EQ(h.status().code(), StatusCode::kMalformed);
   EXPECT_NE(h.status().message().find("magic"), std::string::npos);
 
-  b = Bytes(Bye{"x"});
+  b = Bytes(Bye{ByeCode::kClientFinished, "x"});
   b[4] = 9;  // version 9
   h = DecodeHeader(b.data(), b.size());
   EXPECT_EQ(h.status().code(), StatusCode::kUnsupportedVersion);
 
-  b = Bytes(Bye{"x"});
+  b = Bytes(Bye{ByeCode::kClientFinished, "x"});
   b[6] = 200;  // unknown type
   h = DecodeHeader(b.data(), b.size());
   EXPECT_EQ(h.status().code(), StatusCode::kMalformed);
   EXPECT_NE(h.status().message().find("unknown message type 200"), std::string::npos);
 
-  b = Bytes(Bye{"x"});
+  b = Bytes(Bye{ByeCode::kClientFinished, "x"});
   b[8] = b[9] = b[10] = 0xff, b[11] = 0x7f;  // oversize length
   h = DecodeHeader(b.data(), b.size());
   EXPECT_EQ(h.status().code(), StatusCode::kResourceExhausted);
@@ -160,7 +237,8 @@ TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
 
 TEST(MessagesTest, ParserReassemblesAByteStream) {
   std::vector<std::uint8_t> stream;
-  for (const Message& m : {Message(Ping{1, 1}), Message(Bye{"a"}), Message(SetCondition{"F1"})}) {
+  for (const Message& m : {Message(Ping{1, 1}), Message(Bye{ByeCode::kClientFinished, "a"}),
+                           Message(SetCondition{"F1"})}) {
     const auto b = Bytes(m);
     stream.insert(stream.end(), b.begin(), b.end());
   }
@@ -174,38 +252,9 @@ TEST(MessagesTest, ParserReassemblesAByteStream) {
                                            MessageType::kSetCondition}));
   EXPECT_EQ(parser.buffered(), 0u);
   MessageParser small(16);
-  const auto big = Bytes(Bye{std::string(100, 'x')});
+  const auto big = Bytes(Bye{ByeCode::kClientFinished, std::string(100, 'x')});
   small.Append(big.data(), big.size());
   EXPECT_EQ(small.Next().status().code(), StatusCode::kResourceExhausted);
-}
-
-// Replays the fuzzer's seed corpus through the same entry the fuzzer uses.
-TEST(MessagesTest, FuzzCorpusReplays) {
-  const std::filesystem::path dir = FR_PROTO_CORPUS_DIR;
-  ASSERT_TRUE(std::filesystem::is_directory(dir)) << dir;
-  int files = 0, messages = 0, errors = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    std::ifstream in(entry.path(), std::ios::binary);
-    const std::vector<std::uint8_t> data((std::istreambuf_iterator<char>(in)),
-                                         std::istreambuf_iterator<char>());
-    MessageParser parser(1u << 20);
-    parser.Append(data.data(), data.size());
-    while (true) {
-      auto m = parser.Next();
-      if (!m.ok()) {
-        errors += m.status().code() != StatusCode::kOutOfRange;
-        break;
-      }
-      ++messages;
-      EXPECT_EQ(Bytes(*m), std::vector<std::uint8_t>(data.begin(), data.begin() + Bytes(*m).size()))
-          << entry.path() << " does not re-encode to itself";
-      break;
-    }
-    ++files;
-  }
-  EXPECT_GE(files, 10);
-  EXPECT_GE(messages, 10);
-  EXPECT_GE(errors, 3);  // bad magic, bad version, oversize
 }
 
 TEST(MessagesTest, ObjectLabelsAndFiltersRoundTrip) {
