@@ -8,6 +8,7 @@
 
 #include "codec/region_codec.h"
 #include "core/clock.h"
+#include "net/link_emulator.h"
 #include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/frame_encoder.h"
@@ -50,6 +51,24 @@ class Progress {
   StageTimer timer_;
 };
 
+// The quality factor the stream of (condition, position) used for source frame `index` (the
+// nearest frame it rendered); 1 when it has none.
+double StreamedQuality(const ExperimentResult& result, const std::string& condition, int position,
+                       std::int64_t index, std::int64_t source_frames) {
+  double best = 1.0;
+  std::int64_t best_distance = INT64_MAX;
+  for (const auto& run : result.runs) {
+    if (run.condition != condition || run.position != position) continue;
+    for (const auto& f : run.frames) {
+      const auto source =
+          static_cast<std::int64_t>(f.frame_id - 1) % std::max<std::int64_t>(1, source_frames);
+      const std::int64_t d = std::abs(source - index);
+      if (d < best_distance) best_distance = d, best = f.quality_scale;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 Status ExperimentOptions::Validate() const {
@@ -61,6 +80,10 @@ Status ExperimentOptions::Validate() const {
   for (const auto& c : conditions) FR_RETURN_IF_ERROR(foveation::ParseCondition(c).status());
   FR_RETURN_IF_ERROR(proto::StreamModeFromString(streams).status());
   FR_RETURN_IF_ERROR(codec::CodecIdFromString(codec).status());
+  if (!link.empty()) FR_RETURN_IF_ERROR(net::LinkSpec::Parse(link).status());
+  if (target_latency_ms < 0 || target_latency_ms > 10000) {
+    return InvalidArgumentError("--target-latency-ms must be in 0..10000");
+  }
   return Status::Ok();
 }
 
@@ -128,6 +151,17 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
                                            : Eigen::Isometry3f::Identity();
   result.head_poses = HmdPositions(first_pose, centre, o.positions, o.seed);
 
+  // The emulated link: this thread (and every thread the runs create) moves into a network
+  // namespace whose loopback is shaped; each run's server port is attached to it.
+  std::unique_ptr<net::EmulatedLink> link;
+  if (!o.link.empty()) {
+    FR_ASSIGN_OR_RETURN(const net::LinkSpec spec, net::LinkSpec::Parse(o.link));
+    FR_ASSIGN_OR_RETURN(link, net::EmulatedLink::Create(spec));
+    result.link_description = link->Describe();
+    for (const auto& step : spec.schedule)
+      result.link_schedule.emplace_back(step.at_s, step.rate_bits_per_s);
+  }
+
   Progress progress(o.positions * static_cast<int>(o.conditions.size()) + o.positions, o.progress);
   for (int p = 0; p < o.positions; ++p) {
     const std::string gaze =
@@ -152,14 +186,22 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       }
       StreamServerOptions server_options;
       server_options.encoder.codec = codec_id;
+      server_options.tcp_congestion = o.tcp_congestion;
       StreamServer server(&producer, server_options);
       producer.Start();
       for (int i = 0; i < 500 && producer.frames_published() == 0 && !producer.finished(); ++i) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
       FR_RETURN_IF_ERROR(server.Start());
+      std::uint16_t port = server.port();
+      if (link) {
+        FR_ASSIGN_OR_RETURN(port, link->Attach(server.port()));
+        link->StartSchedule();
+      }
       ClientAppOptions client;
-      client.session.port = server.port();
+      client.session.port = port;
+      client.session.hello.target_latency_ms = static_cast<std::uint16_t>(o.target_latency_ms);
+      client.trust_octree = codec_id == codec::CodecId::kPclOctree;  // our own server
       client.session.hello.client_name = "fr_bench";
       client.session.hello.condition = condition;
       client.session.hello.stream_mode = *proto::StreamModeFromString(o.streams);
@@ -172,8 +214,11 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       client.timeout_s = 30.0;
       client.source_label = o.source;
       auto report = RunClient(client);
+      const StreamServerStats server_stats = server.stats();
+      const std::size_t held = server.max_frames_held();
       server.Stop();
       producer.Stop();
+      if (link) link->Detach();
       if (!report.ok())
         return report.status().WithContext(condition + " at position " + std::to_string(p));
       ConditionRun run;
@@ -181,6 +226,9 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       run.position = p;
       run.summary = report->summary;
       run.frames = std::move(report->frames);
+      run.send_queue_ms_median = server_stats.send_queue_ms.median;
+      run.send_queue_ms_p95 = server_stats.send_queue_ms.p95;
+      run.max_frames_held = held;
       result.runs.push_back(std::move(run));
       progress.Step(condition + " position " + std::to_string(p + 1));
     }
@@ -224,8 +272,14 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
         encoder_options.codec = codec_id;
         FrameEncoder encoder(encoder_options, &pool);
         EncodedFrame encoded;
-        FR_RETURN_IF_ERROR(
-            encoder.Encode(scene, gaze_f, *foveation::ParseCondition(condition), &encoded));
+        EncodeRequest request;
+        request.gaze = gaze_f;
+        request.condition = *foveation::ParseCondition(condition);
+        // An adaptive condition is sampled at the quality its stream had at that frame.
+        foveation::FixedQualityPlanner streamed(
+            StreamedQuality(result, condition, p, index, usable));
+        if (request.condition.adaptive) request.planner = &streamed;
+        FR_RETURN_IF_ERROR(encoder.Encode(scene, request, &encoded));
         AssembledFrame assembled;
         assembled.frame_id = encoded.frame_id;
         assembled.region_count = static_cast<std::uint16_t>(encoded.chunks.size());

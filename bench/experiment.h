@@ -38,6 +38,11 @@ struct ExperimentOptions {
   // Object-level conditions (REF, SEMA, ... MERG_FOV): the detector the server's object layer
   // uses (a Darknet directory or .onnx; empty = geometric segments only).
   std::string detector_model;
+  // An emulated link for every run (net/link_emulator.h LinkSpec syntax, e.g.
+  // "rate=20mbit,delay=20ms" or "rate=50mbit@0s,10mbit@10s"); empty = plain loopback.
+  std::string link;
+  int target_latency_ms = 0;   // the clients' latency target (0 = the server's default)
+  std::string tcp_congestion;  // the server's TCP congestion control ("" = system default)
   bool progress = true;
   // True when any condition is object-level (the server then runs its object layer).
   bool uses_objects() const;
@@ -49,6 +54,9 @@ struct ConditionRun {
   int position = 0;
   ClientSummary summary;
   std::vector<FrameRecord> frames;
+  // The server's side of the run.
+  double send_queue_ms_median = 0.0, send_queue_ms_p95 = 0.0;
+  std::size_t max_frames_held = 0;
 };
 
 struct QualitySample {
@@ -66,6 +74,8 @@ struct ExperimentResult {
   std::vector<ConditionRun> runs;
   std::vector<QualitySample> quality;
   std::string machine;
+  std::string link_description;                          // empty = plain loopback
+  std::vector<std::pair<double, double>> link_schedule;  // (time s, bits/s), for the plots
 };
 
 StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& options);

@@ -37,6 +37,14 @@ int main(int argc, char** argv) {
   app.add_flag("--quick", quick,
                "smoke run: 1 position, 12 frames, 1 quality sample, 360x400 render");
   app.add_option("--out", out, "output directory for CSV, JSON, Markdown and PNG");
+  app.add_option("--link", o.link,
+                 "stream through an emulated link made here (needs root): "
+                 "rate=20mbit,delay=20ms | rate=50mbit@0s,10mbit@10s,50mbit@20s "
+                 "[,burst=256kb,latency=400ms,mtu=1500,both]");
+  app.add_option("--target-latency-ms", o.target_latency_ms,
+                 "the clients' latency target for auto (default: the server's, 100)");
+  app.add_option("--tcp-congestion", o.tcp_congestion,
+                 "server TCP congestion control (bbr, cubic)");
   app.add_option("--detector-model", o.detector_model,
                  "object-level conditions: COCO detector (Darknet directory or .onnx); none = "
                  "geometric segments only (SEMA then streams nothing)");

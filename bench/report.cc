@@ -68,6 +68,8 @@ struct Table {
 // Per condition: every frame of every position pooled, and per-position bandwidth.
 struct ConditionData {
   std::vector<double> e2e, bytes, points, mbps;
+  std::vector<double> gaze_to_photon, quality, rate_mbps, fps, send_queue_p95, rtt;
+  std::size_t max_frames_held = 0;
   std::vector<double> frame_mbps;     // per frame: its bytes at the run's frame rate
   std::vector<double> objects_frame;  // per frame: objects received (object-level conditions)
   std::map<std::string, std::size_t> classes;  // semantic class -> frames it was received in
@@ -87,6 +89,10 @@ std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
     d.dropped += run.summary.frames_dropped;
     const double fps =
         run.summary.wall_s > 0 ? run.summary.frames_rendered / run.summary.wall_s : 0;
+    d.fps.push_back(fps);
+    d.send_queue_p95.push_back(run.send_queue_ms_p95);
+    d.rtt.push_back(run.summary.best_rtt_ms);
+    d.max_frames_held = std::max(d.max_frames_held, run.max_frames_held);
     for (const auto& f : run.frames) {
       d.frame_mbps.push_back(static_cast<double>(f.payload_bytes) * fps / 1e6);
       if (!f.objects.empty()) {
@@ -97,6 +103,11 @@ std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
         for (const auto& n : names) ++d.classes[n];
       }
       d.e2e.push_back(f.e2e_ms);
+      if (f.gaze_to_photon_ms >= 0) d.gaze_to_photon.push_back(f.gaze_to_photon_ms);
+      if (f.rate_estimate_bytes_per_s > 0) {
+        d.quality.push_back(f.quality_scale);
+        d.rate_mbps.push_back(f.rate_estimate_bytes_per_s * 8e-6);
+      }
       d.bytes.push_back(static_cast<double>(f.payload_bytes));
       d.points.push_back(static_cast<double>(f.points));
       const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
@@ -161,6 +172,33 @@ Report BuildReport(const ExperimentResult& r) {
            MeanSd(lat), Fmt(lat.median), Fmt(lat.p95),
            ref ? Fmt(Reduction(lat.mean, Summarise(ref->e2e).mean)) : "-", std::to_string(d.frames),
            std::to_string(d.partial), std::to_string(d.dropped)});
+    }
+    tables.push_back(t);
+  }
+  {
+    // Over a constrained link (fr_bench --link), or any run: what the link did to each
+    // condition — frame rate, latency, gaze age at display, and the rate controller's state.
+    Table t{"link",
+            "Link and latency per condition" +
+                (r.link_description.empty() ? std::string(" (loopback)")
+                                            : " over the emulated link: " + r.link_description),
+            {"condition", "frames/s rendered", "e2e median ms", "e2e p95 ms",
+             "gaze-to-photon median ms", "gaze-to-photon p95 ms", "Mbit/s received",
+             "quality median (min)", "rate estimate Mbit/s", "server send queue p95 ms",
+             "frames held (max)", "best RTT ms"},
+            {}};
+    for (const auto& c : conditions) {
+      const ConditionData& d = data.at(c);
+      const Describe lat = Summarise(d.e2e), g2p = Summarise(d.gaze_to_photon);
+      const Describe q = Summarise(d.quality);
+      double q_min = 1.0;
+      for (double v : d.quality) q_min = std::min(q_min, v);
+      t.rows.push_back({c, Fmt(Summarise(d.fps).mean), Fmt(lat.median), Fmt(lat.p95),
+                        Fmt(g2p.median), Fmt(g2p.p95), Fmt(Summarise(d.mbps).mean * 8.0, 2),
+                        d.quality.empty() ? "-" : Fmt(q.median, 2) + " (" + Fmt(q_min, 2) + ")",
+                        d.rate_mbps.empty() ? "-" : Fmt(Summarise(d.rate_mbps).median, 1),
+                        Fmt(Summarise(d.send_queue_p95).mean), std::to_string(d.max_frames_held),
+                        Fmt(Summarise(d.rtt).mean, 2)});
     }
     tables.push_back(t);
   }
@@ -312,12 +350,21 @@ Report BuildReport(const ExperimentResult& r) {
   j["frames"] = r.options.frames;
   j["seed"] = r.options.seed;
   j["machine"] = r.machine;
+  j["link"] = r.link_description.empty() ? "loopback" : r.link_description;
   j["conditions"] = nlohmann::json::object();
   for (const auto& c : conditions) {
     const ConditionData& d = data.at(c);
     nlohmann::json cj;
     cj["bandwidth_mb_s"] = DescribeJson(Summarise(d.mbps));
     cj["e2e_ms"] = DescribeJson(Summarise(d.e2e));
+    cj["gaze_to_photon_ms"] = DescribeJson(Summarise(d.gaze_to_photon));
+    cj["frames_per_s"] = DescribeJson(Summarise(d.fps));
+    cj["server_send_queue_p95_ms"] = DescribeJson(Summarise(d.send_queue_p95));
+    cj["max_frames_held"] = d.max_frames_held;
+    if (!d.quality.empty()) {
+      cj["quality_scale"] = DescribeJson(Summarise(d.quality));
+      cj["rate_estimate_mbps"] = DescribeJson(Summarise(d.rate_mbps));
+    }
     cj["points_per_frame"] = DescribeJson(Summarise(d.points));
     cj["bytes_per_frame"] = DescribeJson(Summarise(d.bytes));
     cj["frames_rendered"] = d.frames;
@@ -410,6 +457,44 @@ Status WriteReport(const ExperimentResult& r, const Report& report, const std::s
            << cj["quality_db"]["vd_psnr"]["mean"].get<double>() << "\n";
   }
   FR_RETURN_IF_ERROR(write("stages.dat", stages_dat.str()));
+  // Per-frame latency and received bit rate over time with the link's rate drawn in
+  // (position 0): how each condition rides the link, and how `auto` follows its steps.
+  std::vector<std::string> timeline_plots;
+  for (const auto& c : conditions) {
+    for (const auto& run : r.runs) {
+      if (run.condition != c || run.position != 0 || run.frames.empty()) continue;
+      std::ostringstream dat;
+      dat << "# t_s e2e_ms mbit_received_0.5s link_mbit quality\n";
+      const double t0 = run.frames.front().rendered_at_s;
+      for (std::size_t i = 0; i < run.frames.size(); ++i) {
+        const double t = run.frames[i].rendered_at_s;
+        double bytes = 0;
+        for (std::size_t k = i + 1; k-- > 0 && run.frames[k].rendered_at_s > t - 0.5;)
+          bytes += run.frames[k].payload_bytes;
+        double link = 0;
+        for (const auto& [at, bits] : r.link_schedule)
+          if (t - t0 >= at) link = bits;
+        dat << t - t0 << " " << run.frames[i].e2e_ms << " " << bytes * 8e-6 / 0.5 << " "
+            << link * 1e-6 << " " << run.frames[i].quality_scale << "\n";
+      }
+      FR_RETURN_IF_ERROR(write("timeline_" + c + ".dat", dat.str()));
+      const std::string gp = "timeline_" + c + ".gp";
+      std::ostringstream g;
+      g << "set terminal pngcairo size 1100,700 font ',11'\nset output 'timeline_" << c
+        << ".png'\nset termoption noenhanced\nset multiplot layout 2,1 title '" << c
+        << ": per-frame latency and received "
+        << "bit rate" << (r.link_description.empty() ? "" : " (" + r.link_description + ")")
+        << "' font ',10'\nset grid\nset xlabel 'time (s)'\nset ylabel 'end to end (ms)'\n"
+        << "plot '"
+        << "timeline_" << c << ".dat' using 1:2 with lines lw 1.5 title 'e2e'\n"
+        << "set ylabel 'Mbit/s'\nplot 'timeline_" << c << ".dat' using 1:3 with lines lw 1.5 "
+        << "title 'received (0.5 s window)'"
+        << (r.link_schedule.empty() ? "" : ", '' using 1:4 with steps lw 2 dt 2 title 'link rate'")
+        << "\nunset multiplot\n";
+      FR_RETURN_IF_ERROR(write(gp, g.str()));
+      timeline_plots.push_back(gp);
+    }
+  }
   FR_RETURN_IF_ERROR(write("rate_quality.dat", rq_dat.str()));
   auto plot_lines = [&](int column, const std::string& ylabel) {
     std::ostringstream p;
@@ -451,9 +536,13 @@ Status WriteReport(const ExperimentResult& r, const Report& report, const std::s
     std::fprintf(stderr, "fr_bench: gnuplot not found; plot scripts left in %s\n", dir.c_str());
     return Status::Ok();
   }
-  for (const char* gp : {"bandwidth.gp", "latency.gp", "stages.gp", "rate_quality.gp"}) {
-    const std::string cmd = "cd '" + dir + "' && gnuplot " + gp + " 2> /dev/null";
-    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "fr_bench: gnuplot failed on %s\n", gp);
+  std::vector<std::string> scripts = {"bandwidth.gp", "latency.gp", "stages.gp", "rate_quality.gp"};
+  scripts.insert(scripts.end(), timeline_plots.begin(), timeline_plots.end());
+  for (const std::string& gp : scripts) {
+    const std::string cmd = "cd '" + dir + "' && gnuplot '" + gp + "' 2> /dev/null";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "fr_bench: gnuplot failed on %s\n", gp.c_str());
+    }
   }
   return Status::Ok();
 }

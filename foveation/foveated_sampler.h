@@ -91,6 +91,18 @@ class QualityPlanner {
                                const QualityLadder& ladder) = 0;
 };
 
+// A planner that always picks one quality (benchmarks re-encoding a streamed frame).
+class FixedQualityPlanner : public QualityPlanner {
+ public:
+  explicit FixedQualityPlanner(double quality) : quality_(quality) {}
+  double ChooseQuality(const std::vector<RegionPlan>&, const QualityLadder&) override {
+    return quality_;
+  }
+
+ private:
+  double quality_;
+};
+
 class FoveatedSampler {
  public:
   // `executor` (not owned, may be null) must outlive the sampler. Options must be valid.

@@ -316,6 +316,8 @@ class EmulatedLink::Relay {
   std::thread thread_;
 };
 
+EmulatedLink::EmulatedLink(const LinkSpec& spec) : spec_(spec) {}
+
 StatusOr<std::unique_ptr<EmulatedLink>> EmulatedLink::Create(const LinkSpec& spec) {
   auto link = std::unique_ptr<EmulatedLink>(new EmulatedLink(spec));
   link->original_ns_fd_ = open("/proc/thread-self/ns/net", O_RDONLY | O_CLOEXEC);
@@ -341,10 +343,17 @@ StatusOr<std::unique_ptr<EmulatedLink>> EmulatedLink::Create(const LinkSpec& spe
   return link;
 }
 
-EmulatedLink::~EmulatedLink() {
+void EmulatedLink::Detach() {
   stop_ = true;
   if (scheduler_.joinable()) scheduler_.join();
+  stop_ = false;
   relay_.reset();
+  if (shaped_port_ != 0 || netem_) (void)RunCommand({"tc", "qdisc", "del", "dev", "lo", "root"});
+  shaped_port_ = 0;
+}
+
+EmulatedLink::~EmulatedLink() {
+  Detach();
   if (original_ns_fd_ >= 0) {
     (void)setns(original_ns_fd_, CLONE_NEWNET);
     close(original_ns_fd_);
@@ -371,6 +380,7 @@ Status EmulatedLink::ApplyRate(double rate_bits_per_s, bool first) {
 }
 
 StatusOr<std::uint16_t> EmulatedLink::Attach(std::uint16_t server_port) {
+  Detach();
   shaped_port_ = server_port;
   const double delay_ms = spec_.one_way_delay_s * 1e3;
   if (spec_.shaped()) {

@@ -64,6 +64,9 @@ class EmulatedLink {
   StatusOr<std::uint16_t> Attach(std::uint16_t server_port);
   // Starts the rate schedule's clock now (its first step is applied by Attach()).
   void StartSchedule();
+  // Undoes Attach(): stops the schedule and the relay, removes the shaping (so that another
+  // server port can be attached).
+  void Detach();
   const LinkSpec& spec() const { return spec_; }
   bool uses_netem() const { return netem_; }
   bool uses_relay() const { return relay_ != nullptr; }
@@ -72,7 +75,7 @@ class EmulatedLink {
   class Relay;
 
  private:
-  explicit EmulatedLink(const LinkSpec& spec) : spec_(spec) {}
+  explicit EmulatedLink(const LinkSpec& spec);
   Status ApplyRate(double rate_bits_per_s, bool first);
 
   LinkSpec spec_;

@@ -7,6 +7,9 @@ set(FR_DATASETS_DIR "${PROJECT_SOURCE_DIR}/../shared/datasets" CACHE PATH "Real 
 add_library(fr_test_support STATIC support/test_support.cc)
 target_include_directories(fr_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(fr_test_support PUBLIC fr_build_flags fr::core GTest::gtest)
+add_library(fr_net_test_support STATIC support/net_test_support.cc)
+target_link_libraries(fr_net_test_support PUBLIC fr_test_support fr::proto Boost::headers
+                                                 OpenSSL::SSL OpenSSL::Crypto)
 target_compile_definitions(fr_test_support PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
 
 # fr_add_test(<name> SOURCES ... DEPS ... [ENV var=value...]): one gtest binary per component.
@@ -52,6 +55,17 @@ fr_add_test(rate_control_test
 fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
   DEPS fr::remote_server fr::user_client)
+fr_add_test(hardening_test
+  SOURCES integration/hardening_test.cc
+  DEPS fr::remote_server fr::user_client fr_net_test_support)
+fr_add_test(link_test
+  SOURCES integration/link_test.cc
+  DEPS fr::remote_server fr::user_client fr::link_emulator)
+fr_add_test(tls_test
+  SOURCES integration/tls_test.cc
+  DEPS fr::remote_server fr::user_client fr_net_test_support)
+target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
+add_dependencies(tls_test user_client)
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
   DEPS fr::bench_lib)

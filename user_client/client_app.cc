@@ -126,6 +126,14 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     DecodedFrame frame;
     decoder.Decode(*assembled, &frame);
     if (o.on_decoded) o.on_decoded(frame);
+    // A payload that does not decode is a broken or hostile server: end the session.
+    if (const auto bad = std::find_if(frame.regions.begin(), frame.regions.end(),
+                                      [](const DecodedRegion& r) { return !r.status.ok(); });
+        bad != frame.regions.end()) {
+      report.close_reason =
+          "frame " + std::to_string(frame.frame_id) + ": " + bad->status.message();
+      break;
+    }
     FrameRecord rec;
     rec.frame_id = frame.frame_id;
     rec.complete = frame.complete;

@@ -173,13 +173,7 @@ void Connection::WriteSome() {
     buffers = {asio::buffer(m.body + done, m.body_size - done), asio::const_buffer()};
   }
   auto self = shared_from_this();
-  write_timer_.expires_after(Micros(limits_.write_stall_timeout_s));
-  write_timer_.async_wait([this, self](boost::system::error_code ec) {
-    if (!ec && open_) {
-      Fail("a write made no progress for " + Seconds(limits_.write_stall_timeout_s) +
-           " (the peer stopped reading)");
-    }
-  });
+  ArmWriteDeadline();
   stream_.async_write_some(buffers, [this, self](boost::system::error_code ec, std::size_t n) {
     write_timer_.cancel();
     if (!open_) return;
@@ -195,6 +189,21 @@ void Connection::WriteSome() {
     if (!open_ || writing_) return;  // on_sent may have queued (and started) the next write
     if (closing_ && queue_.empty()) return Fail(close_reason_);  // the Bye went out
     WriteNext();
+  });
+}
+
+void Connection::ArmWriteDeadline() {
+  // Progress is the kernel's: a write can wait long for room in a deep send buffer while the
+  // peer reads steadily, so the acknowledged bytes decide whether the peer still reads.
+  if (auto info = tcp_info()) acked_at_deadline_ = info->bytes_acked;
+  auto self = shared_from_this();
+  write_timer_.expires_after(Micros(limits_.write_stall_timeout_s));
+  write_timer_.async_wait([this, self](boost::system::error_code ec) {
+    if (ec || !open_ || !writing_) return;
+    const auto info = tcp_info();
+    if (info && info->bytes_acked > acked_at_deadline_) return ArmWriteDeadline();
+    Fail("a write made no progress for " + Seconds(limits_.write_stall_timeout_s) +
+         " (the peer stopped reading)");
   });
 }
 

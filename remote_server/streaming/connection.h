@@ -5,9 +5,10 @@
 // within `first_message_timeout_s` of Start() (this covers the TLS handshake and a peer that
 // dribbles a byte at a time), every later one within `idle_timeout_s` of the previous one.
 //
-// Writing: one write in flight; progress, not the whole message, is timed — a write that moves
-// no byte for `write_stall_timeout_s` ends the connection (a slow link is fine, a peer that
-// stopped reading is not). Every queued message has a class with its own bound:
+// Writing: one write in flight; progress, not the whole message, is timed — when the peer has
+// acknowledged no byte for `write_stall_timeout_s` while a write waits, the connection ends (a
+// slow link is fine, a peer that stopped reading is not). Every queued message has a class with its
+// own bound:
 //   kControl  Welcome, Bye: always kept; more than `max_control_queued` ends the connection.
 //   kLatest   Pong: at most `max_latest_queued` wait; a newer one replaces the oldest waiting.
 //   kFrame    region chunks: their count is the session's (one frame in flight, one waiting);
@@ -107,6 +108,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void ReadPayload(const proto::Header& header);
   void WriteNext();
   void WriteSome();
+  void ArmWriteDeadline();
   void Fail(const std::string& reason);
 
   net::ByteStream stream_;
@@ -127,6 +129,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   bool got_message_ = false;
   std::string close_reason_;
   std::uint64_t tx_bytes_ = 0, rx_bytes_ = 0, latest_replaced_ = 0;
+  std::uint64_t acked_at_deadline_ = 0;  // TCP bytes acknowledged when the write timer was set
   std::string peer_, peer_address_;
 };
 

@@ -14,62 +14,16 @@
 #include "core/clock.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/stream_server.h"
+#include "tests/support/streaming_test_support.h"
 #include "tests/support/test_support.h"
 #include "user_client/client_app.h"
 
 namespace fr {
 namespace {
 
-class TestServer {
- public:
-  explicit TestServer(const std::string& uri, double rate_hz = 30.0,
-                      StreamServerOptions options = {},
-                      std::optional<objects::ObjectPipelineOptions> objects = std::nullopt) {
-    auto source = OpenSource(uri);
-    EXPECT_TRUE(source.ok()) << source.status();
-    SceneProducerOptions p;
-    p.playback.rate_hz = rate_hz;
-    p.playback.loop = true;
-    producer_ = std::make_unique<SceneProducer>(std::move(source).value(), p);
-    if (objects) {
-      auto pipeline = objects::ObjectPipeline::Create(*objects);
-      EXPECT_TRUE(pipeline.ok()) << pipeline.status();
-      producer_->SetObjectPipeline(std::move(pipeline).value());
-    }
-    producer_->Start();
-    for (int i = 0; i < 500 && producer_->frames_published() == 0; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    server_ = std::make_unique<StreamServer>(producer_.get(), options);
-    const Status s = server_->Start();
-    EXPECT_TRUE(s.ok()) << s;
-  }
-  ~TestServer() {
-    server_->Stop();
-    producer_->Stop();
-  }
-  std::uint16_t port() const { return server_->port(); }
-  StreamServer& server() { return *server_; }
-  SceneProducer& producer() { return *producer_; }
-
- private:
-  std::unique_ptr<SceneProducer> producer_;
-  std::unique_ptr<StreamServer> server_;
-};
-
-ClientAppOptions SmallClient(std::uint16_t port, const std::string& condition,
-                             proto::StreamMode mode = proto::StreamMode::kSingle) {
-  ClientAppOptions o;
-  o.session.port = port;
-  o.session.hello.client_name = "test";
-  o.session.hello.condition = condition;
-  o.session.hello.stream_mode = mode;
-  o.width = 360;
-  o.height = 400;
-  o.timeout_s = 30.0;
-  o.stats_per_frame = true;
-  return o;
-}
+using testing::kSmallScene;
+using testing::SmallClient;
+using testing::TestServer;
 
 // Fraction of pixels that differ from the renderer's background.
 double CoveredFraction(const cv::Mat& bgr) {
@@ -82,8 +36,6 @@ double CoveredFraction(const cv::Mat& bgr) {
   }
   return static_cast<double>(covered) / (bgr.rows * bgr.cols);
 }
-
-const char* kSmallScene = "synthetic?width=320&height=240";
 
 class StreamModeTest : public ::testing::TestWithParam<proto::StreamMode> {};
 

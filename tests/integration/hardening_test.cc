@@ -1,0 +1,597 @@
+// The security review's findings (issue 12), each as a test that failed before its fix: peers
+// that forge, flood, stall, dribble or lie cost only their own connection, never the server,
+// another client, or unbounded memory — and the client does not trust the server either.
+#include <sys/resource.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "codec/internal/codecs.h"
+#include "core/clock.h"
+#include "net/secrets.h"
+#include "remote_server/streaming/admission.h"
+#include "tests/support/net_test_support.h"
+#include "tests/support/streaming_test_support.h"
+#include "tests/support/test_support.h"
+
+namespace fr {
+namespace {
+
+using testing::kSmallScene;
+using testing::RawPeer;
+using testing::RawServer;
+using testing::SmallClient;
+using testing::TestServer;
+
+proto::Hello PlainHello(const std::string& condition = "F2") {
+  proto::Hello h;
+  h.client_name = "raw";
+  h.condition = condition;
+  return h;
+}
+
+// --- High -----------------------------------------------------------------------------------
+
+// A forged StreamJoin (guessed session id, no secret) used to end the victim's session; now it
+// is refused on its own connection and the parallel session streams on to its end.
+TEST(HardeningTest, AForgedStreamJoinClosesOnlyTheJoiningConnection) {
+  TestServer server(kSmallScene);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.port = server.port();
+  o.hello = PlainHello("F1");
+  o.hello.stream_mode = proto::StreamMode::kParallel;
+  ClientSession victim(o, &assembler);
+  ASSERT_TRUE(victim.Connect().ok());
+  const proto::Welcome welcome = victim.welcome();
+  ASSERT_GE(welcome.stream_count, 1);
+  // Forged joins: wrong secret for an existing stream index, an index out of range, a session
+  // that does not exist, and the victim's own (duplicate) index with the right secret.
+  struct Attempt {
+    proto::StreamJoin join;
+    const char* expect;
+  };
+  proto::JoinSecret wrong = welcome.join_secret;
+  wrong[0] ^= 1;
+  const Attempt attempts[] = {
+      {{welcome.session_id, 1, wrong}, "wrong join secret"},
+      {{welcome.session_id, 200, welcome.join_secret}, "not in 1.."},
+      {{welcome.session_id + 99, 1, welcome.join_secret}, "no session"},
+      {{welcome.session_id, 1, welcome.join_secret}, "already joined"},
+  };
+  for (const auto& a : attempts) {
+    RawPeer attacker;
+    ASSERT_TRUE(attacker.Connect(server.port()).ok());
+    ASSERT_TRUE(attacker.Send(a.join).ok());
+    auto bye = attacker.Receive();
+    ASSERT_TRUE(bye.ok()) << bye.status();
+    ASSERT_TRUE(std::holds_alternative<proto::Bye>(*bye));
+    EXPECT_NE(std::get<proto::Bye>(*bye).reason.find(a.expect), std::string::npos)
+        << std::get<proto::Bye>(*bye).reason;
+    EXPECT_TRUE(attacker.WaitClosed(5.0));
+  }
+  // The victim's frames keep arriving complete.
+  int complete = 0;
+  for (int i = 0; i < 20 && complete < 5; ++i) {
+    auto f = assembler.WaitPop(2000);
+    if (f && f->complete) ++complete;
+  }
+  EXPECT_EQ(complete, 5);
+  EXPECT_FALSE(victim.closed()) << victim.close_reason();
+  EXPECT_EQ(server.server().active_sessions(), 1u);
+  EXPECT_GE(server.server().stats().joins_refused, 4u);
+}
+
+// Every Ping used to queue a Pong without bound; a peer that pings without reading now holds
+// at most a few Pongs (the newest) and its frames under the one-frame policy.
+TEST(HardeningTest, APingFloodThatNeverReadsKeepsTheQueueBounded) {
+  StreamServerOptions options;
+  options.encoder.codec = codec::CodecId::kRaw;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer flooder;
+  ASSERT_TRUE(flooder.Connect(server.port()).ok());
+  flooder.SetReceiveBuffer(4096);
+  ASSERT_TRUE(flooder.Send(PlainHello("FREF")).ok());
+  std::vector<std::uint8_t> pings;
+  for (int i = 0; i < 2000; ++i) {
+    std::vector<std::uint8_t> one;
+    proto::EncodeMessage(proto::Ping{i, static_cast<std::uint32_t>(i)}, &one);
+    pings.insert(pings.end(), one.begin(), one.end());
+  }
+  std::size_t worst = 0;
+  for (int round = 0; round < 25; ++round) {  // 50,000 pings
+    ASSERT_TRUE(flooder.SendBytes(pings).ok());
+    worst = std::max(worst, server.server().queued_bytes());
+  }
+  // Two raw frames of 76,800 points (15 B each) plus a few Pongs, not 50,000 Pongs.
+  EXPECT_LE(worst, 2 * (76800 * 15 + 4096) + 8 * 64) << "queued " << worst << " bytes";
+}
+
+// Draco sizes its buffers from the point count in the payload: a 30-byte header claiming half a
+// billion points is refused before Draco sees it, as are counts that differ from the chunk's.
+TEST(HardeningTest, CraftedDracoHeadersAreRefusedBeforeDecoding) {
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco);
+  ASSERT_TRUE(codec.ok());
+  PointCloud cloud;
+  for (int i = 0; i < 100; ++i) {
+    cloud.positions.emplace_back(0.01f * i, 0.0f, 1.0f);
+    cloud.colours_rgb.push_back({1, 2, 3});
+  }
+  std::vector<std::uint8_t> payload;
+  ASSERT_TRUE((*codec)->Encode(cloud, 0.01, &payload).ok());
+  codec::DecodeLimits limits;
+  limits.declared_points = 100;
+  PointCloud out;
+  ASSERT_TRUE((*codec)->Decode(payload.data(), payload.size(), limits, &out).ok());
+  ASSERT_EQ(out.size(), 100u);
+  // The point count sits right after the 11-byte header.
+  auto with_count = [&](std::int32_t n) {
+    auto b = payload;
+    std::memcpy(b.data() + 11, &n, 4);
+    return b;
+  };
+  auto huge = with_count(500'000'000);
+  limits.declared_points = 500'000'000;
+  Status s = (*codec)->Decode(huge.data(), huge.size(), limits, &out);
+  EXPECT_EQ(s.code(), StatusCode::kResourceExhausted) << s;
+  limits.declared_points = 100;
+  auto lie = with_count(1'000'000);
+  s = (*codec)->Decode(lie.data(), lie.size(), limits, &out);
+  EXPECT_EQ(s.code(), StatusCode::kMalformed) << s;
+  EXPECT_NE(s.message().find("declared"), std::string::npos);
+  // An attribute of a type this codec never writes (bool): refused.
+  auto b = payload;
+  std::size_t pos = 17;  // first attribute descriptor: type, data type, components, normalized
+  b[pos + 1] = 11;       // draco::DT_BOOL
+  s = codec::internal::CheckDracoHeader(b.data(), b.size(), limits);
+  EXPECT_EQ(s.code(), StatusCode::kMalformed) << s;
+  // Truncated headers name what is missing.
+  s = codec::internal::CheckDracoHeader(payload.data(), 14, limits);
+  EXPECT_NE(s.message().find("header needs"), std::string::npos) << s;
+}
+
+// --- Medium ---------------------------------------------------------------------------------
+
+// Connections that never say Hello used to be unlimited; now at most `max_pending_per_address`
+// wait per address, the rest are closed at once, and all of them at the Hello deadline.
+TEST(HardeningTest, PendingConnectionsAreCappedAndClosedAtTheHelloDeadline) {
+  StreamServerOptions options;
+  options.max_pending_per_address = 8;
+  options.hello_timeout_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  std::vector<std::unique_ptr<RawPeer>> idle;
+  for (int i = 0; i < 20; ++i) {
+    idle.push_back(std::make_unique<RawPeer>());
+    ASSERT_TRUE(idle.back()->Connect(server.port()).ok());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const StreamServerStats stats = server.server().stats();
+  EXPECT_GE(stats.connections_refused, 12u);
+  EXPECT_LE(stats.pending_handshakes, 8u);
+  // A real client still gets in (its connection counts once it is a session).
+  ClientAppOptions o = SmallClient(server.port(), "F1");
+  o.render = false;
+  o.frames = 2;
+  // The pending ones close at their deadline; then the client has room.
+  int closed = 0;
+  for (auto& p : idle) closed += p->WaitClosed(3.0) ? 1 : 0;
+  EXPECT_EQ(closed, 20);
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 2u);
+}
+
+// A peer that dribbles a Hello one byte at a time is closed at the Hello deadline, not kept
+// alive by every byte.
+TEST(HardeningTest, ADribblingPeerIsClosedAtTheHelloDeadline) {
+  StreamServerOptions options;
+  options.hello_timeout_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer dribbler;
+  ASSERT_TRUE(dribbler.Connect(server.port()).ok());
+  std::vector<std::uint8_t> hello;
+  proto::EncodeMessage(PlainHello(), &hello);
+  const std::int64_t start = SteadyNowMicros();
+  bool closed = false;
+  for (std::size_t i = 0; i + 1 < hello.size() && !closed; ++i) {
+    if (!dribbler.SendBytes({hello[i]}).ok()) closed = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if ((SteadyNowMicros() - start) > 4'000'000) break;
+  }
+  EXPECT_TRUE(closed || dribbler.WaitClosed(1.0));
+  const double seconds = (SteadyNowMicros() - start) * 1e-6;
+  EXPECT_LT(seconds, 3.5) << "the dribbler lived " << seconds << " s";
+}
+
+// On descriptor exhaustion the accept loop used to re-arm at once and spin; now it backs off
+// and accepts again once descriptors are free.
+TEST(HardeningTest, AcceptBacksOffWhenDescriptorsRunOut) {
+  TestServer server(kSmallScene);
+  rlimit original;
+  ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &original), 0);
+  // The test's own peers first (each io_context holds descriptors), then the limit: the
+  // descriptors in use plus room for a handful of connections.
+  std::vector<std::unique_ptr<RawPeer>> peers;
+  for (int i = 0; i < 20; ++i) peers.push_back(std::make_unique<RawPeer>());
+  std::size_t used = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) {
+    (void)e;
+    ++used;
+  }
+  rlimit low = original;
+  low.rlim_cur = used + 12;
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &low), 0);
+  for (auto& p : peers) {
+    if (!p->Connect(server.port()).ok()) break;  // the client side ran out too
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const std::uint64_t backoffs = server.server().stats().accept_backoffs;
+  peers.clear();
+  ASSERT_EQ(setrlimit(RLIMIT_NOFILE, &original), 0);
+  EXPECT_GE(backoffs, 1u) << "accept never failed: the limit was not reached";
+  EXPECT_LE(backoffs, 30u) << "the accept loop spun";
+  ClientAppOptions o = SmallClient(server.port(), "F1");
+  o.render = false;
+  o.frames = 2;
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->summary.frames_rendered, 2u);
+}
+
+TEST(HardeningTest, NonLoopbackBindNeedsTlsAndATokenOrInsecure) {
+  StreamServerOptions o;
+  o.bind_address = "0.0.0.0";
+  Status s = o.Validate();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("--insecure"), std::string::npos) << s;
+  o.auth_token = "t";
+  EXPECT_FALSE(o.Validate().ok()) << "a token without TLS goes over the network in clear";
+  o.insecure = true;
+  EXPECT_TRUE(o.Validate().ok());
+  o.insecure = false;
+  o.bind_address = "127.0.0.2";
+  EXPECT_TRUE(o.Validate().ok());
+  o.bind_address = "::1";
+  EXPECT_TRUE(o.Validate().ok());
+}
+
+TEST(HardeningTest, TheTokenComesFromAPrivateFileOrTheEnvironment) {
+  const std::string dir = testing::MakeScratchDir("token");
+  const std::string file = dir + "/token";
+  std::ofstream(file) << "  s3cret-value \n";
+  std::filesystem::permissions(
+      file, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+  auto t = net::LoadAuthToken(file, nullptr);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(*t, "s3cret-value");
+  std::filesystem::permissions(file, std::filesystem::perms::group_read,
+                               std::filesystem::perm_options::add);
+  t = net::LoadAuthToken(file, nullptr);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("chmod 600"), std::string::npos);
+  EXPECT_EQ(net::LoadAuthToken(dir + "/missing", nullptr).status().code(), StatusCode::kNotFound);
+  setenv("FR_TEST_TOKEN_ENV", "from-env", 1);
+  EXPECT_EQ(*net::LoadAuthToken("", "FR_TEST_TOKEN_ENV"), "from-env");
+  unsetenv("FR_TEST_TOKEN_ENV");
+  EXPECT_EQ(*net::LoadAuthToken("", "FR_TEST_TOKEN_ENV"), "");
+  EXPECT_TRUE(net::ConstantTimeEqual(std::string("abc"), std::string("abc")));
+  EXPECT_FALSE(net::ConstantTimeEqual(std::string("abc"), std::string("abd")));
+  EXPECT_FALSE(net::ConstantTimeEqual(std::string("abc"), std::string("abcd")));
+}
+
+// ~Session used to join its pipeline thread on the io thread: a client leaving while its frame
+// was being encoded stalled every other client's I/O for the whole encode.
+TEST(HardeningTest, AClosingSessionNeverBlocksTheIoThreadOnItsEncode) {
+  std::atomic<bool> release{false};
+  std::atomic<int> blocked{0};
+  std::atomic<std::uint64_t> victim_session{0};
+  StreamServerOptions options;
+  options.before_encode_for_test = [&](std::uint64_t id) {
+    if (id != victim_session.load()) return;
+    ++blocked;
+    while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  };
+  TestServer server(kSmallScene, 30.0, options);
+  // The slow session: its pipeline is held inside an "encode" until released.
+  RawPeer slow;
+  ASSERT_TRUE(slow.Connect(server.port()).ok());
+  ASSERT_TRUE(slow.Send(PlainHello("F1")).ok());
+  auto welcome = slow.Receive();
+  ASSERT_TRUE(welcome.ok() && std::holds_alternative<proto::Welcome>(*welcome));
+  victim_session = std::get<proto::Welcome>(*welcome).session_id;
+  for (int i = 0; i < 500 && blocked == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(blocked, 1);
+  // It leaves while its pipeline is busy.
+  ASSERT_TRUE(slow.Send(proto::Bye{proto::ByeCode::kClientFinished, "bye"}).ok());
+  EXPECT_TRUE(slow.WaitClosed(3.0));
+  // Another client is served while that encode still runs: the io thread is free.
+  RawPeer other;
+  ASSERT_TRUE(other.Connect(server.port()).ok());
+  ASSERT_TRUE(other.Send(PlainHello("F0")).ok());
+  auto answer = other.Receive(3.0);
+  ASSERT_TRUE(answer.ok()) << answer.status() << " (the io thread is blocked)";
+  EXPECT_TRUE(std::holds_alternative<proto::Welcome>(*answer));
+  ASSERT_TRUE(other.Send(proto::Ping{1, 7}).ok());
+  bool pong = false;
+  for (int i = 0; i < 50 && !pong; ++i) {
+    auto m = other.Receive(3.0);
+    ASSERT_TRUE(m.ok()) << m.status();
+    pong = std::holds_alternative<proto::Pong>(*m);
+  }
+  EXPECT_TRUE(pong);
+  EXPECT_EQ(blocked, 1) << "the encode was still held";
+  release = true;
+}
+
+// --- The client does not trust the server ---------------------------------------------------
+
+class HostileServerTest : public ::testing::Test {
+ protected:
+  // Runs RunClient against `play`, which acts the server's part on an accepted connection.
+  ClientReport RunAgainst(const std::function<void(RawServer&)>& play, Status* connect_status,
+                          ClientAppOptions o = {}) {
+    RawServer server;
+    std::thread t([&] {
+      if (server.Accept(10.0).ok()) play(server);
+    });
+    o.session.port = server.port();
+    o.session.hello = PlainHello();
+    o.session.connect_timeout_s = 2.0;
+    o.render = false;
+    o.timeout_s = 3.0;
+    o.max_run_s = 10.0;
+    auto report = RunClient(o);
+    t.join();
+    *connect_status = report.ok() ? Status::Ok() : report.status();
+    return report.ok() ? *report : ClientReport{};
+  }
+  static void WelcomeThen(RawServer& s, const std::function<void(RawServer&)>& then) {
+    if (!s.Receive().ok()) return;  // the Hello
+    (void)s.Send(testing::PlausibleWelcome());
+    then(s);
+  }
+};
+
+TEST_F(HostileServerTest, NoWelcomeTimesOutAtTheConnectDeadline) {
+  Status s;
+  const std::int64_t start = SteadyNowMicros();
+  RunAgainst(
+      [](RawServer& srv) {
+        (void)srv.Receive();
+        std::this_thread::sleep_for(std::chrono::seconds(3));
+      },
+      &s);
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s;
+  EXPECT_NE(s.message().find("connect timeout"), std::string::npos) << s;
+  EXPECT_LT((SteadyNowMicros() - start) * 1e-6, 4.5);
+}
+
+TEST_F(HostileServerTest, AWelcomeWithMoreStreamsThanAskedForIsRefused) {
+  Status s;
+  RunAgainst(
+      [](RawServer& srv) {
+        (void)srv.Receive();
+        auto w = testing::PlausibleWelcome();
+        w.stream_count = 255;  // in single mode
+        (void)srv.Send(w);
+      },
+      &s);
+  EXPECT_EQ(s.code(), StatusCode::kMalformed) << s;
+  EXPECT_NE(s.message().find("stream_count 255"), std::string::npos) << s;
+}
+
+TEST_F(HostileServerTest, AHugeHeaderCostsOnlyWhatArrives) {
+  Status s;
+  ClientAppOptions o;
+  o.session.max_buffered_bytes = 4u << 20;
+  const std::size_t before = testing::ResidentBytes();
+  auto report = RunAgainst(
+      [](RawServer& srv) {
+        WelcomeThen(srv, [](RawServer& srv2) {
+          // A chunk header announcing 64 MiB, then 8 MiB of bytes, then silence.
+          std::vector<std::uint8_t> header(proto::kHeaderBytes);
+          const std::uint32_t magic = proto::kMagic;
+          const std::uint16_t version = proto::kProtocolVersion, type = 5;
+          const std::uint32_t length = proto::kMaxPayloadBytes;
+          std::memcpy(header.data(), &magic, 4);
+          std::memcpy(header.data() + 4, &version, 2);
+          std::memcpy(header.data() + 6, &type, 2);
+          std::memcpy(header.data() + 8, &length, 4);
+          (void)srv2.SendBytes(header);
+          (void)srv2.SendBytes(std::vector<std::uint8_t>(8u << 20, 0x41));
+          std::this_thread::sleep_for(std::chrono::seconds(2));
+        });
+      },
+      &s, o);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.close_reason.find("receive bound"), std::string::npos) << report.close_reason;
+  // Far below the 64 MiB the header asked for.
+  EXPECT_LT(testing::ResidentBytes(), before + (40u << 20));
+}
+
+TEST_F(HostileServerTest, AFrameIdJumpEndsTheSessionWithAReason) {
+  Status s;
+  auto report = RunAgainst(
+      [](RawServer& srv) {
+        WelcomeThen(srv, [](RawServer& srv2) {
+          proto::RegionChunk c;
+          c.frame_id = 1;
+          c.region_count = 1;
+          c.codec = 2;  // an empty Draco region: a valid frame of no points
+          (void)srv2.Send(c);
+          c.frame_id = ~std::uint64_t{0};
+          (void)srv2.Send(c);
+          std::this_thread::sleep_for(std::chrono::seconds(1));
+        });
+      },
+      &s);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.close_reason.find("frame id jumped"), std::string::npos) << report.close_reason;
+}
+
+TEST_F(HostileServerTest, ACraftedDracoPayloadEndsTheSessionWithAReason) {
+  Status s;
+  auto report = RunAgainst(
+      [](RawServer& srv) {
+        WelcomeThen(srv, [](RawServer& srv2) {
+          auto codec = codec::MakeCodec(codec::CodecId::kDraco);
+          PointCloud cloud;
+          cloud.positions = {{0, 0, 1}, {0.1f, 0, 1}};
+          cloud.colours_rgb = {{1, 2, 3}, {4, 5, 6}};
+          proto::RegionChunk c;
+          c.frame_id = 1;
+          c.region_count = 1;
+          c.codec = 2;
+          c.point_count = 400'000'000;  // and the payload claims the same
+          (void)(*codec)->Encode(cloud, 0.01, &c.payload);
+          const std::int32_t n = 400'000'000;
+          std::memcpy(c.payload.data() + 11, &n, 4);
+          (void)srv2.Send(c);
+          std::this_thread::sleep_for(std::chrono::seconds(1));
+        });
+      },
+      &s);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.close_reason.find("draco payload"), std::string::npos) << report.close_reason;
+}
+
+TEST_F(HostileServerTest, AServerThatEndsTheSessionEarlyIsAnError) {
+  Status s;
+  auto report = RunAgainst(
+      [](RawServer& srv) {
+        WelcomeThen(srv, [](RawServer& srv2) {
+          (void)srv2.Send(proto::Bye{proto::ByeCode::kServerShutdown, "maintenance"});
+        });
+      },
+      &s);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_FALSE(report.ok());
+  EXPECT_TRUE(report.end.by_server);
+  EXPECT_EQ(report.end.code, proto::ByeCode::kServerShutdown);
+  EXPECT_NE(report.close_reason.find("maintenance"), std::string::npos);
+}
+
+// --- Low ------------------------------------------------------------------------------------
+
+// The write timeout used to cover a whole message: a real client on a slow link was dropped
+// when one large chunk took longer than it. Now only a write that makes no progress is.
+TEST(HardeningTest, ASlowButSteadyReaderIsNotDropped) {
+  StreamServerOptions options;
+  options.encoder.codec = codec::CodecId::kRaw;  // 1.15 MB chunks
+  options.write_timeout_s = 1.0;
+  options.notsent_lowat_bytes = 0;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer reader;
+  ASSERT_TRUE(reader.Connect(server.port()).ok());
+  reader.SetReceiveBuffer(16 * 1024);
+  ASSERT_TRUE(reader.Send(PlainHello("FREF")).ok());
+  // About 400 kB/s: one chunk takes ~3 s, three times the write timeout.
+  std::size_t got = 0;
+  std::array<std::uint8_t, 4096> buf;
+  const std::int64_t start = SteadyNowMicros();
+  boost::system::error_code ec;
+  while ((SteadyNowMicros() - start) < 4'000'000 && !ec) {
+    got += reader.socket().read_some(boost::asio::buffer(buf), ec);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_FALSE(ec) << "dropped: " << ec.message();
+  EXPECT_GT(got, 1'000'000u);
+  EXPECT_EQ(server.server().active_sessions(), 1u);
+}
+
+TEST(HardeningTest, AnIdleClientIsClosedAtTheIdleDeadline) {
+  StreamServerOptions options;
+  options.idle_timeout_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer idle;
+  ASSERT_TRUE(idle.Connect(server.port()).ok());
+  ASSERT_TRUE(idle.Send(PlainHello("F0")).ok());
+  // Reads frames but never sends anything: no gaze, no ping.
+  std::optional<proto::Bye> bye;
+  for (int i = 0; i < 400 && !bye; ++i) {
+    auto m = idle.Receive(3.0);
+    if (!m.ok()) break;
+    if (auto* b = std::get_if<proto::Bye>(&*m)) bye = *b;
+  }
+  ASSERT_TRUE(bye.has_value());
+  EXPECT_EQ(bye->code, proto::ByeCode::kTimeout);
+  EXPECT_NE(bye->reason.find("no message"), std::string::npos) << bye->reason;
+}
+
+// Parallel sessions used to encode frames before every stream had joined, and drop them.
+TEST(HardeningTest, ParallelSessionsWaitForTheirStreamsBeforeEncoding) {
+  TestServer server(kSmallScene);
+  RawPeer control;
+  ASSERT_TRUE(control.Connect(server.port()).ok());
+  proto::Hello hello = PlainHello("F1");
+  hello.stream_mode = proto::StreamMode::kParallel;
+  hello.parallel_streams = 2;
+  ASSERT_TRUE(control.Send(hello).ok());
+  auto w = control.Receive();
+  ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w));
+  const auto welcome = std::get<proto::Welcome>(*w);
+  std::this_thread::sleep_for(std::chrono::milliseconds(800));  // ~24 source frames
+  RawPeer s1, s2;
+  ASSERT_TRUE(s1.Connect(server.port()).ok());
+  ASSERT_TRUE(s1.Send(proto::StreamJoin{welcome.session_id, 1, welcome.join_secret}).ok());
+  ASSERT_TRUE(s2.Connect(server.port()).ok());
+  ASSERT_TRUE(s2.Send(proto::StreamJoin{welcome.session_id, 2, welcome.join_secret}).ok());
+  ASSERT_TRUE(s1.Receive().ok());
+  EXPECT_LE(server.server().stats().frames_dropped, 2u);
+}
+
+// The server never checked a chunk against the client's message limit: a raw region of
+// 1.15 MB reached a client that accepts 64 KiB. Now regions are split into chunks that fit.
+TEST(HardeningTest, ChunksFitTheClientsMessageLimit) {
+  StreamServerOptions options;
+  options.encoder.codec = codec::CodecId::kRaw;
+  TestServer server(kSmallScene, 30.0, options);
+  ClientAppOptions o = SmallClient(server.port(), "FREF");
+  o.session.max_incoming_bytes = 64 * 1024;
+  o.render = false;
+  o.frames = 3;
+  std::size_t most_chunks = 0, points = 0;
+  o.on_decoded = [&](const DecodedFrame& f) {
+    EXPECT_TRUE(f.complete);
+    most_chunks = std::max<std::size_t>(most_chunks, f.regions.size());
+    points = f.points();
+  };
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_TRUE(report->ok()) << report->close_reason;
+  EXPECT_EQ(report->summary.frames_rendered, 3u);
+  EXPECT_GE(most_chunks, 18u);  // 76,800 points x 15 B / 64 KiB
+  EXPECT_GT(points, 50'000u);
+}
+
+TEST(HardeningTest, DecodedPositionsMustBeFinite) {
+  auto raw = codec::MakeCodec(codec::CodecId::kRaw);
+  PointCloud cloud;
+  cloud.positions = {{0, 0, std::numeric_limits<float>::quiet_NaN()}};
+  cloud.colours_rgb = {{1, 2, 3}};
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE((*raw)->Encode(cloud, 0, &bytes).ok());
+  PointCloud out;
+  const Status s = (*raw)->Decode(bytes.data(), bytes.size(), {}, &out);
+  EXPECT_EQ(s.code(), StatusCode::kMalformed);
+  EXPECT_NE(s.message().find("not finite"), std::string::npos);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(HardeningTest, ClientNamesAreSanitisedForLogs) {
+  EXPECT_EQ(net::SanitizeForLog("viewer"), "viewer");
+  EXPECT_EQ(net::SanitizeForLog("a\nb\x1b[31m"), "a\\x0ab\\x1b[31m");
+  EXPECT_EQ(net::SanitizeForLog(std::string(100, 'x'), 8), "xxxxxxxx...");
+}
+
+}  // namespace
+}  // namespace fr
