@@ -1,5 +1,6 @@
 #include "core/ply_io.h"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -67,18 +68,31 @@ StatusOr<PointCloud> ReadPly(const std::string& path) {
     }
   }
   if (!binary_le) return MalformedError(path + ": only binary_little_endian PLY is supported");
-  bool normals = false, radius = false;
-  std::size_t stride = 0;
-  for (const auto& p : props) {
-    if (p == "float nx") normals = true;
-    if (p == "float radius") radius = true;
-    stride += p.rfind("uchar", 0) == 0 ? 1 : 4;
+  // Exactly the layout WritePly writes (the reader below depends on the order).
+  const bool normals = std::find(props.begin(), props.end(), "float nx") != props.end();
+  const bool radius = std::find(props.begin(), props.end(), "float radius") != props.end();
+  std::vector<std::string> layout = {"float x", "float y", "float z"};
+  if (normals) layout.insert(layout.end(), {"float nx", "float ny", "float nz"});
+  layout.insert(layout.end(), {"uchar red", "uchar green", "uchar blue"});
+  if (radius) layout.push_back("float radius");
+  if (props != layout) {
+    return MalformedError(path +
+                          ": unsupported vertex properties (x y z [nx ny nz] red green "
+                          "blue [radius] expected)");
   }
-  const std::size_t expected = 15 + (normals ? 12 : 0) + (radius ? 4 : 0);
-  if (stride != expected || props.size() < 6) {
-    return MalformedError(path + ": unsupported vertex properties");
+  const std::size_t stride = 15 + (normals ? 12 : 0) + (radius ? 4 : 0);
+  // The data must be in the file before anything is allocated for it.
+  const std::streamoff header_end = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff file_end = in.tellg();
+  in.seekg(header_end);
+  if (header_end < 0 || file_end < header_end ||
+      count > static_cast<std::size_t>(file_end - header_end) / stride) {
+    return MalformedError(path + ": truncated vertex data (" + std::to_string(count) +
+                          " vertices declared, " +
+                          std::to_string(std::max<std::streamoff>(0, file_end - header_end)) +
+                          " bytes follow the header)");
   }
-  if (count > 500'000'000) return ResourceExhaustedError(path + ": too many vertices");
   std::vector<char> data(count * stride);
   if (!in.read(data.data(), static_cast<std::streamsize>(data.size()))) {
     return MalformedError(path + ": truncated vertex data (" + std::to_string(count) +

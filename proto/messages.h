@@ -93,7 +93,7 @@ struct Welcome {
   // client's default head pose, so a fixed HMD looks at the scene.
   std::array<float, 16> initial_view{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
   std::string condition;                   // the condition in force
-  std::uint8_t stream_count = 1;           // connections region chunks are spread over
+  std::uint8_t stream_count = 0;           // data connections (0: single mode, all on control)
   std::vector<ConditionEntry> conditions;  // the table the server offers
   JoinSecret join_secret{};                // random per session; every StreamJoin carries it
 };

@@ -85,6 +85,8 @@ int main(int argc, char** argv) {
                  "(0 = system default; default 16384)");
   app.add_option("--tcp-congestion", options.tcp_congestion,
                  "TCP congestion control for every connection (e.g. bbr, cubic)");
+  app.add_option("--hello-timeout", options.hello_timeout_s,
+                 "seconds a new connection has for its first message (and parallel joins)");
   app.add_option("--idle-timeout", options.idle_timeout_s,
                  "seconds without a message before a client is dropped");
   app.add_option("--target-latency-ms", options.default_target_latency_ms,

@@ -69,6 +69,10 @@ add_dependencies(tls_test user_client)
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
   DEPS fr::bench_lib)
+fr_add_test(soak_test SOURCES bench/soak_test.cc DEPS fr::bench_lib)
+target_compile_definitions(soak_test PRIVATE
+  FR_REMOTE_SERVER_BINARY="$<TARGET_FILE:remote_server>" FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
+add_dependencies(soak_test remote_server user_client)
 fr_add_test(objects_test
   SOURCES objects/objects_test.cc
   DEPS fr::remote_server)

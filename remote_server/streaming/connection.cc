@@ -1,5 +1,6 @@
 #include "remote_server/streaming/connection.h"
 
+#include "core/clock.h"
 #include "net/tls.h"
 
 namespace fr {
@@ -194,14 +195,25 @@ void Connection::WriteSome() {
 
 void Connection::ArmWriteDeadline() {
   // Progress is the kernel's: a write can wait long for room in a deep send buffer while the
-  // peer reads steadily, so the acknowledged bytes decide whether the peer still reads.
-  if (auto info = tcp_info()) acked_at_deadline_ = info->bytes_acked;
+  // peer reads steadily, so the acknowledged bytes decide whether the peer still reads. They
+  // are checked four times per timeout, and the connection ends a timeout after the last.
+  last_progress_us_ = SteadyNowMicros();
+  if (auto info = tcp_info()) acked_at_progress_ = info->bytes_acked;
+  CheckWriteProgress();
+}
+
+void Connection::CheckWriteProgress() {
   auto self = shared_from_this();
-  write_timer_.expires_after(Micros(limits_.write_stall_timeout_s));
+  write_timer_.expires_after(Micros(limits_.write_stall_timeout_s / 4));
   write_timer_.async_wait([this, self](boost::system::error_code ec) {
     if (ec || !open_ || !writing_) return;
-    const auto info = tcp_info();
-    if (info && info->bytes_acked > acked_at_deadline_) return ArmWriteDeadline();
+    const std::int64_t now = SteadyNowMicros();
+    if (const auto info = tcp_info(); info && info->bytes_acked > acked_at_progress_) {
+      acked_at_progress_ = info->bytes_acked;
+      last_progress_us_ = now;
+    }
+    if ((now - last_progress_us_) * 1e-6 < limits_.write_stall_timeout_s)
+      return CheckWriteProgress();
     Fail("a write made no progress for " + Seconds(limits_.write_stall_timeout_s) +
          " (the peer stopped reading)");
   });

@@ -109,6 +109,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void WriteNext();
   void WriteSome();
   void ArmWriteDeadline();
+  void CheckWriteProgress();
   void Fail(const std::string& reason);
 
   net::ByteStream stream_;
@@ -129,7 +130,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   bool got_message_ = false;
   std::string close_reason_;
   std::uint64_t tx_bytes_ = 0, rx_bytes_ = 0, latest_replaced_ = 0;
-  std::uint64_t acked_at_deadline_ = 0;  // TCP bytes acknowledged when the write timer was set
+  std::uint64_t acked_at_progress_ = 0;  // TCP bytes acknowledged at the last progress seen
+  std::int64_t last_progress_us_ = 0;
   std::string peer_, peer_address_;
 };
 

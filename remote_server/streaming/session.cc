@@ -73,6 +73,7 @@ Session::~Session() {
 }
 
 void Session::Start() {
+  started_us_ = SteadyNowMicros();
   std::weak_ptr<Session> weak = weak_from_this();
   Connection& control = *connections_[0];
   control.set_max_incoming_bytes(server_->options().max_incoming_bytes);
@@ -420,9 +421,9 @@ void Session::Close(proto::ByeCode code, const std::string& reason) {
   join_timer_.cancel();
   link_timer_.cancel();
   server_->producer()->WakeAll();
-  std::fprintf(stderr, "remote_server: session %llu (%s) closed: %s\n",
+  std::fprintf(stderr, "remote_server: session %llu (%s) closed after %.1f s: %s\n",
                static_cast<unsigned long long>(id_), client_label_.c_str(),
-               net::SanitizeForLog(reason, 200).c_str());
+               (SteadyNowMicros() - started_us_) * 1e-6, net::SanitizeForLog(reason, 200).c_str());
   for (auto& c : connections_) {
     if (!c) continue;
     tx_closed_ += c->tx_bytes();

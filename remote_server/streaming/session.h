@@ -100,6 +100,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::int64_t inflight_dispatch_us_ = 0;
   bool closed_ = false;
   bool end_of_stream_ = false;
+  std::int64_t started_us_ = 0;
   bool link_polling_ = false;
   std::vector<double> send_queue_ms_;  // per sent frame (bounded)
   std::atomic<std::uint64_t> frames_sent_{0}, frames_dropped_{0};
