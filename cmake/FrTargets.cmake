@@ -22,7 +22,9 @@ if(FR_BUILD_FUZZERS)
   target_compile_definitions(fr_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(FR_SANITIZE_THREAD)
-  target_compile_options(fr_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  # -Wno-tsan: Boost.Asio's headers use atomic_thread_fence, which GCC warns TSan cannot model.
+  target_compile_options(fr_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer
+                                                  $<$<CXX_COMPILER_ID:GNU>:-Wno-tsan>)
   target_link_options(fr_build_flags INTERFACE -fsanitize=thread)
 endif()
 install(TARGETS fr_build_flags EXPORT frTargets)

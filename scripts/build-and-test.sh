@@ -2,7 +2,9 @@
 # Builds the project and runs the whole test suite through CTest.
 #   scripts/build-and-test.sh            RelWithDebInfo build in build/
 #   scripts/build-and-test.sh --asan     AddressSanitizer + UBSan build in build-asan/
-#   scripts/build-and-test.sh --tsan     ThreadSanitizer build in build-tsan/
+#   scripts/build-and-test.sh --tsan     ThreadSanitizer build in build-tsan/ of the streaming
+#                                        tests (the multi-threaded server and client), with
+#                                        tests/tsan.supp for the uninstrumented libraries
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -10,18 +12,31 @@ bash scripts/install-deps.sh
 
 build_dir=build
 flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo)
+targets=()
+tests=""
 case "${1:-}" in
   # Sanitizer builds are optimised (-O2 -g): the streaming tests encode real frames.
   --asan) build_dir=build-asan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_ADDRESS_UNDEFINED=ON -DFR_BUILD_BENCH=OFF) ;;
-  --tsan) build_dir=build-tsan; flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF) ;;
+  --tsan)
+    build_dir=build-tsan
+    flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF)
+    targets=(--target streaming_test hardening_test tls_test rate_control_test)
+    tests="StreamModeTest|StreamingTest|ObjectStreamingTest|HardeningTest|HostileServerTest|TlsModeTest|TlsTest|RateControllerTest"
+    ;;
   "") ;;
   *) echo "usage: $0 [--asan|--tsan]" >&2; exit 2 ;;
 esac
 
 # Relative paths in ccache's hashes, so that a fresh clone elsewhere reuses the cache.
 export CCACHE_BASEDIR="$root"
-cmake -S . -B "$build_dir" -G Ninja "${flags[@]}"
-cmake --build "$build_dir" -j "$(nproc)"
+# Set before the build too: test discovery runs the test binaries.
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
-ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+export TSAN_OPTIONS="${TSAN_OPTIONS:-suppressions=$root/tests/tsan.supp:halt_on_error=1:second_deadlock_stack=1}"
+cmake -S . -B "$build_dir" -G Ninja "${flags[@]}"
+cmake --build "$build_dir" -j "$(nproc)" "${targets[@]}"
+if [ -n "$tests" ]; then
+  ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)" -R "$tests"
+else
+  ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)"
+fi

@@ -22,6 +22,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
+bash scripts/install-deps.sh --fuzz
 if ! command -v clang++ > /dev/null; then
   echo "fuzz: clang++ not found; skipping the fuzzers" >&2
   exit 0

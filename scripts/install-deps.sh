@@ -14,6 +14,9 @@ PACKAGES=(
   libssl-dev openssl iproute2
 )
 
+# --fuzz: also clang and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh).
+if [ "${1:-}" = "--fuzz" ]; then PACKAGES+=(clang libclang-rt-14-dev); fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

@@ -8,12 +8,23 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <opencv2/core/utility.hpp>
 
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/stream_server.h"
 #include "user_client/client_app.h"
 
 namespace fr::testing {
+
+#if defined(__SANITIZE_THREAD__)
+// ThreadSanitizer cannot see the synchronisation inside TBB, OpenCV's parallel backend, so the
+// work its threads do for the project (and the stack slots they read) shows as races: under
+// TSan, OpenCV runs serially and only the project's own threads are checked.
+inline const bool kOpenCvSerialUnderTsan = [] {
+  cv::setNumThreads(0);
+  return true;
+}();
+#endif
 
 class TestServer {
  public:
