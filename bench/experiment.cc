@@ -187,6 +187,7 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       StreamServerOptions server_options;
       server_options.encoder.codec = codec_id;
       server_options.tcp_congestion = o.tcp_congestion;
+      server_options.notsent_lowat_bytes = o.notsent_lowat_bytes;
       StreamServer server(&producer, server_options);
       producer.Start();
       for (int i = 0; i < 500 && producer.frames_published() == 0 && !producer.finished(); ++i) {

@@ -43,6 +43,7 @@ struct ExperimentOptions {
   std::string link;
   int target_latency_ms = 0;   // the clients' latency target (0 = the server's default)
   std::string tcp_congestion;  // the server's TCP congestion control ("" = system default)
+  std::uint32_t notsent_lowat_bytes = 16u << 10;  // the server's TCP_NOTSENT_LOWAT (0 = off)
   bool progress = true;
   // True when any condition is object-level (the server then runs its object layer).
   bool uses_objects() const;

@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
                  "the clients' latency target for auto (default: the server's, 100)");
   app.add_option("--tcp-congestion", o.tcp_congestion,
                  "server TCP congestion control (bbr, cubic)");
+  app.add_option("--notsent-lowat", o.notsent_lowat_bytes,
+                 "server TCP_NOTSENT_LOWAT bytes (0 = off: the kernel's deep send buffers)");
   app.add_option("--detector-model", o.detector_model,
                  "object-level conditions: COCO detector (Darknet directory or .onnx); none = "
                  "geometric segments only (SEMA then streams nothing)");

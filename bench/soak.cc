@@ -227,7 +227,8 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   std::snprintf(run_s, sizeof(run_s), "%g", o.duration_s);
   const pid_t client =
       Spawn({o.client_binary, "--connect", "127.0.0.1:" + std::to_string(port), "--condition", "F2",
-             "--no-render", "--max-run", run_s, "--stats-json", stats, "--gaze", "scanpath:3"},
+             "--no-render", "--max-run", run_s, "--stats-json", stats, "--gaze", "scanpath:3",
+             "--connect-timeout", "30"},
             (dir / "client.out").string(), (dir / "client.err").string());
   if (client < 0) return UnavailableError(o.client_binary + ": cannot start");
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the client streams first
@@ -389,10 +390,13 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
       result.client_e2e_p95_ms = j["e2e_ms"].value("p95", 0.0);
     }
   }
+  const std::string client_message = LastLine((dir / "client.err").string());
   if (std::getenv("FR_SOAK_KEEP") == nullptr) std::filesystem::remove_all(dir);
   // The verdict.
-  if (result.client_exit != 0)
-    result.failures.push_back("the real client exited " + std::to_string(result.client_exit));
+  if (result.client_exit != 0) {
+    result.failures.push_back("the real client exited " + std::to_string(result.client_exit) +
+                              ": " + client_message);
+  }
   if (result.client_fps < o.min_client_fps) {
     result.failures.push_back("the real client rendered " + std::to_string(result.client_fps) +
                               " frames/s");

@@ -210,6 +210,12 @@ TEST(HardeningTest, ADribblingPeerIsClosedAtTheHelloDeadline) {
 // On descriptor exhaustion the accept loop used to re-arm at once and spin; now it backs off
 // and accepts again once descriptors are free.
 TEST(HardeningTest, AcceptBacksOffWhenDescriptorsRunOut) {
+#if defined(__SANITIZE_ADDRESS__)
+  // With every descriptor taken the sanitizer runtime cannot read the process' maps either,
+  // and UBSan's vptr check then reports valid objects as having an "invalid vptr".
+  GTEST_SKIP() << "descriptor exhaustion breaks the sanitizer runtime itself; the release build "
+                  "runs this test";
+#endif
   TestServer server(kSmallScene);
   rlimit original;
   ASSERT_EQ(getrlimit(RLIMIT_NOFILE, &original), 0);

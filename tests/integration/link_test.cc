@@ -122,18 +122,22 @@ TEST(LinkTest, TheScheduleChangesTheRateAndAutoFollows) {
   link->StartSchedule();
   ClientAppOptions o = SmallClient(*port, "auto");
   o.render = false;
-  o.max_run_s = 5.0;
-  std::vector<float> late_estimates;
+  o.frames = 150;  // at least 5 s at 30 Hz, longer on a slow machine: well past the step
+  o.max_run_s = 60.0;
+  std::vector<std::pair<double, float>> estimates;  // (seconds since start, bytes/s)
   const std::int64_t start = SteadyNowMicros();
   o.on_decoded = [&](const DecodedFrame& f) {
-    if ((SteadyNowMicros() - start) > 3'500'000)
-      late_estimates.push_back(f.rate_estimate_bytes_per_s);
+    estimates.emplace_back((SteadyNowMicros() - start) * 1e-6, f.rate_estimate_bytes_per_s);
   };
   auto report = RunClient(o);
   ASSERT_TRUE(report.ok()) << report.status();
-  ASSERT_FALSE(late_estimates.empty());
-  std::sort(late_estimates.begin(), late_estimates.end());
-  EXPECT_LT(late_estimates[late_estimates.size() / 2] * 8.0, 4e6)
+  ASSERT_GE(estimates.size(), 20u);
+  const auto last = std::vector<std::pair<double, float>>(estimates.end() - 10, estimates.end());
+  EXPECT_GT(last.front().first, 3.0) << "the run ended before the step";
+  std::vector<float> values;
+  for (const auto& e : last) values.push_back(e.second);
+  std::sort(values.begin(), values.end());
+  EXPECT_LT(values[values.size() / 2] * 8.0, 4e6)
       << "the estimate did not follow the step down to 2 Mbit/s";
 }
 
