@@ -54,6 +54,7 @@ add_subdirectory(proto)
 add_subdirectory(net)
 add_subdirectory(codec)
 add_subdirectory(foveation)
+add_subdirectory(gaze)
 add_subdirectory(remote_server)
 add_subdirectory(user_client)
 # bench/ always builds fr_bench (its library is tested); FR_BUILD_BENCH adds the Google

@@ -306,7 +306,8 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
   const bool uniform = c.kind == ConditionKind::kUniform;
   // F0 has no partition, but d0 is still taken from the fovea cone (5°, Table 3.1).
   static const std::vector<double> kFoveaOnly = {5.0};
-  const std::vector<double>& bounds = uniform ? kFoveaOnly : c.bounds_deg;
+  const std::vector<double> bounds =
+      uniform ? kFoveaOnly : WidenedBoundsDeg(c.bounds_deg, gaze.uncertainty_deg);
   partitioner_.Partition(cloud, gaze, bounds, options_.partition, &s.labels);
   const int regions = static_cast<int>(bounds.size()) + 1;
   if (overrides != nullptr && !overrides->allow_fovea && regions > 1) {
@@ -425,7 +426,7 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
                                     FoveatedFrame* out) {
   Scratch& s = *scratch_;
   StageTimer timer;
-  const std::vector<double> fovea = {c.bounds_deg.front()};
+  const std::vector<double> fovea = WidenedBoundsDeg({c.bounds_deg.front()}, gaze.uncertainty_deg);
   partitioner_.Partition(cloud, gaze, fovea, options_.partition, &s.labels);
   GroupByLabel(cloud, 2);
   out->partition_ms = timer.ElapsedMs();

@@ -1,5 +1,6 @@
 #include "foveation/gaze_cone_partitioner.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -70,6 +71,23 @@ void GazeConePartitioner::Partition(const PointCloud& cloud, const Gaze& gaze,
       for (int r = 0; r <= bounds; ++r) (*counts)[r] += local[r];
     }
   }
+}
+
+std::vector<double> WidenedBoundsDeg(const std::vector<double>& bounds_deg, double uncertainty_deg,
+                                     int widened) {
+  std::vector<double> out = bounds_deg;
+  if (!(uncertainty_deg > 0.0)) return out;  // also NaN: no widening
+  constexpr double kMaxBoundDeg = 89.0, kMinStepDeg = 0.5;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (static_cast<int>(i) < widened) out[i] += uncertainty_deg;
+    if (i > 0) out[i] = std::max(out[i], out[i - 1] + kMinStepDeg);
+  }
+  // Keep every bound inside (0, 89], still strictly increasing.
+  for (std::size_t i = out.size(); i-- > 0;) {
+    const double limit = kMaxBoundDeg - kMinStepDeg * static_cast<double>(out.size() - 1 - i);
+    out[i] = std::min(out[i], limit);
+  }
+  return out;
 }
 
 }  // namespace fr::foveation

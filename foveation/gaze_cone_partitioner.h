@@ -47,6 +47,12 @@ class GazeConePartitioner {
   ParallelExecutor* executor_;
 };
 
+// The bounds a frame is partitioned with when its gaze is uncertain by `uncertainty_deg`: the
+// first `widened` bounds (fovea, parafovea) move out by the uncertainty, and every later bound
+// stays at least as far out as the one before it (so the bounds stay increasing, below 89°).
+std::vector<double> WidenedBoundsDeg(const std::vector<double>& bounds_deg, double uncertainty_deg,
+                                     int widened = 2);
+
 // The angle in degrees between the gaze ray and H→P (180 for the eye position itself).
 double EccentricityDeg(const Gaze& gaze, const Eigen::Vector3f& p);
 

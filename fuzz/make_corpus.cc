@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
     proto::Gaze gaze;
     gaze.direction = {0, 0, 1};
     gaze.head_pose = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    gaze.target_time_us = 50000, gaze.uncertainty_deg = 2.5f;  // a predicted gaze
     proto::RegionChunk chunk;
     chunk.frame_id = 3, chunk.region_count = 2, chunk.point_count = 1;
     chunk.gaze_sequence = 4, chunk.quality_scale = 0.5f, chunk.quality_stage = 1;

@@ -189,6 +189,8 @@ struct PayloadWriter {
     PutArray(w, m.direction);
     PutArray(w, m.head_pose);
     w.Put(m.frame);
+    w.Put(m.target_time_us);
+    w.Put(m.uncertainty_deg);
   }
   void operator()(const SetCondition& m) const { w.PutString(m.condition); }
   void operator()(const RegionChunk& m) const {
@@ -324,7 +326,13 @@ StatusOr<Message> DecodeGaze(ByteReader& r) {
   if (!GetArray(r, &m.direction)) return Truncated("Gaze", "direction");
   if (!GetArray(r, &m.head_pose)) return Truncated("Gaze", "head_pose");
   FR_GET(r, &m.frame, "Gaze", "frame");
+  FR_GET(r, &m.target_time_us, "Gaze", "target_time_us");
+  FR_GET(r, &m.uncertainty_deg, "Gaze", "uncertainty_deg");
   FR_RETURN_IF_ERROR(Finish(r, "Gaze"));
+  if (!(m.uncertainty_deg >= 0.0f && m.uncertainty_deg <= kMaxGazeUncertaintyDeg)) {
+    return MalformedError("Gaze: uncertainty_deg " + std::to_string(m.uncertainty_deg) +
+                          " outside [0, " + std::to_string(kMaxGazeUncertaintyDeg) + "]");
+  }
   if (!AllFinite(m.origin.data(), 3) || !AllFinite(m.direction.data(), 3) ||
       !AllFinite(m.head_pose.data(), 16)) {
     return MalformedError("Gaze: non-finite origin, direction or head_pose");

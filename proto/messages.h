@@ -18,8 +18,9 @@ namespace fr::proto {
 
 inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
 // 2: object labels, ObjectFilter. 3: join secrets, Bye codes, FrameReceipt, the client's message
-// limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk.
-inline constexpr std::uint16_t kProtocolVersion = 3;
+// limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk. 4: the
+// predicted gaze's target display time and uncertainty in Gaze.
+inline constexpr std::uint16_t kProtocolVersion = 4;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
 // Chunks per frame: regions (split to fit the client's message limit), or regions × objects for
@@ -27,6 +28,8 @@ inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
 inline constexpr std::uint16_t kMaxRegions = 2048;
 // Every wire string is at most this long, written and read alike.
 inline constexpr std::size_t kMaxStringBytes = 4096;
+// The largest gaze uncertainty a Gaze message may carry (degrees).
+inline constexpr float kMaxGazeUncertaintyDeg = 30.0f;
 // The per-session secret every StreamJoin must carry.
 inline constexpr std::size_t kJoinSecretBytes = 16;
 using JoinSecret = std::array<std::uint8_t, kJoinSecretBytes>;
@@ -106,6 +109,11 @@ struct Gaze {
   std::array<float, 3> direction{};   // unit gaze direction
   std::array<float, 16> head_pose{};  // T_world_head, row-major
   std::uint8_t frame = 0;             // 0 = world frame of the stream (only value accepted)
+  // A predicted gaze: the display time (client clock) it was predicted for, 0 = the measured
+  // gaze, not a prediction; and how far the true gaze may be from it, degrees in [0, 30]. The
+  // server widens the fovea and parafovea by the uncertainty for the frames it foveates with it.
+  std::int64_t target_time_us = 0;
+  float uncertainty_deg = 0.0f;
 };
 
 struct SetCondition {

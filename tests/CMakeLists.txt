@@ -67,8 +67,10 @@ fr_add_test(tls_test
 target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
 add_dependencies(tls_test user_client)
 fr_add_test(bench_test
-  SOURCES bench/statistics_test.cc bench/fr_bench_test.cc
+  SOURCES bench/statistics_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
   DEPS fr::bench_lib)
+target_compile_definitions(bench_test PRIVATE FR_GAZE_EVAL_BINARY="$<TARGET_FILE:fr_gaze_eval>")
+add_dependencies(bench_test fr_gaze_eval)
 fr_add_test(soak_test SOURCES bench/soak_test.cc DEPS fr::bench_lib)
 target_compile_definitions(soak_test PRIVATE
   FR_REMOTE_SERVER_BINARY="$<TARGET_FILE:remote_server>" FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
@@ -79,3 +81,6 @@ fr_add_test(objects_test
 fr_add_test(reconstruction_test
   SOURCES reconstruction/reconstruction_test.cc
   DEPS fr::remote_server fr::foveation)
+fr_add_test(gaze_test
+  SOURCES gaze/trace_io_test.cc gaze/event_detector_test.cc gaze/gaze_predictor_test.cc
+  DEPS fr::gaze)

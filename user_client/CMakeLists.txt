@@ -8,12 +8,11 @@ fr_add_library(user_client
     client_stats.cc
     decoder_pool.cc
     frame_assembler.cc
-    gaze_source.cc
     render/gl_api.cc
     render/glfw_context.cc
     render/osmesa_context.cc
     render/point_renderer.cc
-  PUBLIC_DEPS fr::core fr::proto fr::codec fr::net Boost::headers nlohmann_json::nlohmann_json
+  PUBLIC_DEPS fr::core fr::proto fr::codec fr::net fr::gaze Boost::headers nlohmann_json::nlohmann_json
               opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
   PRIVATE_DEPS PkgConfig::OSMESA glfw)
 

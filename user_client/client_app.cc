@@ -10,6 +10,7 @@
 
 #include "core/clock.h"
 #include "core/ply_io.h"
+#include "gaze/angles.h"
 
 namespace fr {
 namespace {
@@ -94,6 +95,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   if (context) report.renderer = context->description();
   std::int64_t last_progress_us = SteadyNowMicros();
   int rendered = 0;
+  double g2p_average_ms = -1.0;
   cv::Mat image;
   while (true) {
     if (o.frames > 0 && rendered >= o.frames) {
@@ -185,6 +187,19 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
     if (frame.gaze_sequence != 0) {
       rec.gaze_to_photon_ms = (done - frame.gaze_client_time_us) / 1000.0;
+      // The prediction horizon follows the measured latency (a slow average: one late frame
+      // does not swing it).
+      g2p_average_ms = g2p_average_ms < 0 ? rec.gaze_to_photon_ms
+                                          : 0.9 * g2p_average_ms + 0.1 * rec.gaze_to_photon_ms;
+      session.set_prediction_horizon_s(g2p_average_ms * 1e-3);
+      // A replayed gaze knows where the eye truly is at display.
+      if (mouse == nullptr) {
+        if (const auto sent = session.GazeSent(frame.gaze_sequence)) {
+          const GazeSample truth = gaze->Sample((done - session.gaze_start_us()) * 1e-6);
+          rec.gaze_error_deg = gaze::AngleDeg(truth.direction, sent->direction);
+          rec.gaze_uncertainty_deg = sent->uncertainty_deg;
+        }
+      }
     }
     rec.quality_scale = frame.quality_scale;
     rec.quality_stage = frame.quality_stage;

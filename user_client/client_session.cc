@@ -61,7 +61,11 @@ Status ClientSessionOptions::Validate() const {
 }
 
 ClientSession::ClientSession(const ClientSessionOptions& options, FrameAssembler* assembler)
-    : options_(options), assembler_(assembler), gaze_timer_(io_), ping_timer_(io_) {
+    : options_(options),
+      assembler_(assembler),
+      gaze_timer_(io_),
+      ping_timer_(io_),
+      predictor_(options.gaze_prediction) {
   options_.hello.max_message_bytes = options_.max_incoming_bytes;
 }
 
@@ -408,17 +412,44 @@ void ClientSession::StartGaze(const GazeSource* gaze) {
 void ClientSession::GazeTick() {
   if (closed_ || closing_ || gaze_ == nullptr) return;
   const std::int64_t now = SteadyNowMicros();
-  const GazeSample s = gaze_->Sample((now - gaze_start_us_) * 1e-6);
+  const double t_s = (now - gaze_start_us_) * 1e-6;
+  const GazeSample s = gaze_->Sample(t_s);
   proto::Gaze g;
   g.client_time_us = now;
   g.sequence = ++gaze_sequence_;
-  for (int i = 0; i < 3; ++i) g.origin[i] = s.origin_m[i], g.direction[i] = s.direction[i];
-  const Eigen::Matrix4f m = s.T_world_head.matrix();
+  Eigen::Isometry3f head = s.T_world_head;
+  Eigen::Vector3f direction = s.direction, origin = s.origin_m;
+  float uncertainty = 0.0f;
+  if (options_.gaze_prediction != gaze::PredictionMethod::kNone) {
+    // The horizon: the measured gaze-to-photon latency, else the round trip and one frame.
+    double horizon_s = prediction_horizon_s_;
+    if (!(horizon_s >= 0.0))
+      horizon_s = (has_clock_offset() ? best_rtt_ms() * 1e-3 : 0.0) + 1.0 / 30.0;
+    horizon_s = std::clamp(horizon_s, 0.0, 0.5);
+    // The eye is predicted in the head's frame (saccades are eye-in-head), the head on its own.
+    const Eigen::Matrix3f R = s.T_world_head.linear();
+    predictor_.Observe(t_s, (R.transpose() * s.direction).normalized());
+    const gaze::GazePrediction p = predictor_.Predict(t_s + horizon_s);
+    if (last_head_ && t_s > last_head_t_s_) {
+      head =
+          gaze::ExtrapolatePose(*last_head_, last_head_t_s_, s.T_world_head, t_s, t_s + horizon_s);
+    }
+    last_head_ = s.T_world_head;
+    last_head_t_s_ = t_s;
+    direction = (head.linear() * p.direction).normalized();
+    origin = head * (s.T_world_head.inverse() * s.origin_m);
+    uncertainty =
+        static_cast<float>(std::min<double>(p.uncertainty_deg, proto::kMaxGazeUncertaintyDeg));
+    g.target_time_us = now + static_cast<std::int64_t>(horizon_s * 1e6);
+  }
+  g.uncertainty_deg = uncertainty;
+  for (int i = 0; i < 3; ++i) g.origin[i] = origin[i], g.direction[i] = direction[i];
+  const Eigen::Matrix4f m = head.matrix();
   for (int i = 0; i < 16; ++i) g.head_pose[i] = m(i / 4, i % 4);
   {
-    std::lock_guard<std::mutex> lock(gaze_times_mutex_);
-    if (gaze_times_.size() < kGazeTimeRing) gaze_times_.resize(kGazeTimeRing);
-    gaze_times_[g.sequence % kGazeTimeRing] = {g.sequence, now};
+    std::lock_guard<std::mutex> lock(gaze_sent_mutex_);
+    if (gaze_ring_.size() < kGazeTimeRing) gaze_ring_.resize(kGazeTimeRing);
+    gaze_ring_[g.sequence % kGazeTimeRing] = {g.sequence, now, direction, uncertainty};
   }
   SendOnControl(g, WriteClass::kGaze);
   ++gaze_sent_;
@@ -429,11 +460,12 @@ void ClientSession::GazeTick() {
   });
 }
 
-std::int64_t ClientSession::GazeSendTimeUs(std::uint32_t sequence) const {
-  std::lock_guard<std::mutex> lock(gaze_times_mutex_);
-  if (sequence == 0 || gaze_times_.empty()) return 0;
-  const auto& e = gaze_times_[sequence % kGazeTimeRing];
-  return e.first == sequence ? e.second : 0;
+std::optional<ClientSession::SentGaze> ClientSession::GazeSent(std::uint32_t sequence) const {
+  std::lock_guard<std::mutex> lock(gaze_sent_mutex_);
+  if (sequence == 0 || gaze_ring_.empty()) return std::nullopt;
+  const SentGaze& e = gaze_ring_[sequence % kGazeTimeRing];
+  if (e.sequence != sequence) return std::nullopt;
+  return e;
 }
 
 void ClientSession::PingTick() {

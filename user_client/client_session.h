@@ -26,9 +26,10 @@
 #include <boost/asio.hpp>
 #include <boost/asio/ssl/context.hpp>
 
+#include "gaze/gaze_predictor.h"
+#include "gaze/gaze_source.h"
 #include "proto/messages.h"
 #include "user_client/frame_assembler.h"
-#include "user_client/gaze_source.h"
 
 namespace fr {
 
@@ -37,6 +38,9 @@ struct ClientSessionOptions {
   std::uint16_t port = 7878;
   proto::Hello hello;
   double gaze_rate_hz = 120.0;  // >= 100 Hz, as the thesis' ROS bridge
+  // Each Gaze carries the eye-in-head direction predicted for its display time (now + the
+  // measured gaze-to-photon latency, set_prediction_horizon_s) and its uncertainty.
+  gaze::PredictionMethod gaze_prediction = gaze::PredictionMethod::kSaccade;
   double ping_interval_s = 0.25;
   double connect_timeout_s = 5.0;  // connect + TLS + Hello/Welcome + joins
   std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;  // per message (sent in Hello)
@@ -87,8 +91,19 @@ class ClientSession {
   // The client's processing time per frame (decode + conversion + rendering), reported to the
   // server with each FrameReceipt (thread-safe).
   void set_processing_ms(double ms) { processing_ms_ = static_cast<float>(ms); }
-  // Time (client clock) the gaze message with `sequence` was sent; 0 if unknown (too old).
-  std::int64_t GazeSendTimeUs(std::uint32_t sequence) const;
+  // What the gaze message with `sequence` carried; nothing if unknown (too old).
+  struct SentGaze {
+    std::uint32_t sequence = 0;
+    std::int64_t send_us = 0;                              // client clock
+    Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // world frame, as sent
+    float uncertainty_deg = 0.0f;
+  };
+  std::optional<SentGaze> GazeSent(std::uint32_t sequence) const;
+  // The gaze source's time origin (client clock): Sample(t) is the gaze at gaze_start_us + t.
+  std::int64_t gaze_start_us() const { return gaze_start_us_; }
+  // How far ahead the gaze is predicted: the client's measured gaze-to-photon latency
+  // (thread-safe; until it is set, the round trip plus one frame at 30 Hz).
+  void set_prediction_horizon_s(double s) { prediction_horizon_s_ = s; }
 
  private:
   struct Stream;
@@ -129,7 +144,11 @@ class ClientSession {
   std::thread io_thread_;
   proto::Welcome welcome_;
   const GazeSource* gaze_ = nullptr;
-  std::int64_t gaze_start_us_ = 0;
+  std::atomic<std::int64_t> gaze_start_us_{0};
+  gaze::GazePredictor predictor_;               // io thread
+  std::optional<Eigen::Isometry3f> last_head_;  // io thread: for the head's extrapolation
+  double last_head_t_s_ = 0.0;
+  std::atomic<double> prediction_horizon_s_{-1.0};
   std::uint32_t gaze_sequence_ = 0, ping_sequence_ = 0;
   std::atomic<bool> closed_{false};
   mutable std::mutex reason_mutex_;
@@ -148,9 +167,9 @@ class ClientSession {
   bool writing_ = false;
   bool closing_ = false;
   std::map<std::uint64_t, FrameArrival> arrivals_;  // frames being received (bounded)
-  // Send times of recent gaze messages, by sequence (ring), for gaze-to-photon latency.
-  mutable std::mutex gaze_times_mutex_;
-  std::vector<std::pair<std::uint32_t, std::int64_t>> gaze_times_;
+  // Recent gaze messages, by sequence (ring): gaze-to-photon latency and gaze error.
+  mutable std::mutex gaze_sent_mutex_;
+  std::vector<SentGaze> gaze_ring_;
 };
 
 }  // namespace fr

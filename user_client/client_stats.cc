@@ -34,7 +34,8 @@ Percentiles ComputePercentiles(std::vector<double> v) {
 ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
-  std::vector<double> e2e, points, bytes, g2p, rate, quality;
+  std::vector<double> e2e, points, bytes, g2p, rate, quality, gaze_error, uncertainty;
+  std::size_t hits = 0, hits_unwidened = 0;
   int last_stage = -1;
   std::map<std::string, std::vector<double>> stages;
   std::vector<std::vector<double>> per_region;
@@ -43,6 +44,12 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     s.failed_regions += f.failed_regions;
     e2e.push_back(f.e2e_ms);
     if (f.gaze_to_photon_ms >= 0) g2p.push_back(f.gaze_to_photon_ms);
+    if (f.gaze_error_deg >= 0) {
+      gaze_error.push_back(f.gaze_error_deg);
+      uncertainty.push_back(f.gaze_uncertainty_deg);
+      hits += f.gaze_error_deg <= kFoveaBoundDeg + f.gaze_uncertainty_deg;
+      hits_unwidened += f.gaze_error_deg <= kFoveaBoundDeg;
+    }
     if (f.rate_estimate_bytes_per_s > 0) {
       s.adaptive = true;
       rate.push_back(f.rate_estimate_bytes_per_s * 8.0);
@@ -72,6 +79,13 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   }
   s.e2e_ms = ComputePercentiles(e2e);
   s.gaze_to_photon_ms = ComputePercentiles(g2p);
+  s.gaze_error_frames = gaze_error.size();
+  if (!gaze_error.empty()) {
+    s.gaze_error_deg = ComputePercentiles(gaze_error);
+    s.gaze_uncertainty_deg = ComputePercentiles(uncertainty);
+    s.foveal_hit_rate = static_cast<double>(hits) / gaze_error.size();
+    s.foveal_hit_rate_unwidened = static_cast<double>(hits_unwidened) / gaze_error.size();
+  }
   s.rate_estimate_bps = ComputePercentiles(rate);
   if (!quality.empty()) {
     s.quality_scale_median = ComputePercentiles(quality).median;
@@ -116,6 +130,13 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"points_per_frame", pct(s.points_per_frame)},
                       {"bytes_per_frame", pct(s.bytes_per_frame)},
                       {"points_per_region_median", s.points_per_region_median}};
+  if (s.gaze_error_frames > 0) {
+    j["gaze_error_deg"] = pct(s.gaze_error_deg);
+    j["gaze_uncertainty_deg"] = pct(s.gaze_uncertainty_deg);
+    j["foveal_hit_rate"] = s.foveal_hit_rate;
+    j["foveal_hit_rate_unwidened"] = s.foveal_hit_rate_unwidened;
+    j["gaze_error_frames"] = s.gaze_error_frames;
+  }
   if (s.adaptive) {
     j["rate_estimate_bps"] = {{"median", s.rate_estimate_bps.median}};
     j["quality_scale"] = {{"median", s.quality_scale_median}, {"min", s.quality_scale_min}};
@@ -146,6 +167,8 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"e2e_ms", f.e2e_ms},
                       {"rendered_at_s", f.rendered_at_s},
                       {"gaze_to_photon_ms", f.gaze_to_photon_ms},
+                      {"gaze_error_deg", f.gaze_error_deg},
+                      {"gaze_uncertainty_deg", f.gaze_uncertainty_deg},
                       {"quality_scale", f.quality_scale},
                       {"quality_stage", f.quality_stage},
                       {"rate_estimate_bps", f.rate_estimate_bytes_per_s * 8.0},
@@ -194,6 +217,14 @@ std::string SummaryTable(const ClientSummary& s) {
   std::snprintf(line, sizeof(line), "| gaze to photon | %.2f | %.2f |\n",
                 s.gaze_to_photon_ms.median, s.gaze_to_photon_ms.p95);
   os << line;
+  if (s.gaze_error_frames > 0) {
+    std::snprintf(line, sizeof(line),
+                  "gaze error at display: mean %.2f°, p95 %.2f°; foveal hit rate %.3f (%.3f "
+                  "without widening), mean widening %.2f°\n",
+                  s.gaze_error_deg.mean, s.gaze_error_deg.p95, s.foveal_hit_rate,
+                  s.foveal_hit_rate_unwidened, s.gaze_uncertainty_deg.mean);
+    os << line;
+  }
   if (s.adaptive) {
     std::snprintf(line, sizeof(line),
                   "auto: rate estimate median %.2f Mbit/s, quality median %.2f (min %.2f), %zu "

@@ -36,6 +36,11 @@ struct FrameRecord {
   // Display time minus the time of the Gaze message the frame was foveated with (client clock);
   // < 0 when the frame was foveated before the server had any gaze.
   double gaze_to_photon_ms = -1;
+  // With a replayed gaze (a trace, scanpath, fixed): the angle between the true gaze at display
+  // and the (predicted) gaze the frame was foveated with; < 0 when unknown. The uncertainty the
+  // server widened the fovea by.
+  double gaze_error_deg = -1;
+  double gaze_uncertainty_deg = 0;
   // Rate control (auto conditions): the frame's quality factor and ladder stage, the server's
   // rate estimate (bytes/s); bytes this frame brought over the wire.
   double quality_scale = 1;
@@ -48,6 +53,9 @@ struct Percentiles {
 };
 Percentiles ComputePercentiles(std::vector<double> values);
 
+// The fovea of every banded condition (foveation/condition.h), for the foveal hit rate.
+inline constexpr double kFoveaBoundDeg = 5.0;
+
 struct ClientSummary {
   std::string condition, stream_mode, source;
   std::size_t frames_rendered = 0, frames_partial = 0, frames_dropped = 0, late_chunks = 0;
@@ -58,6 +66,11 @@ struct ClientSummary {
   double clock_offset_ms = 0, best_rtt_ms = 0;
   Percentiles e2e_ms, points_per_frame, bytes_per_frame;
   Percentiles gaze_to_photon_ms;
+  // Frames with a known gaze error: the error, and the share of frames whose true gaze lay in
+  // the displayed fovea (5° + the uncertainty it was widened by; and without the widening).
+  std::size_t gaze_error_frames = 0;
+  Percentiles gaze_error_deg, gaze_uncertainty_deg;
+  double foveal_hit_rate = 0, foveal_hit_rate_unwidened = 0;
   // Auto conditions (adaptive = some frame carried a rate estimate).
   bool adaptive = false;
   Percentiles rate_estimate_bps;  // bits/s

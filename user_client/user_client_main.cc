@@ -49,6 +49,10 @@ int main(int argc, char** argv) {
   app.add_option("--gaze", o.gaze,
                  "fixed[:yaw,pitch] | scanpath[:seed] | csv:<file> | vive:<file> | mouse (window)");
   app.add_option("--gaze-rate", o.session.gaze_rate_hz, "gaze messages per second (>= 100)");
+  std::string gaze_predict = "saccade";
+  app.add_option("--gaze-predict", gaze_predict,
+                 "predict the gaze at display time: none | velocity | saccade (default; widens the "
+                 "fovea while the eye is in flight), docs/gaze.md");
   app.add_flag("--offscreen", o.offscreen, "render off-screen through OSMesa (default)");
   app.add_flag("--window", window, "render in a GLFW window (mouse look, WASD)");
   app.add_flag("--no-render", no_render, "decode only, no GL");
@@ -96,6 +100,9 @@ int main(int argc, char** argv) {
   const int port = std::atoi(connect.substr(colon + 1).c_str());
   if (port <= 0 || port > 65535) return Fail(fr::InvalidArgumentError("--connect: bad port"));
   o.session.port = static_cast<std::uint16_t>(port);
+  auto prediction = fr::gaze::PredictionMethodFromString(gaze_predict);
+  if (!prediction.ok()) return Fail(prediction.status().WithContext("--gaze-predict"));
+  o.session.gaze_prediction = *prediction;
   auto mode = fr::proto::StreamModeFromString(streams);
   if (!mode.ok()) return Fail(mode.status());
   o.session.hello.stream_mode = *mode;

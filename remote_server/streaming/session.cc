@@ -20,6 +20,7 @@ foveation::Gaze ToGaze(const proto::Gaze& g) {
   foveation::Gaze out;
   out.origin_m = Eigen::Vector3f(g.origin[0], g.origin[1], g.origin[2]);
   out.direction = Eigen::Vector3f(g.direction[0], g.direction[1], g.direction[2]).normalized();
+  out.uncertainty_deg = g.uncertainty_deg;  // the fovea widens by it (docs/gaze.md)
   return out;
 }
 

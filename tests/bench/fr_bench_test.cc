@@ -144,8 +144,10 @@ TEST_F(FrBenchQuickRun, BandwidthIsWhatTheWireCarriedOverTheRunTime) {
         return -1.0;
       }(),
       1e-9);
-  EXPECT_LT(c["F2"]["bandwidth_mb_s"]["mean"].get<double>(),
-            c["FREF"]["bandwidth_mb_s"]["mean"].get<double>());
+  // Per frame, F2 carries less than FREF. (Per second it need not: on a loaded machine FREF's
+  // encoder falls behind, latest-frame-wins drops its frames and its wire rate falls.)
+  EXPECT_LT(c["F2"]["bytes_per_frame"]["mean"].get<double>(),
+            c["FREF"]["bytes_per_frame"]["mean"].get<double>());
 }
 
 TEST_F(FrBenchQuickRun, WritesTablesAndJsonFiles) {

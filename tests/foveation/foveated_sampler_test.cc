@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "foveation/gaze_cone_partitioner.h"
 #include "foveation/internal/voxel_accumulator.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/source_factory.h"
@@ -126,6 +127,50 @@ TEST(FoveatedSamplerTest, FoveaIsUntouchedAndVoxelSizesFollowMar) {
   EXPECT_NEAR(out.regions[1].voxel_size_m, out.v0_m * a.MarDeg(5) / a.MarDeg(0), 1e-12);
   for (int n = 1; n < 6; ++n) EXPECT_LE(out.regions[n].cloud.size(), out.regions[n].points_in);
   EXPECT_LT(out.regions[3].cloud.size(), out.regions[3].points_in);
+}
+
+TEST(FoveatedSamplerTest, TheGazeUncertaintyWidensTheFoveaAndParafovea) {
+  // Two points at 6° and one at 9.5° from the gaze: parafovea and perifovea when the gaze is
+  // certain; with 2° of uncertainty the fovea reaches 7° and the parafovea 10°.
+  PointCloud c;
+  for (double e : {6.0, 6.0, 9.5}) {
+    const double r = e * M_PI / 180;
+    c.positions.emplace_back(static_cast<float>(2 * std::sin(r)), 0.0f,
+                             static_cast<float>(2 * std::cos(r)));
+    c.colours_rgb.push_back({1, 2, 3});
+  }
+  FoveatedSampler sampler(FoveationOptions{});
+  const Condition f2 = *ParseCondition("F2");
+  Gaze gaze = LookAlongZ();
+  FoveatedFrame certain, widened;
+  sampler.Run(c, gaze, f2, &certain);
+  gaze.uncertainty_deg = 2.0;
+  sampler.Run(c, gaze, f2, &widened);
+  EXPECT_EQ(certain.regions[0].points_in, 0u);
+  EXPECT_EQ(certain.regions[1].points_in, 2u);
+  EXPECT_EQ(certain.regions[2].points_in, 1u);
+  EXPECT_EQ(widened.regions[0].points_in, 2u);  // the points at 6° are foveal
+  EXPECT_EQ(widened.regions[0].cloud.size(), 2u);
+  EXPECT_EQ(widened.regions[1].points_in, 1u);  // 9.5° is parafoveal
+  // The regions keep their acuity chain: only where they begin moves (d0 differs: the certain
+  // fovea is empty and falls back).
+  EXPECT_NEAR(widened.regions[2].voxel_size_m / widened.regions[1].voxel_size_m,
+              certain.regions[2].voxel_size_m / certain.regions[1].voxel_size_m, 1e-9);
+}
+
+TEST(FoveatedSamplerTest, WidenedBoundsStayIncreasingAndInsideTheCone) {
+  EXPECT_EQ(WidenedBoundsDeg({5, 8, 18, 30}, 0.0), (std::vector<double>{5, 8, 18, 30}));
+  EXPECT_EQ(WidenedBoundsDeg({5, 8, 18, 30}, 2.0), (std::vector<double>{7, 10, 18, 30}));
+  EXPECT_EQ(WidenedBoundsDeg({5, 8, 18, 30}, std::nan("")), (std::vector<double>{5, 8, 18, 30}));
+  const auto big = WidenedBoundsDeg({5, 8, 18, 30}, 25.0);  // 30, 33 -> the later bounds move too
+  EXPECT_EQ(big, (std::vector<double>{30, 33, 33.5, 34}));
+  const auto edge = WidenedBoundsDeg({5, 8, 60, 88}, 85.0);
+  for (std::size_t i = 0; i < edge.size(); ++i) {
+    EXPECT_LE(edge[i], 89.0);
+    if (i > 0) {
+      EXPECT_GT(edge[i], edge[i - 1]);
+    }
+  }
 }
 
 TEST(FoveatedSamplerTest, EmptyFoveaFallsBackToTheNearestRayPoint) {

@@ -59,8 +59,12 @@ TEST(MessagesTest, EveryTypeRoundTrips) {
   gaze.origin = {1, 2, 3};
   gaze.direction = {0, 0.6f, 0.8f};
   gaze.head_pose[0] = gaze.head_pose[5] = gaze.head_pose[10] = gaze.head_pose[15] = 1;
+  gaze.target_time_us = 123506789;
+  gaze.uncertainty_deg = 2.5f;
   const auto g = std::get<Gaze>(RoundTrip(gaze));
   EXPECT_EQ(g.client_time_us, 123456789);
+  EXPECT_EQ(g.target_time_us, 123506789);
+  EXPECT_EQ(g.uncertainty_deg, 2.5f);
   EXPECT_EQ(g.direction, gaze.direction);
   EXPECT_EQ(g.head_pose, gaze.head_pose);
 
@@ -225,6 +229,17 @@ TEST(MessagesTest, MalformedFramesAreRejectedWithTheRightError) {
                 .message()
                 .find("unit"),
             std::string::npos);
+  // A gaze uncertainty outside [0, 30] degrees (or not a number) names the field.
+  gaze.direction = {0, 0, 1};
+  for (float u : {-1.0f, 31.0f, std::numeric_limits<float>::quiet_NaN()}) {
+    gaze.uncertainty_deg = u;
+    b = Bytes(gaze);
+    const auto bad =
+        DecodePayload(MessageType::kGaze, b.data() + kHeaderBytes, b.size() - kHeaderBytes);
+    ASSERT_FALSE(bad.ok()) << u;
+    EXPECT_NE(bad.status().message().find("uncertainty_deg"), std::string::npos) << bad.status();
+  }
+  gaze.uncertainty_deg = 0.0f;
   // A chunk whose region index is outside its count.
   RegionChunk chunk;
   chunk.region_index = 3;

@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include "core/status.h"
+#include "gaze/trace.h"
 
 namespace fr {
 
@@ -74,31 +75,19 @@ class ScanpathGazeSource final : public GazeSource {
   double period_s_ = 1.0;
 };
 
-// Time-stamped samples (CSV or Vive), linearly interpolated; holds the last sample at the end.
+// A recorded trace (trace_io.h), interpolated between valid samples; holds the last valid
+// sample through blinks and after the end.
 class RecordedGazeSource final : public GazeSource {
  public:
-  struct Record {
-    double t_s;
-    Eigen::Vector3f origin, direction;  // world frame (CSV) or head frame (Vive)
-    bool has_head = false;
-    Eigen::Isometry3f T_world_head = Eigen::Isometry3f::Identity();
-  };
-  // `head_frame`: directions are eye-in-head and are placed with `T_world_head`.
-  RecordedGazeSource(std::vector<Record> records, bool head_frame,
-                     const Eigen::Isometry3f& T_world_head);
+  // Eye-in-head traces (trace.head_frame) are placed with `T_world_head`.
+  RecordedGazeSource(gaze::Trace trace, const Eigen::Isometry3f& T_world_head);
   GazeSample Sample(double t_s) const override;
-  std::size_t size() const { return records_.size(); }
+  const gaze::Trace& trace() const { return trace_; }
 
  private:
-  std::vector<Record> records_;
-  bool head_frame_;
+  gaze::Trace trace_;
   Eigen::Isometry3f head_;
 };
-
-StatusOr<std::vector<RecordedGazeSource::Record>> LoadGazeCsv(const std::string& path);
-// SRanipal columns (';'-separated): time(100ns), eye_valid_L/R, gaze_direct_L/R.x/y/z. Invalid
-// rows are skipped; SRanipal's x-left frame is mirrored into x-right, y-down head coordinates.
-StatusOr<std::vector<RecordedGazeSource::Record>> LoadViveGaze(const std::string& path);
 
 // The cursor in window mode: a ray through the given normalised image point.
 class MouseGazeSource final : public GazeSource {
@@ -121,5 +110,10 @@ class MouseGazeSource final : public GazeSource {
 // Builds a source from its spec (see the file comment). `T_world_head` is the start head pose.
 StatusOr<std::unique_ptr<GazeSource>> MakeGazeSource(const std::string& spec,
                                                      const Eigen::Isometry3f& T_world_head);
+
+// The eye-in-head trace of a spec: the file of `csv:`/`vive:` (CSV directions are taken as
+// eye-in-head), or `fixed`/`scanpath` sampled at `rate_hz` for `duration_s` seconds.
+StatusOr<gaze::Trace> GazeTraceFromSpec(const std::string& spec, double duration_s = 60.0,
+                                        double rate_hz = 120.0);
 
 }  // namespace fr

@@ -1,0 +1,155 @@
+#include "gaze/event_detector.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "gaze/angles.h"
+
+namespace fr::gaze {
+
+const char* EyeEventName(EyeEvent e) {
+  switch (e) {
+    case EyeEvent::kFixation:
+      return "fixation";
+    case EyeEvent::kSaccade:
+      return "saccade";
+    case EyeEvent::kPursuit:
+      return "pursuit";
+    case EyeEvent::kInvalid:
+      return "invalid";
+  }
+  return "?";
+}
+
+std::vector<EyeMovement> EventClassification::saccades() const {
+  std::vector<EyeMovement> out;
+  for (const auto& e : events)
+    if (e.type == EyeEvent::kSaccade) out.push_back(e);
+  return out;
+}
+
+EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetectorOptions& o) {
+  const auto& s = trace.samples;
+  const std::size_t n = s.size();
+  EventClassification out;
+  out.labels.assign(n, EyeEvent::kFixation);
+  out.speed_deg_s.assign(n, 0.0);
+  // A sample is usable when it is valid and joined to a valid neighbour by a short interval;
+  // the valid samples next to a blink are dropped too (the closing lid bends the estimate).
+  std::vector<bool> usable(n, false);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!s[i].valid) continue;
+    const bool prev_ok = i > 0 && s[i - 1].valid && s[i].t_s - s[i - 1].t_s <= o.max_gap_s;
+    const bool next_ok = i + 1 < n && s[i + 1].valid && s[i + 1].t_s - s[i].t_s <= o.max_gap_s;
+    const bool prev_blink = i > 0 && !s[i - 1].valid;
+    const bool next_blink = i + 1 < n && !s[i + 1].valid;
+    usable[i] = (prev_ok || next_ok) && !prev_blink && !next_blink;
+  }
+  // Speed: the slope of a least-squares line through the usable samples within ±2 of each one
+  // (in the tangent plane at the sample), then the median of three. Trackers jitter by 0.1–0.5°
+  // per sample; a 5-sample fit divides that noise's speed by about four, a plain difference
+  // between neighbours would not (docs/gaze.md).
+  std::vector<double> raw(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!usable[i]) continue;
+    std::size_t a = i, b = i;
+    while (a > 0 && i - a < 2 && usable[a - 1] && s[a].t_s - s[a - 1].t_s <= o.max_gap_s) --a;
+    while (b + 1 < n && b - i < 2 && usable[b + 1] && s[b + 1].t_s - s[b].t_s <= o.max_gap_s) ++b;
+    if (a == b) {
+      usable[i] = false;
+      continue;
+    }
+    std::vector<double> t;
+    std::vector<Eigen::Vector3f> d;
+    for (std::size_t k = a; k <= b; ++k) {
+      t.push_back(s[k].t_s);
+      d.push_back(s[k].direction);
+    }
+    raw[i] = FittedSpeedDegS(t, d, s[i].direction);
+  }
+  // Median of three over consecutive usable samples: one outlier makes no saccade.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!usable[i]) {
+      out.labels[i] = EyeEvent::kInvalid;
+      continue;
+    }
+    std::array<double, 3> w = {raw[i], raw[i], raw[i]};
+    if (i > 0 && usable[i - 1]) w[0] = raw[i - 1];
+    if (i + 1 < n && usable[i + 1]) w[2] = raw[i + 1];
+    std::sort(w.begin(), w.end());
+    out.speed_deg_s[i] = w[1];
+  }
+  // Saccades: hysteresis on the filtered speed.
+  bool in_saccade = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!usable[i]) {
+      in_saccade = false;
+      continue;
+    }
+    const double v = out.speed_deg_s[i];
+    in_saccade = in_saccade ? v > o.saccade_offset_deg_s : v > o.saccade_onset_deg_s;
+    if (in_saccade) out.labels[i] = EyeEvent::kSaccade;
+  }
+  // Let the hysteresis reach backwards too: the samples just before the onset that are already
+  // above the offset threshold belong to the saccade.
+  for (std::size_t i = n; i-- > 1;) {
+    if (out.labels[i] == EyeEvent::kSaccade && out.labels[i - 1] == EyeEvent::kFixation &&
+        out.speed_deg_s[i - 1] > o.saccade_offset_deg_s) {
+      out.labels[i - 1] = EyeEvent::kSaccade;
+    }
+  }
+  // Pursuit: sustained runs of moderate speed among the non-saccade samples.
+  for (std::size_t i = 0; i < n;) {
+    if (out.labels[i] != EyeEvent::kFixation || out.speed_deg_s[i] < o.pursuit_min_deg_s) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j + 1 < n && out.labels[j + 1] == EyeEvent::kFixation &&
+           out.speed_deg_s[j + 1] >= o.pursuit_min_deg_s) {
+      ++j;
+    }
+    if (s[j].t_s - s[i].t_s >= o.pursuit_min_duration_s) {
+      for (std::size_t k = i; k <= j; ++k) out.labels[k] = EyeEvent::kPursuit;
+    }
+    i = j + 1;
+  }
+  // A saccade that touches an invalid stretch is part of a blink, not an eye movement.
+  for (std::size_t i = 0; i < n;) {
+    if (out.labels[i] != EyeEvent::kSaccade) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j + 1 < n && out.labels[j + 1] == EyeEvent::kSaccade) ++j;
+    const bool blink = (i > 0 && out.labels[i - 1] == EyeEvent::kInvalid) ||
+                       (j + 1 < n && out.labels[j + 1] == EyeEvent::kInvalid);
+    if (blink) {
+      for (std::size_t k = i; k <= j; ++k) out.labels[k] = EyeEvent::kInvalid;
+    }
+    i = j + 1;
+  }
+  // Events: maximal runs.
+  for (std::size_t i = 0; i < n;) {
+    std::size_t j = i;
+    while (j + 1 < n && out.labels[j + 1] == out.labels[i]) ++j;
+    EyeMovement e;
+    e.type = out.labels[i];
+    e.first = i;
+    e.last = j;
+    e.start_s = s[i].t_s;
+    e.end_s = s[j].t_s;
+    if (e.type != EyeEvent::kInvalid) {
+      const std::size_t from = (e.type == EyeEvent::kSaccade && i > 0 && usable[i - 1]) ? i - 1 : i;
+      e.amplitude_deg = AngleDeg(s[from].direction, s[j].direction);
+      for (std::size_t k = i; k <= j; ++k)
+        e.peak_speed_deg_s = std::max(e.peak_speed_deg_s, out.speed_deg_s[k]);
+    }
+    out.events.push_back(e);
+    i = j + 1;
+  }
+  return out;
+}
+
+}  // namespace fr::gaze

@@ -1,0 +1,50 @@
+// Eye-movement events from a gaze trace: fixations, saccades, smooth pursuit and invalid
+// stretches (blinks, lost tracking), by velocity thresholds with hysteresis (I-VT with a pursuit
+// band; Salvucci & Goldberg 2000, Komogortsev & Karpov 2013). docs/gaze.md gives the rules and
+// why the thresholds are what they are.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "gaze/trace.h"
+
+namespace fr::gaze {
+
+enum class EyeEvent : std::uint8_t { kFixation, kSaccade, kPursuit, kInvalid };
+const char* EyeEventName(EyeEvent e);
+
+struct EventDetectorOptions {
+  // A saccade begins when the speed (a 5-sample fitted line, median of three) exceeds
+  // `saccade_onset_deg_s` and lasts while it stays above `saccade_offset_deg_s`. Trackers jitter
+  // by 0.1–0.5° per sample — up to ~60 °/s between neighbours at 120 Hz; the fit brings that to
+  // ~10–15 °/s, while saccades of 2° and more peak above 100 °/s.
+  double saccade_onset_deg_s = 75.0;
+  double saccade_offset_deg_s = 35.0;
+  // Slower movement that is sustained for `pursuit_min_duration_s` is pursuit; shorter
+  // excursions (drift, noise) are part of the fixation.
+  double pursuit_min_deg_s = 20.0;
+  double pursuit_min_duration_s = 0.06;
+  // Two valid samples further apart than this bound an invalid stretch (missing samples).
+  double max_gap_s = kMaxInterpolatedGapS;
+};
+
+struct EyeMovement {
+  EyeEvent type = EyeEvent::kFixation;
+  std::size_t first = 0, last = 0;  // sample indices, inclusive
+  double start_s = 0, end_s = 0;    // times of the first and last sample
+  double amplitude_deg = 0;         // first to last sample (saccades: from the sample before)
+  double peak_speed_deg_s = 0;
+};
+
+struct EventClassification {
+  std::vector<EyeEvent> labels;     // one per sample
+  std::vector<double> speed_deg_s;  // filtered speed per sample (0 for invalid samples)
+  std::vector<EyeMovement> events;  // maximal runs of one label, in time order
+  std::vector<EyeMovement> saccades() const;
+};
+
+EventClassification ClassifyEyeMovements(const Trace& trace,
+                                         const EventDetectorOptions& options = {});
+
+}  // namespace fr::gaze

@@ -1,0 +1,41 @@
+// A recorded gaze trace: time-stamped samples of the eye's direction, some of them invalid
+// (blinks, the tracker losing the pupil). Parsed by trace_io.h; replayed by RecordedGazeSource,
+// classified by event_detector.h and replayed against latency by gaze_eval.h.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+namespace fr::gaze {
+
+struct TraceSample {
+  double t_s = 0.0;                                      // from the trace's first row
+  Eigen::Vector3f origin = Eigen::Vector3f::Zero();      // eye position (CSV: world frame)
+  Eigen::Vector3f direction = Eigen::Vector3f::UnitZ();  // unit; meaningless when !valid
+  bool valid = true;
+  bool has_head = false;
+  Eigen::Isometry3f T_world_head = Eigen::Isometry3f::Identity();
+};
+
+struct Trace {
+  std::vector<TraceSample> samples;  // time strictly increasing
+  // Directions are eye-in-head (Vive, scanpath), placed with the client's head pose; otherwise
+  // they are world-frame (CSV).
+  bool head_frame = false;
+};
+
+// Longest interval between two valid samples that is still interpolated; longer gaps are
+// treated as missing data (a 60 ms gap at 120 Hz is seven lost samples: a blink).
+inline constexpr double kMaxInterpolatedGapS = 0.05;
+
+// The direction at `t_s`, spherically interpolated between the valid samples around it; nothing
+// when `t_s` lies outside the trace or in a gap longer than `max_gap_s`.
+std::optional<Eigen::Vector3f> DirectionAt(const Trace& trace, double t_s,
+                                           double max_gap_s = kMaxInterpolatedGapS);
+
+// Median interval between consecutive samples (0 for fewer than two samples).
+double MedianIntervalS(const Trace& trace);
+
+}  // namespace fr::gaze
