@@ -179,8 +179,9 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
       auto sent_at =
           std::lower_bound(samples.begin(), samples.end(), e.sent_s,
                            [](const gaze::TraceSample& s, double v) { return s.t_s < v; });
-      const gaze::EyeEvent sent_event =
+      e.sent_event =
           r.events.labels[std::min<std::size_t>(sent_at - samples.begin(), samples.size() - 1)];
+      const gaze::EyeEvent sent_event = e.sent_event;
       bool saccade_between = false;
       for (const auto& s : saccades)
         saccade_between |= s.end_s >= e.sent_s && s.start_s <= f.display_s;
@@ -277,7 +278,7 @@ std::string GazeEvalTable(const GazeEvalResult& r) {
 
 std::string GazeEvalFramesCsv(const GazeEvalResult& r) {
   std::ostringstream os;
-  os << "display_s";
+  os << "display_s,display_event,sent_event,unforeseeable";
   for (const auto& m : r.methods) {
     const std::string n = gaze::PredictionMethodName(m.method);
     os << "," << n << "_error_deg," << n << "_uncertainty_deg";
@@ -287,7 +288,8 @@ std::string GazeEvalFramesCsv(const GazeEvalResult& r) {
   // method may skip frames before its first prediction: align on display time.
   const auto& base = r.methods.front().frames;
   for (std::size_t i = 0; i < base.size(); ++i) {
-    os << base[i].display_s;
+    os << base[i].display_s << "," << gaze::EyeEventName(base[i].event) << ","
+       << gaze::EyeEventName(base[i].sent_event) << "," << base[i].unforeseeable;
     for (const auto& m : r.methods) {
       const auto it =
           std::lower_bound(m.frames.begin(), m.frames.end(), base[i].display_s,

@@ -46,8 +46,9 @@ struct GazeEvalOptions {
 struct FrameGazeEval {
   double display_s = 0, sent_s = 0;
   double error_deg = 0, uncertainty_deg = 0;
-  gaze::EyeEvent event = gaze::EyeEvent::kFixation;  // the true eye's state at display
-  bool post_saccade = false;                         // within the window after a saccade's onset
+  gaze::EyeEvent event = gaze::EyeEvent::kFixation;       // the true eye's state at display
+  gaze::EyeEvent sent_event = gaze::EyeEvent::kFixation;  // ... when the message was sent
+  bool post_saccade = false;   // within the window after a saccade's onset
   bool unforeseeable = false;  // a saccade began after the message's newest sample
   bool hit = false, hit_unwidened = false, hit_8deg = false;
   double seen_voxel_ratio = 1;   // voxel size at the true gaze / the fovea's (MAR model)

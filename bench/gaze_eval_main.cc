@@ -64,7 +64,7 @@ std::string PlotScript(const fr::bench::GazeEvalResult& r, const std::string& di
   }
   gp << "plot ";
   for (std::size_t i = 0; i < r.methods.size(); ++i) {
-    gp << (i ? ", " : "") << "'" << dir << "/gaze_frames.csv' using 1:" << 2 + 2 * i
+    gp << (i ? ", " : "") << "'" << dir << "/gaze_frames.csv' using 1:" << 5 + 2 * i
        << " with lines lw 1.5 title '" << fr::gaze::PredictionMethodName(r.methods[i].method)
        << "'";
   }
@@ -91,6 +91,10 @@ int main(int argc, char** argv) {
   app.add_option("--condition", o.condition, "banded condition for the fovea and acuity (F2)");
   app.add_option("--methods", methods, "comma-separated: none, velocity, saccade");
   app.add_option("--duration", duration_s, "seconds of a synthetic gaze (scanpath, fixed)");
+  bool eye_in_head = false;
+  app.add_flag("--eye-in-head", eye_in_head,
+               "evaluate the eye-in-head gaze, ignoring a Vive log's head poses (by default the "
+               "world gaze: head pose times eye-in-head direction)");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--out", out_dir, "write table, per-frame CSV and plot into this directory");
   CLI11_PARSE(app, argc, argv);
@@ -116,7 +120,7 @@ int main(int argc, char** argv) {
   }
   auto trace = fr::GazeTraceFromSpec(gaze_spec, duration_s, 120.0);
   if (!trace.ok()) return Fail(trace.status().WithContext("--gaze"));
-  auto result = fr::bench::EvaluateGaze(*trace, o);
+  auto result = fr::bench::EvaluateGaze(eye_in_head ? *trace : fr::gaze::WorldGazeTrace(*trace), o);
   if (!result.ok()) return Fail(result.status());
   result->trace_name = gaze_spec.substr(gaze_spec.find_last_of("/:") + 1);
 

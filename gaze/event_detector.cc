@@ -29,6 +29,17 @@ std::vector<EyeMovement> EventClassification::saccades() const {
   return out;
 }
 
+SaccadeThresholds ThresholdsOverBaseline(double baseline_deg_s, const EventDetectorOptions& o) {
+  const double b = std::max(0.0, baseline_deg_s);
+  return {o.saccade_onset_deg_s + b, o.saccade_offset_deg_s + b};
+}
+
+double BaselineSpeedDegS(std::vector<double> speeds) {
+  if (speeds.empty()) return 0.0;
+  std::nth_element(speeds.begin(), speeds.begin() + speeds.size() / 2, speeds.end());
+  return speeds[speeds.size() / 2];
+}
+
 EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetectorOptions& o) {
   const auto& s = trace.samples;
   const std::size_t n = s.size();
@@ -80,24 +91,39 @@ EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetector
     std::sort(w.begin(), w.end());
     out.speed_deg_s[i] = w[1];
   }
-  // Saccades: hysteresis on the filtered speed.
+  // Saccades: hysteresis on the filtered speed, over the baseline of the samples before.
   bool in_saccade = false;
+  double onset_s = 0.0;
+  SaccadeThresholds at_onset{};
   for (std::size_t i = 0; i < n; ++i) {
     if (!usable[i]) {
       in_saccade = false;
       continue;
     }
     const double v = out.speed_deg_s[i];
-    in_saccade = in_saccade ? v > o.saccade_offset_deg_s : v > o.saccade_onset_deg_s;
-    if (in_saccade) out.labels[i] = EyeEvent::kSaccade;
-  }
-  // Let the hysteresis reach backwards too: the samples just before the onset that are already
-  // above the offset threshold belong to the saccade.
-  for (std::size_t i = n; i-- > 1;) {
-    if (out.labels[i] == EyeEvent::kSaccade && out.labels[i - 1] == EyeEvent::kFixation &&
-        out.speed_deg_s[i - 1] > o.saccade_offset_deg_s) {
-      out.labels[i - 1] = EyeEvent::kSaccade;
+    if (in_saccade) {
+      in_saccade = v > at_onset.offset_deg_s && s[i].t_s - onset_s <= o.max_saccade_s;
+    } else {
+      std::vector<double> before;
+      for (std::size_t k = i; k-- > 0 && s[k].t_s >= s[i].t_s - o.baseline_window_s;) {
+        if (usable[k] && out.labels[k] != EyeEvent::kSaccade) before.push_back(out.speed_deg_s[k]);
+      }
+      const SaccadeThresholds th = ThresholdsOverBaseline(BaselineSpeedDegS(before), o);
+      if (v > th.onset_deg_s) {
+        in_saccade = true;
+        onset_s = s[i].t_s;
+        at_onset = th;
+        // The samples just before that are already above the offset belong to the saccade.
+        for (std::size_t k = i; k-- > 0;) {
+          if (!usable[k] || out.labels[k] != EyeEvent::kFixation ||
+              out.speed_deg_s[k] <= th.offset_deg_s || onset_s - s[k].t_s > 0.02) {
+            break;
+          }
+          out.labels[k] = EyeEvent::kSaccade;
+        }
+      }
     }
+    if (in_saccade) out.labels[i] = EyeEvent::kSaccade;
   }
   // Pursuit: sustained runs of moderate speed among the non-saccade samples.
   for (std::size_t i = 0; i < n;) {

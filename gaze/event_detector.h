@@ -21,6 +21,13 @@ struct EventDetectorOptions {
   // ~10–15 °/s, while saccades of 2° and more peak above 100 °/s.
   double saccade_onset_deg_s = 75.0;
   double saccade_offset_deg_s = 35.0;
+  // Both thresholds ride on the eye's recent speed (the median over `baseline_window_s` before
+  // the sample, saccades excluded): between saccades the eye may already move smoothly — pursuit,
+  // or the vestibulo-ocular reflex that turns the eye in the head at 30–100 °/s while the head
+  // turns — and a saccade is a jump above that, not any fast stretch. No saccade lasts longer
+  // than `max_saccade_s` (the main sequence gives 130 ms for 50°).
+  double baseline_window_s = 0.1;
+  double max_saccade_s = 0.15;
   // Slower movement that is sustained for `pursuit_min_duration_s` is pursuit; shorter
   // excursions (drift, noise) are part of the fixation.
   double pursuit_min_deg_s = 20.0;
@@ -43,6 +50,15 @@ struct EventClassification {
   std::vector<EyeMovement> events;  // maximal runs of one label, in time order
   std::vector<EyeMovement> saccades() const;
 };
+
+// The onset and offset thresholds over a baseline speed (the rule above, in one place).
+struct SaccadeThresholds {
+  double onset_deg_s, offset_deg_s;
+};
+SaccadeThresholds ThresholdsOverBaseline(double baseline_deg_s, const EventDetectorOptions& o);
+
+// The median of `speeds` (0 when empty): the baseline of the rule above.
+double BaselineSpeedDegS(std::vector<double> speeds);
 
 EventClassification ClassifyEyeMovements(const Trace& trace,
                                          const EventDetectorOptions& options = {});

@@ -51,10 +51,17 @@ double GazePredictor::main_sequence_scale() const {
 void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool valid) {
   if (!valid) {
     in_saccade_ = false;  // a blink: whatever the eye was doing, the next sample starts afresh
+    blinking_ = true;
     return;
+  }
+  if (blinking_) {  // the eye reopened: the uncertainty decays from the blink's
+    blinking_ = false;
+    landed_t_s_ = t_s;
+    landed_uncertainty_deg_ = std::min(o_.max_uncertainty_deg, o_.blink_uncertainty_deg);
   }
   if (!history_.empty() && t_s - history_.back().t_s > o_.max_gap_s) {
     history_.clear();
+    speeds_.clear();
     in_saccade_ = false;
   }
   if (!history_.empty() && t_s <= history_.back().t_s) return;  // out of order: ignore
@@ -78,8 +85,17 @@ void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool v
   // follows the profile more closely than the fitted line, which lags by a sample.
   const double interval_speed = AngleDeg(prev.direction, cur.direction) / (cur.t_s - prev.t_s);
   if (!in_saccade_) {
-    if (speed > o_.saccade_onset_deg_s) {
+    std::vector<double> before;
+    for (const auto& [ts, v] : speeds_) before.push_back(v);
+    const SaccadeThresholds th = ThresholdsOverBaseline(BaselineSpeedDegS(before), o_.events);
+    speeds_.emplace_back(cur.t_s, speed);
+    while (!speeds_.empty() && speeds_.front().first < cur.t_s - o_.events.baseline_window_s)
+      speeds_.pop_front();
+    // A fast interval alone also starts a saccade when it is far above the threshold: the fit
+    // lags a sample behind, and at 120 Hz a sample is a quarter of a small saccade.
+    if (speed > th.onset_deg_s || interval_speed > 2.0 * th.onset_deg_s) {
       in_saccade_ = true;
+      offset_threshold_deg_s_ = th.offset_deg_s;
       // The onset: the newest sample before the eye left (the start of the fitted window).
       onset_t_s_ = history_[history_.size() - m].t_s;
       onset_direction_ = history_[history_.size() - m].direction;
@@ -98,7 +114,8 @@ void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool v
   } else if (interval_speed < 0.85 * peak_deg_s_) {
     peak_passed_ = true;
   }
-  if (speed < o_.saccade_offset_deg_s || cur.t_s - onset_t_s_ > 0.15) {
+  if (speed < offset_threshold_deg_s_ || cur.t_s - onset_t_s_ > o_.events.max_saccade_s) {
+    speeds_.clear();  // the baseline starts afresh after the saccade
     in_saccade_ = false;
     landed_.push_back({peak_deg_s_, covered});
     if (landed_.size() > 20) landed_.pop_front();
@@ -144,6 +161,10 @@ GazePrediction GazePredictor::PredictSaccade(double target_t_s) const {
     p.direction = history_.back().direction;
   }
   const Sample& cur = history_.back();
+  if (blinking_) {
+    p.uncertainty_deg = std::min(o_.max_uncertainty_deg, o_.blink_uncertainty_deg);
+    return p;
+  }
   if (!in_saccade_) {
     if (landed_t_s_ >= 0) {
       p.uncertainty_deg =

@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include "core/status.h"
+#include "gaze/event_detector.h"
 
 namespace fr::gaze {
 
@@ -28,8 +29,9 @@ const char* PredictionMethodName(PredictionMethod m);
 StatusOr<PredictionMethod> PredictionMethodFromString(const std::string& s);
 
 struct PredictorOptions {
-  double saccade_onset_deg_s = 75.0;  // as the event detector (event_detector.h)
-  double saccade_offset_deg_s = 35.0;
+  // Saccade onset and offset: the event detector's rule (thresholds over the recent baseline
+  // speed, a longest duration), applied causally to the newest samples.
+  EventDetectorOptions events;
   double fixation_deadband_deg_s = 20.0;  // below: hold the direction
   // The velocity is fitted over this window: at 120 Hz and 0.3° jitter a 50 ms fit leaves
   // ~8 °/s of noise, below the dead band; a 25 ms one would leave ~25 °/s (docs/gaze.md).
@@ -49,6 +51,10 @@ struct PredictorOptions {
   double uncertainty_base_deg = 1.0;
   double uncertainty_share_before_peak = 0.5, uncertainty_share_after_peak = 0.3;
   double landing_decay_s = 0.03;
+  // While the eye is shut (invalid samples) it may move anywhere nearby, and often does: blinks
+  // come with saccades. The fovea widens by this much until it reopens, then decays as after a
+  // landing.
+  double blink_uncertainty_deg = 6.0;
   double max_uncertainty_deg = 10.0;
 };
 
@@ -84,13 +90,16 @@ class GazePredictor {
 
   PredictionMethod method_;
   PredictorOptions o_;
-  std::deque<Sample> history_;  // the newest samples within a short window
+  std::deque<Sample> history_;                    // the newest samples within a short window
+  std::deque<std::pair<double, double>> speeds_;  // (t, fitted speed) outside saccades: baseline
+  double offset_threshold_deg_s_ = 0.0;
   // Saccade state (kSaccade).
   bool in_saccade_ = false;
   double onset_t_s_ = 0.0, peak_deg_s_ = 0.0, covered_at_peak_deg_ = 0.0;
   bool peak_passed_ = false;
   Eigen::Vector3f onset_direction_ = Eigen::Vector3f::UnitZ();
   double landed_t_s_ = -1.0, landed_uncertainty_deg_ = 0.0;
+  bool blinking_ = false;
   std::deque<Landed> landed_;  // the last completed saccades
 };
 

@@ -94,7 +94,14 @@ GazeSample ScanpathGazeSource::Sample(double t_s) const {
 }
 
 RecordedGazeSource::RecordedGazeSource(gaze::Trace trace, const Eigen::Isometry3f& T_world_head)
-    : trace_(std::move(trace)), head_(T_world_head) {}
+    : trace_(std::move(trace)), head_(T_world_head) {
+  for (const auto& s : trace_.samples) {
+    if (s.has_head) {
+      first_head_ = s.T_world_head;
+      break;
+    }
+  }
+}
 
 GazeSample RecordedGazeSource::Sample(double t_s) const {
   const auto& s = trace_.samples;
@@ -115,9 +122,15 @@ GazeSample RecordedGazeSource::Sample(double t_s) const {
       if (f->valid) held = &*f;
   }
   if (held == nullptr) return FromHead(head_, Eigen::Vector3f::UnitZ());
-  const Eigen::Vector3f dir =
-      gaze::DirectionAt(trace_, std::min(t, s.back().t_s)).value_or(held->direction);
-  if (trace_.head_frame) return FromHead(head_, dir);
+  const double at = std::min(t, s.back().t_s);
+  const Eigen::Vector3f dir = gaze::DirectionAt(trace_, at).value_or(held->direction);
+  if (trace_.head_frame) {
+    // The recorded head's motion since its first pose, applied to the client's start pose.
+    Eigen::Isometry3f head = head_;
+    if (const auto recorded = gaze::HeadAt(trace_, at); recorded && first_head_)
+      head = head_ * (first_head_->inverse() * *recorded);
+    return FromHead(head, dir);
+  }
   GazeSample out;
   out.origin_m = held->origin;
   out.direction = dir;
@@ -192,6 +205,10 @@ StatusOr<gaze::Trace> GazeTraceFromSpec(const std::string& spec, double duration
     if (arg.empty())
       return InvalidArgumentError("gaze '" + kind + "' needs a file: " + kind + ":<path>");
     auto trace = kind == "csv" ? gaze::LoadGazeCsv(arg) : gaze::LoadViveGaze(arg);
+    if (trace.ok() && kind == "csv") {
+      // CSV directions are already in the world frame: their head poses do not turn them.
+      for (auto& s : trace->samples) s.has_head = false;
+    }
     if (trace.ok()) trace->head_frame = true;
     return trace;
   }

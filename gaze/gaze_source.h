@@ -14,6 +14,7 @@
 
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,10 +77,11 @@ class ScanpathGazeSource final : public GazeSource {
 };
 
 // A recorded trace (trace_io.h), interpolated between valid samples; holds the last valid
-// sample through blinks and after the end.
+// sample through blinks and after the end. A trace with head poses moves the head as recorded,
+// relative to where it started.
 class RecordedGazeSource final : public GazeSource {
  public:
-  // Eye-in-head traces (trace.head_frame) are placed with `T_world_head`.
+  // Eye-in-head traces (trace.head_frame) are placed with `T_world_head` (their start pose).
   RecordedGazeSource(gaze::Trace trace, const Eigen::Isometry3f& T_world_head);
   GazeSample Sample(double t_s) const override;
   const gaze::Trace& trace() const { return trace_; }
@@ -87,6 +89,7 @@ class RecordedGazeSource final : public GazeSource {
  private:
   gaze::Trace trace_;
   Eigen::Isometry3f head_;
+  std::optional<Eigen::Isometry3f> first_head_;  // the recorded head's first pose
 };
 
 // The cursor in window mode: a ray through the given normalised image point.
@@ -111,8 +114,9 @@ class MouseGazeSource final : public GazeSource {
 StatusOr<std::unique_ptr<GazeSource>> MakeGazeSource(const std::string& spec,
                                                      const Eigen::Isometry3f& T_world_head);
 
-// The eye-in-head trace of a spec: the file of `csv:`/`vive:` (CSV directions are taken as
-// eye-in-head), or `fixed`/`scanpath` sampled at `rate_hz` for `duration_s` seconds.
+// The trace of a spec: the file of `vive:` (eye-in-head, with the recorded head poses; see
+// gaze::WorldGazeTrace) or `csv:` (its directions as they are, no head), or `fixed`/`scanpath`
+// sampled at `rate_hz` for `duration_s` seconds.
 StatusOr<gaze::Trace> GazeTraceFromSpec(const std::string& spec, double duration_s = 60.0,
                                         double rate_hz = 120.0);
 

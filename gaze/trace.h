@@ -35,6 +35,15 @@ inline constexpr double kMaxInterpolatedGapS = 0.05;
 std::optional<Eigen::Vector3f> DirectionAt(const Trace& trace, double t_s,
                                            double max_gap_s = kMaxInterpolatedGapS);
 
+// The head pose at `t_s` (rotation slerped, position interpolated) from the samples that carry
+// one; nothing when none does or `t_s` is outside the trace.
+std::optional<Eigen::Isometry3f> HeadAt(const Trace& trace, double t_s);
+
+// The trace with every direction in the world frame: eye-in-head directions turned by their
+// sample's head pose (relative to the first one's, so the trace starts looking where it did),
+// and the head kept. A trace without head poses is returned as it is.
+Trace WorldGazeTrace(const Trace& trace);
+
 // Median interval between consecutive samples (0 for fewer than two samples).
 double MedianIntervalS(const Trace& trace);
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -115,6 +116,12 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
                             "gaze_direct_L/R.x/y/z) in the header row");
     }
   }
+  // The headset's pose, when logged: Unity's left-handed world (x right, y up, z forward),
+  // Euler angles in degrees applied Z, then X, then Y.
+  const int rot_col[3] = {column("helmet_rot_x"), column("helmet_rot_y"), column("helmet_rot_z")};
+  const int pos_col[3] = {column("helmet_pos_x"), column("helmet_pos_y"), column("helmet_pos_z")};
+  const bool has_head = rot_col[0] >= 0 && rot_col[1] >= 0 && rot_col[2] >= 0;
+  const bool has_position = pos_col[0] >= 0 && pos_col[1] >= 0 && pos_col[2] >= 0;
   Trace trace;
   trace.head_frame = true;
   double t0 = -1.0;
@@ -156,6 +163,25 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
       if (v.norm() < 1e-6) continue;
       d += v.normalized().cast<float>();
       ++eyes;
+    }
+    if (has_head) {
+      double r[3];
+      for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(rot_col[a], &r[a]));
+      const double k = M_PI / 180.0;
+      const Eigen::Matrix3d unity = (Eigen::AngleAxisd(r[1] * k, Eigen::Vector3d::UnitY()) *
+                                     Eigen::AngleAxisd(r[0] * k, Eigen::Vector3d::UnitX()) *
+                                     Eigen::AngleAxisd(r[2] * k, Eigen::Vector3d::UnitZ()))
+                                        .toRotationMatrix();
+      // Into x right, y down, z forward: conjugate by the y flip (which also makes the
+      // left-handed Unity frame right-handed).
+      const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, 1).asDiagonal();
+      s.has_head = true;
+      s.T_world_head.linear() = (flip * unity * flip).cast<float>();
+      if (has_position) {
+        double p[3];
+        for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(pos_col[a], &p[a]));
+        s.T_world_head.translation() = Eigen::Vector3d(p[0], -p[1], p[2]).cast<float>();
+      }
     }
     s.valid = eyes > 0 && d.norm() > 1e-6f;
     if (s.valid) {

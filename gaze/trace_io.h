@@ -7,7 +7,9 @@
 //         averaged (one eye when only one is valid); rows with neither eye valid become invalid
 //         samples (blinks); a row repeating the previous direction exactly is a stale sample and
 //         is dropped; SRanipal's x-left, y-up frame is mirrored into x-right, y-down head
-//         coordinates. A truncated last row (a recording cut mid-write) is ignored.
+//         coordinates. A truncated last row (a recording cut mid-write) is ignored. When the
+//         log has helmet_rot_x/y/z (and helmet_pos_x/y/z), each sample carries the head pose,
+//         converted from Unity's left-handed y-up world (Euler Z, X, Y) to x-right, y-down.
 #pragma once
 
 #include <string>

@@ -426,9 +426,10 @@ void ClientSession::GazeTick() {
     if (!(horizon_s >= 0.0))
       horizon_s = (has_clock_offset() ? best_rtt_ms() * 1e-3 : 0.0) + 1.0 / 30.0;
     horizon_s = std::clamp(horizon_s, 0.0, 0.5);
-    // The eye is predicted in the head's frame (saccades are eye-in-head), the head on its own.
-    const Eigen::Matrix3f R = s.T_world_head.linear();
-    predictor_.Observe(t_s, (R.transpose() * s.direction).normalized());
+    // The gaze is predicted in the world frame, where the frame is foveated: while the head
+    // turns, the vestibulo-ocular reflex holds the world gaze still although the eye turns in
+    // the head. The head pose is extrapolated on its own (the rendering and the eye position).
+    predictor_.Observe(t_s, s.direction);
     const gaze::GazePrediction p = predictor_.Predict(t_s + horizon_s);
     if (last_head_ && t_s > last_head_t_s_) {
       head =
@@ -436,7 +437,7 @@ void ClientSession::GazeTick() {
     }
     last_head_ = s.T_world_head;
     last_head_t_s_ = t_s;
-    direction = (head.linear() * p.direction).normalized();
+    direction = p.direction;
     origin = head * (s.T_world_head.inverse() * s.origin_m);
     uncertainty =
         static_cast<float>(std::min<double>(p.uncertainty_deg, proto::kMaxGazeUncertaintyDeg));

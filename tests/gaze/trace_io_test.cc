@@ -2,6 +2,7 @@
 // and on the real Vive recordings when ../shared/gaze is present.
 #include "gaze/trace_io.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -86,6 +87,36 @@ TEST(TraceIoTest, ViveAveragesEyesMirrorsAxesMarksBlinksAndDropsStaleSamples) {
   EXPECT_NEAR(AngleDeg(*at, Slerp(t->samples[1].direction, t->samples[3].direction, 2.0f / 3)), 0.0,
               1e-3);
   EXPECT_FALSE(DirectionAt(*t, 0.5).has_value());  // after the end
+}
+
+TEST(TraceIoTest, ViveHeadPosesTurnTheEyeIntoTheWorldGaze) {
+  // The head yaws 30° to the right (Unity rot_y) while the eye looks 30° left in the head
+  // (SRanipal x is left): the vestibulo-ocular reflex holds the world gaze straight ahead.
+  const std::string s30 = std::to_string(std::sin(M_PI / 6)),
+                    c30 = std::to_string(std::cos(M_PI / 6));
+  const std::string path = WriteTemp(
+      "head.csv",
+      "time(100ns);eye_valid_L;eye_valid_R;gaze_direct_L.x;gaze_direct_L.y;gaze_direct_L.z;"
+      "gaze_direct_R.x;gaze_direct_R.y;gaze_direct_R.z;helmet_pos_x;helmet_pos_y;helmet_pos_z;"
+      "helmet_rot_x;helmet_rot_y;helmet_rot_z\n"
+      "0;31;31;0;0;1;0;0;1;0;1.5;0;0;0;0\n"
+      "80000;31;31;" +
+          s30 + ";0;" + c30 + ";" + s30 + ";0;" + c30 + ";0;1.5;0;0;30;0\n");
+  auto t = LoadViveGaze(path);
+  ASSERT_TRUE(t.ok()) << t.status().ToString();
+  ASSERT_EQ(t->samples.size(), 2u);
+  ASSERT_TRUE(t->samples[1].has_head);
+  // Unity y up -> y down; a positive Unity yaw turns forward towards +x.
+  EXPECT_NEAR(t->samples[0].T_world_head.translation().y(), -1.5f, 1e-6f);
+  const Eigen::Vector3f forward = t->samples[1].T_world_head.linear() * Eigen::Vector3f::UnitZ();
+  EXPECT_NEAR(forward.x(), 0.5f, 1e-5f);
+  EXPECT_NEAR(t->samples[1].direction.x(), -0.5f, 1e-5f);  // the eye turned left in the head
+  const Trace world = WorldGazeTrace(*t);
+  EXPECT_NEAR(AngleDeg(world.samples[1].direction, Eigen::Vector3f::UnitZ()), 0.0, 1e-3);
+  const auto head = HeadAt(*t, 0.004);  // halfway: 15°
+  ASSERT_TRUE(head.has_value());
+  EXPECT_NEAR(AngleDeg(head->linear() * Eigen::Vector3f::UnitZ(), Eigen::Vector3f::UnitZ()), 15.0,
+              1e-3);
 }
 
 TEST(TraceIoTest, ViveErrorsNameTheLineAndColumn) {
