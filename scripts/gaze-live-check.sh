@@ -32,6 +32,6 @@ import json, sys
 s = json.load(open(sys.argv[1]))
 print(f"| {sys.argv[2]} | {s['frames_rendered']} | {s['e2e_ms']['median']:.1f} | {s['gaze_to_photon_ms']['median']:.1f} "
       f"| {s['gaze_error_deg']['mean']:.2f} / {s['gaze_error_deg']['p95']:.2f} "
-      f"| {s['foveal_hit_rate']:.3f} ({s['foveal_hit_rate_unwidened']:.3f}) | {s["bytes_per_frame"]["median"]:.0f} ({s["bytes_per_frame"]["mean"]:.0f}) |")
+      f"| {s['foveal_hit_rate']:.3f} ({s['foveal_hit_rate_unwidened']:.3f}) | {s['bytes_per_frame']['median']:.0f} ({s['bytes_per_frame']['mean']:.0f}) |")
 PY
 done
