@@ -48,7 +48,7 @@ bool RunGnuplot(const std::string& script) {
 
 std::string PlotScript(const fr::bench::GazeEvalResult& r, const std::string& dir) {
   std::ostringstream gp;
-  gp << "set terminal pngcairo size 1400,500\nset output '" << dir << "/gaze_error.png'\n"
+  gp << "set terminal pngcairo noenhanced size 1400,500\nset output '" << dir << "/gaze_error.png'\n"
      << "set datafile separator ','\nset key top right\nset xlabel 'time (s)'\n"
      << "set ylabel 'error at display (deg)'\nset yrange [0:*]\n"
      << "set title '" << r.trace_name << ": gaze error at display, latency "
@@ -67,6 +67,13 @@ std::string PlotScript(const fr::bench::GazeEvalResult& r, const std::string& di
     gp << (i ? ", " : "") << "'" << dir << "/gaze_frames.csv' using 1:" << 5 + 2 * i
        << " with lines lw 1.5 title '" << fr::gaze::PredictionMethodName(r.methods[i].method)
        << "'";
+  }
+  // The widened fovea of the methods that widen (5° + their uncertainty), dotted.
+  for (std::size_t i = 0; i < r.methods.size(); ++i) {
+    if (r.methods[i].fovea_area_factor_mean <= 1.0) continue;
+    gp << ", '" << dir << "/gaze_frames.csv' using 1:(5+$" << 6 + 2 * i
+       << ") with lines dt 3 lw 1 title '" << fr::gaze::PredictionMethodName(r.methods[i].method)
+       << ": widened fovea'";
   }
   gp << ", 5 with lines dt 2 lc rgb 'black' title ''\n";
   return gp.str();

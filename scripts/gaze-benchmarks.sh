@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# The gaze tables of docs/gaze.md: fr_gaze_eval on every Vive recording under a folder (and the
+# synthetic scanpath) at 50 and 100 ms, a JSON and plot per run, and one summary table.
+#   scripts/gaze-benchmarks.sh [trace-dir] [out-dir]     (defaults ../shared/gaze, out/gaze)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+dir="${1:-../shared/gaze}"
+out="${2:-out/gaze}"
+eval_bin=build/bench/fr_gaze_eval
+[ -x "$eval_bin" ] || { echo "build first: bash scripts/build-and-test.sh" >&2; exit 1; }
+mkdir -p "$out"
+specs=()
+while IFS= read -r f; do specs+=("vive:$f"); done < <(find "$dir" -name '*.csv' | sort)
+specs+=("scanpath:1")
+summary="$out/summary.md"
+{
+  echo "| trace | latency ms | saccades/s | misses none → saccade (unforeseeable) | miss cut | foreseeable cut | post-saccade error none → saccade ° | hit rate none → saccade | fovea area × |"
+  echo "|---|---|---|---|---|---|---|---|---|"
+} > "$summary"
+for spec in "${specs[@]}"; do
+  case "$spec" in
+    vive:* | csv:*) name="$(basename "${spec#*:}" .csv)" ;;
+    *) name="${spec//:/_}" ;;
+  esac
+  for latency in 50 100; do
+    run="$out/${name}_${latency}ms"
+    "$eval_bin" --gaze "$spec" --latency-ms "$latency" --json "$run.json" --out "$run" > "$run.txt"
+    /usr/bin/python3 - "$run.json" "$name" "$latency" >> "$summary" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1])); m = j["methods"]; n, s = m["none"], m["saccade"]
+fn, fs = n["misses"] - n["unforeseeable_misses"], s["misses"] - s["unforeseeable_misses"]
+cut = lambda a, b: f"{100 * (a - b) / a:.0f} %" if a else "–"
+print(f"| {sys.argv[2]} | {sys.argv[3]} | {j['trace_summary']['saccades_per_s']:.1f} "
+      f"| {n['misses']} ({n['unforeseeable_misses']}) → {s['misses']} ({s['unforeseeable_misses']}) "
+      f"| {cut(n['misses'], s['misses'])} | {cut(fn, fs)} "
+      f"| {n['post_saccade_error_deg']['mean']:.2f} → {s['post_saccade_error_deg']['mean']:.2f} "
+      f"| {n['foveal_hit_rate']:.3f} → {s['foveal_hit_rate']:.3f} | {s['fovea_area_factor']:.2f} |")
+PY
+  done
+done
+cat "$summary"
