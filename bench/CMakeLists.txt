@@ -1,9 +1,10 @@
 # fr_bench: the thesis' experiment tables over the real server and client code.
-fr_add_library(bench_lib SOURCES statistics.cc experiment.cc report.cc soak.cc gaze_eval.cc
+fr_add_library(bench_lib SOURCES statistics.cc experiment.cc report.cc soak.cc gaze_eval.cc render_eval.cc
   PUBLIC_DEPS fr::remote_server fr::user_client fr::gaze fr::foveation fr::link_emulator nlohmann_json::nlohmann_json)
 fr_add_executable(fr_bench SOURCES fr_bench_main.cc DEPS fr::bench_lib CLI11::CLI11)
 fr_add_executable(fr_soak SOURCES soak_main.cc DEPS fr::bench_lib CLI11::CLI11)
 fr_add_executable(fr_gaze_eval SOURCES gaze_eval_main.cc DEPS fr::bench_lib CLI11::CLI11)
+fr_add_executable(fr_render_eval SOURCES render_eval_main.cc DEPS fr::bench_lib CLI11::CLI11)
 
 if(NOT FR_BUILD_BENCH)
   return()

@@ -234,6 +234,15 @@ void BM_ObjectPipelineGeometricOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_ObjectPipelineGeometricOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The embedded synthetic source: ray casting one 640×480 frame (the README demo's log_read).
+void BM_SyntheticFrame(benchmark::State& state) {
+  auto source = OpenSource("synthetic");
+  if (!source.ok()) std::abort();
+  std::int64_t i = 0;
+  for (auto _ : state) benchmark::DoNotOptimize((*source)->ReadFrame(i++ % 300));
+}
+BENCHMARK(BM_SyntheticFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 }  // namespace
 }  // namespace fr
 

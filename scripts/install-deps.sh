@@ -11,7 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libspdlog-dev libnanoflann-dev
   zlib1g-dev libjpeg-dev libpng-dev python3 gnuplot-nox
-  libssl-dev openssl iproute2
+  libssl-dev openssl iproute2 xvfb
 )
 
 # --fuzz: also clang and its sanitizer/libFuzzer runtimes (scripts/fuzz.sh).

@@ -58,6 +58,9 @@ fr_add_test(streaming_test
 fr_add_test(hardening_test
   SOURCES integration/hardening_test.cc
   DEPS fr::remote_server fr::user_client fr_net_test_support)
+fr_add_test(window_test
+  SOURCES integration/window_test.cc
+  DEPS fr::remote_server fr::user_client)
 fr_add_test(link_test
   SOURCES integration/link_test.cc
   DEPS fr::remote_server fr::user_client fr::link_emulator)
@@ -68,6 +71,7 @@ target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE
 add_dependencies(tls_test user_client)
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
+          bench/render_eval_test.cc
   DEPS fr::bench_lib)
 target_compile_definitions(bench_test PRIVATE FR_GAZE_EVAL_BINARY="$<TARGET_FILE:fr_gaze_eval>")
 add_dependencies(bench_test fr_gaze_eval)
@@ -84,3 +88,4 @@ fr_add_test(reconstruction_test
 fr_add_test(gaze_test
   SOURCES gaze/trace_io_test.cc gaze/event_detector_test.cc gaze/gaze_predictor_test.cc
   DEPS fr::gaze)
+fr_add_test(client_test SOURCES client/window_controls_test.cc DEPS fr::user_client)

@@ -8,6 +8,8 @@ fr_add_library(user_client
     client_stats.cc
     decoder_pool.cc
     frame_assembler.cc
+    window_controls.cc
+    render/gaze_overlay.cc
     render/gl_api.cc
     render/glfw_context.cc
     render/osmesa_context.cc

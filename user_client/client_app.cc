@@ -11,6 +11,8 @@
 #include "core/clock.h"
 #include "core/ply_io.h"
 #include "gaze/angles.h"
+#include "user_client/render/gaze_overlay.h"
+#include "user_client/window_controls.h"
 
 namespace fr {
 namespace {
@@ -44,6 +46,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
 
   // The renderer first (window mode feeds the mouse gaze source), then the gaze source.
   std::unique_ptr<gl::RenderContext> context;
+  // Window keys, handled in the loop (GLFW calls back from PollEvents, on this thread).
+  std::vector<std::pair<int, bool>> pending_keys;
   std::unique_ptr<gl::PointRenderer> renderer;
   std::unique_ptr<GazeSource> gaze;
   MouseGazeSource* mouse = nullptr;
@@ -83,6 +87,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
           mouse->SetHead(h);
         };
       }
+      input.on_press = [&](int key, bool shift) { pending_keys.emplace_back(key, shift); };
       FR_ASSIGN_OR_RETURN(
           context, gl::CreateWindowContext(o.width, o.height, "user_client", std::move(input)));
     }
@@ -90,6 +95,20 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   }
   session.StartGaze(gaze.get());
 
+  std::vector<std::string> condition_names;
+  for (const auto& c : session.welcome().conditions) condition_names.push_back(c.name);
+  WindowControls controls(condition_names, o.session.hello.condition,
+                          o.session.hello.object_filter);
+  // The rings of the overlay: the bounds of the condition shown (the server's table).
+  auto overlay_bounds = [&]() -> std::vector<float> {
+    for (const auto& c : session.welcome().conditions)
+      if (c.name == controls.condition() && !c.bounds_deg.empty()) return c.bounds_deg;
+    return {5.0f};
+  };
+  if (context && !o.offscreen) std::printf("%s\n", WindowControls::Help().c_str());
+  std::int64_t title_us = 0;
+  std::size_t title_frames = 0;
+  std::uint64_t title_rx = 0;
   DecoderPool decoder(static_cast<std::size_t>(o.decode_threads), {}, o.trust_octree);
   ClientReport report;
   if (context) report.renderer = context->description();
@@ -97,6 +116,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   int rendered = 0;
   double g2p_average_ms = -1.0;
   cv::Mat image;
+  bool save_image = false;
   while (true) {
     if (o.frames > 0 && rendered >= o.frames) {
       report.stopped_by_client = true;
@@ -106,6 +126,16 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       report.stopped_by_client = true;
       break;
     }
+    for (const auto& [key, shift] : pending_keys) {
+      const WindowAction a = controls.OnKey(key, shift);
+      if (a.condition) session.SetCondition(*a.condition);
+      if (a.object_filter) {
+        auto filter = proto::ParseObjectFilter(*a.object_filter);
+        if (filter.ok()) session.SetObjectFilter(*filter);
+      }
+      if (a.print) std::printf("%s\n", a.print->c_str());
+    }
+    pending_keys.clear();
     const std::int64_t now = SteadyNowMicros();
     if (o.max_run_s > 0 && (now - start_us) > o.max_run_s * 1e6) {
       report.stopped_by_client = true;
@@ -174,13 +204,26 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       StageTimer convert;
       std::vector<gl::RenderRegion> regions;
       for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
-      renderer->Upload(regions);
+      renderer->Upload(regions, o.view);
       rec.conversion_client_ms = convert.ElapsedMs();
       StageTimer draw;
       const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
       renderer->Draw(g.T_world_head, o.view);
+      if (!o.offscreen && controls.overlay()) {
+        renderer->DrawOverlay(gl::GazeOverlayPoints(g.origin_m, g.direction, overlay_bounds()),
+                              g.T_world_head, o.view);
+      }
+      double read_ms = 0.0;
+      if (!o.save_frames_dir.empty() && rendered % std::max(1, o.save_every) == 0) {
+        // Read before the window swaps (its back buffer is undefined after); not part of the
+        // rendering stage.
+        StageTimer read;
+        context->ReadRgb(&image);
+        read_ms = read.ElapsedMs();
+        save_image = true;
+      }
       context->Present();
-      rec.rendering_ms = draw.ElapsedMs();
+      rec.rendering_ms = draw.ElapsedMs() - read_ms;
     }
     const std::int64_t done = SteadyNowMicros();
     session.set_processing_ms(rec.decoding_ms + rec.conversion_client_ms + rec.rendering_ms);
@@ -206,11 +249,22 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.rate_estimate_bytes_per_s = frame.rate_estimate_bytes_per_s;
     rec.rendered_at_s = (done - start_us) * 1e-6;
     report.frames.push_back(rec);
+    // The window's title line, twice a second: condition, frame rate, latency, bandwidth.
+    if (context && !o.offscreen && done - title_us > 500'000) {
+      const double dt = (done - title_us) * 1e-6;
+      const std::uint64_t rx = session.rx_bytes();
+      if (title_us > 0) {
+        context->SetTitle(WindowTitle(controls.condition(), controls.object_filter(),
+                                      (report.frames.size() - title_frames) / dt, rec.e2e_ms,
+                                      (rx - title_rx) / dt / 1e6));
+      }
+      title_us = done, title_frames = report.frames.size(), title_rx = rx;
+    }
     ++rendered;
     last_progress_us = done;
     // Saving is outside the measured stages: it is not part of displaying a frame.
-    if (context && !o.save_frames_dir.empty() && (rendered - 1) % std::max(1, o.save_every) == 0) {
-      context->ReadRgb(&image);
+    if (save_image) {
+      save_image = false;
       cv::Mat bgr;
       cv::cvtColor(image, bgr, cv::COLOR_RGB2BGR);
       char name[64];

@@ -65,6 +65,7 @@ ClientSession::ClientSession(const ClientSessionOptions& options, FrameAssembler
       assembler_(assembler),
       gaze_timer_(io_),
       ping_timer_(io_),
+      write_grace_timer_(io_),
       predictor_(options.gaze_prediction) {
   options_.hello.max_message_bytes = options_.max_incoming_bytes;
 }
@@ -357,7 +358,7 @@ void ClientSession::SendReceipt(std::uint64_t frame_id, const FrameArrival& a) {
 }
 
 void ClientSession::SendOnControl(const proto::Message& message, WriteClass cls) {
-  if (closed_ || streams_.empty()) return;
+  if (closed_ || streams_.empty() || write_failed_) return;
   std::vector<std::uint8_t> bytes;
   proto::EncodeMessage(message, &bytes);
   // Gaze and Ping are latest-wins: a waiting one is replaced. Receipts keep the newest few.
@@ -395,7 +396,7 @@ void ClientSession::WriteNext() {
   asio::async_write(streams_[0]->stream, asio::buffer(*bytes),
                     [this, bytes](boost::system::error_code ec, std::size_t n) {
                       if (closed_) return;
-                      if (ec) return Fail("send failed: " + ec.message());
+                      if (ec) return OnWriteFailed(ec.message());
                       tx_bytes_ += n;
                       WriteNext();
                     });
@@ -489,6 +490,23 @@ void ClientSession::SetObjectFilter(const proto::ObjectFilter& filter) {
   asio::post(io_, [this, filter] { SendOnControl(filter, WriteClass::kAlways); });
 }
 
+void ClientSession::OnWriteFailed(const std::string& error) {
+  if (closing_) return Fail("closed by the client");  // our own Bye could not go out: done
+  // A server that ends the session sends Bye and closes; a Gaze written in between fails
+  // (EPIPE) although the Bye is already in the receive buffer. The reader decides how the
+  // session ended: it gets the Bye, or the end of the connection. Nothing more is written, and
+  // if the reader learns nothing within a second the send error ends the session.
+  write_failed_ = true;
+  writing_ = false;
+  write_queue_.clear();
+  gaze_timer_.cancel();
+  ping_timer_.cancel();
+  write_grace_timer_.expires_after(std::chrono::seconds(1));
+  write_grace_timer_.async_wait([this, error](boost::system::error_code ec) {
+    if (!ec) Fail("send failed: " + error);
+  });
+}
+
 void ClientSession::Fail(const std::string& reason) {
   if (closed_.exchange(true)) return;
   {
@@ -498,6 +516,7 @@ void ClientSession::Fail(const std::string& reason) {
   }
   gaze_timer_.cancel();
   ping_timer_.cancel();
+  write_grace_timer_.cancel();
   for (auto& s : streams_) s->stream.Close();
   assembler_->Interrupt();
 }

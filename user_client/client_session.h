@@ -134,13 +134,14 @@ class ClientSession {
   void WriteNext();
   void GazeTick();
   void PingTick();
+  void OnWriteFailed(const std::string& error);
   void Fail(const std::string& reason);
 
   ClientSessionOptions options_;
   FrameAssembler* assembler_;
   boost::asio::io_context io_;
   std::vector<std::shared_ptr<Stream>> streams_;  // [0] control
-  boost::asio::steady_timer gaze_timer_, ping_timer_;
+  boost::asio::steady_timer gaze_timer_, ping_timer_, write_grace_timer_;
   std::thread io_thread_;
   proto::Welcome welcome_;
   const GazeSource* gaze_ = nullptr;
@@ -165,6 +166,7 @@ class ClientSession {
   };
   std::deque<Queued> write_queue_;
   bool writing_ = false;
+  bool write_failed_ = false;  // io thread: a write failed; the reader decides the end
   bool closing_ = false;
   std::map<std::uint64_t, FrameArrival> arrivals_;  // frames being received (bounded)
   // Recent gaze messages, by sequence (ring): gaze-to-photon latency and gaze error.

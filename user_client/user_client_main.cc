@@ -62,6 +62,9 @@ int main(int argc, char** argv) {
                  "vertical field of view in degrees (default 110)");
   app.add_flag("--stereo", o.view.stereo, "side-by-side stereo (width = both eyes)");
   app.add_option("--min-point-px", o.view.min_point_px, "smallest splat in pixels");
+  app.add_option("--splat-scale", o.view.splat_scale,
+                 "splat size over the voxel's projected size (default 1.75: no holes, "
+                 "docs/rendering.md)");
   app.add_option("--frames", o.frames, "stop after N rendered frames (0 = until the stream ends)");
   app.add_option("--timeout", o.timeout_s, "give up after this many seconds without a frame");
   app.add_option("--max-run", o.max_run_s, "stop after this many seconds in any case");

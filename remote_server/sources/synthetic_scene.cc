@@ -1,6 +1,7 @@
 #include "remote_server/sources/synthetic_scene.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 #include <thread>
@@ -142,6 +143,12 @@ Eigen::Isometry3d SyntheticScene::CameraPose(double t) const {
 std::optional<SyntheticScene::Hit> SyntheticScene::CastRay(const Eigen::Vector3d& o,
                                                            const Eigen::Vector3d& d,
                                                            double t_s) const {
+  return CastRayAmong(o, d, t_s, nullptr);
+}
+
+std::optional<SyntheticScene::Hit> SyntheticScene::CastRayAmong(
+    const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_s,
+    const Candidates* candidates) const {
   Hit best;
   best.distance = 1e30;
   // Room shell from the inside: the wall in the direction of travel on each axis.
@@ -156,14 +163,20 @@ std::optional<SyntheticScene::Hit> SyntheticScene::CastRay(const Eigen::Vector3d
       best.object = a == 2 ? (d[a] > 0 ? kCeiling : kFloor) : kWall;
     }
   }
-  for (const Box& b : boxes_) {
+  auto try_box = [&](int i) {
+    const Box& b = boxes_[i];
     double s;
     Eigen::Vector3d n;
     if (IntersectBox(o, d, b.min, b.max, &s, &n) && s < best.distance) {
-      best.distance = s, best.normal = n, best.object = b.id;
+      best.distance = s, best.normal = n, best.object = b.id, best.box = i;
     }
+  };
+  if (candidates == nullptr) {
+    for (int i = 0; i < static_cast<int>(boxes_.size()); ++i) try_box(i);
+  } else {
+    for (int i : candidates->boxes) try_box(i);
   }
-  if (options_.with_ball) {
+  if (options_.with_ball && (candidates == nullptr || candidates->ball)) {
     const Eigen::Vector3d c = BallCentre(t_s);
     const Eigen::Vector3d oc = o - c;
     const double bq = oc.dot(d);
@@ -214,13 +227,7 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
       break;
     }
     default: {
-      for (const Box& b : boxes_) {
-        if (b.id == hit.object && (p.array() >= b.min.array() - 1e-6).all() &&
-            (p.array() <= b.max.array() + 1e-6).all()) {
-          albedo = ToVec(b.albedo);
-          break;
-        }
-      }
+      if (hit.box >= 0) albedo = ToVec(boxes_[hit.box].albedo);
       albedo *= 0.8 + 0.4 * ValueNoise(p, hit.object == kTable ? 0.03 : 0.08);
       break;
     }
@@ -230,8 +237,61 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
   return Scale(albedo * (0.45 + 0.55 * lambert));
 }
 
+std::vector<SyntheticScene::Candidates> SyntheticScene::TileCandidates(double t_s,
+                                                                       const Eigen::Isometry3d& T,
+                                                                       int* tiles_x) const {
+  const CameraIntrinsics& k = options_.intrinsics;
+  *tiles_x = (k.width + kTilePx - 1) / kTilePx;
+  const int tiles_y = (k.height + kTilePx - 1) / kTilePx;
+  const Eigen::Isometry3d T_camera_world = T.inverse();
+  // The pixel rectangle (in tiles) a solid with these corners may cover; all tiles when a
+  // corner is behind or too near the camera.
+  auto tile_rect = [&](const std::array<Eigen::Vector3d, 8>& corners, int* t) {
+    double u0 = 1e30, u1 = -1e30, v0 = 1e30, v1 = -1e30;
+    for (const auto& c : corners) {
+      const Eigen::Vector3d p = T_camera_world * c;
+      if (p.z() < 1e-3) {
+        t[0] = 0, t[1] = *tiles_x - 1, t[2] = 0, t[3] = tiles_y - 1;
+        return;
+      }
+      const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+      u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+    }
+    // One pixel of margin for rounding; then clamp to the image.
+    auto tile = [](double px, int n) {
+      return std::clamp(static_cast<int>(std::floor(px / kTilePx)), 0, n - 1);
+    };
+    t[0] = tile(u0 - 1, *tiles_x), t[1] = tile(u1 + 1, *tiles_x);
+    t[2] = tile(v0 - 1, tiles_y), t[3] = tile(v1 + 1, tiles_y);
+    if (u1 + 1 < 0 || v1 + 1 < 0 || u0 - 1 > k.width || v0 - 1 > k.height) t[1] = -1;  // off
+  };
+  auto box_corners = [](const Eigen::Vector3d& mn, const Eigen::Vector3d& mx) {
+    std::array<Eigen::Vector3d, 8> c;
+    for (int i = 0; i < 8; ++i)
+      c[i] = Eigen::Vector3d(i & 1 ? mx.x() : mn.x(), i & 2 ? mx.y() : mn.y(),
+                             i & 4 ? mx.z() : mn.z());
+    return c;
+  };
+  std::vector<Candidates> tiles(static_cast<std::size_t>(*tiles_x) * tiles_y);
+  for (auto& c : tiles) c.ball = false;
+  int t[4];
+  for (int i = 0; i < static_cast<int>(boxes_.size()); ++i) {
+    tile_rect(box_corners(boxes_[i].min, boxes_[i].max), t);
+    for (int ty = t[2]; ty <= t[3]; ++ty)
+      for (int tx = t[0]; tx <= t[1]; ++tx) tiles[ty * *tiles_x + tx].boxes.push_back(i);
+  }
+  if (options_.with_ball) {
+    const Eigen::Vector3d c = BallCentre(t_s), r = Eigen::Vector3d::Constant(kBallRadiusM);
+    tile_rect(box_corners(c - r, c + r), t);
+    for (int ty = t[2]; ty <= t[3]; ++ty)
+      for (int tx = t[0]; tx <= t[1]; ++tx) tiles[ty * *tiles_x + tx].ball = true;
+  }
+  return tiles;
+}
+
 void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Eigen::Isometry3d& T,
-                                cv::Mat* rgb, cv::Mat* depth_m, cv::Mat* labels) const {
+                                const std::vector<Candidates>& tiles, int tiles_x, cv::Mat* rgb,
+                                cv::Mat* depth_m, cv::Mat* labels) const {
   const CameraIntrinsics& k = options_.intrinsics;
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d o = T.translation();
@@ -239,11 +299,12 @@ void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Ei
     auto* rgb_row = rgb->ptr<cv::Vec3b>(v);
     auto* depth_row = depth_m->ptr<float>(v);
     auto* label_row = labels ? labels->ptr<std::uint16_t>(v) : nullptr;
+    const Candidates* tile_row = &tiles[static_cast<std::size_t>(v / kTilePx) * tiles_x];
     for (int u = 0; u < k.width; ++u) {
       const Eigen::Vector3d ray_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
       const double norm = ray_cam.norm();
       const Eigen::Vector3d dir = R * (ray_cam / norm);
-      const auto hit = CastRay(o, dir, t_s);
+      const auto hit = CastRayAmong(o, dir, t_s, &tile_row[u / kTilePx]);
       if (!hit) {
         rgb_row[u] = cv::Vec3b(0, 0, 0);
         depth_row[u] = 0.0f;
@@ -264,9 +325,13 @@ void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera,
   rgb->create(k.height, k.width, CV_8UC3);
   depth_m->create(k.height, k.width, CV_32FC1);
   if (labels) labels->create(k.height, k.width, CV_16UC1);
+  int tiles_x = 0;
+  const std::vector<Candidates> tiles = TileCandidates(t_s, T_world_camera, &tiles_x);
   const int mid = k.height / 2;
-  std::thread lower([&] { RenderRows(mid, k.height, t_s, T_world_camera, rgb, depth_m, labels); });
-  RenderRows(0, mid, t_s, T_world_camera, rgb, depth_m, labels);
+  std::thread lower([&] {
+    RenderRows(mid, k.height, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
+  });
+  RenderRows(0, mid, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
   lower.join();
 }
 

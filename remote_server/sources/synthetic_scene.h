@@ -53,6 +53,7 @@ class SyntheticScene {
     Eigen::Vector3d point = Eigen::Vector3d::Zero();
     Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // facing the ray origin
     std::uint16_t object = kNoObject;
+    int box = -1;  // index into boxes() when the hit is a box
   };
 
   explicit SyntheticScene(const SyntheticSceneOptions& options);
@@ -80,9 +81,22 @@ class SyntheticScene {
               cv::Mat* labels) const;
 
  private:
+  // The boxes (and whether the ball) a ray may hit: per screen tile, those whose projected
+  // bounds overlap it. Exact: a convex solid in front of the camera projects inside the hull of
+  // its projected corners.
+  struct Candidates {
+    std::vector<int> boxes;
+    bool ball = true;
+  };
+  static constexpr int kTilePx = 16;
+  std::vector<Candidates> TileCandidates(double t_s, const Eigen::Isometry3d& T_world_camera,
+                                         int* tiles_x) const;
+  std::optional<Hit> CastRayAmong(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir_unit,
+                                  double t_s, const Candidates* candidates) const;
   Rgb8 Shade(const Hit& hit, double t_s) const;
   void RenderRows(int row_begin, int row_end, double t_s, const Eigen::Isometry3d& T_world_camera,
-                  cv::Mat* rgb, cv::Mat* depth_m, cv::Mat* labels) const;
+                  const std::vector<Candidates>& tiles, int tiles_x, cv::Mat* rgb, cv::Mat* depth_m,
+                  cv::Mat* labels) const;
 
   SyntheticSceneOptions options_;
   std::vector<Box> boxes_;

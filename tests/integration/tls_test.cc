@@ -161,5 +161,29 @@ TEST(ClientExitTest, ZeroOnlyWhenTheClientStoppedOrTheStreamEnded) {
   }
 }
 
+TEST(ClientExitTest, TheEndOfTheStreamWinsOverARacingGazeWrite) {
+  // The server sends Bye and closes while the client writes Gaze at 1 kHz: the write fails
+  // (EPIPE) with the Bye already received. The session ended because the stream did.
+  for (int run = 0; run < 8; ++run) {
+    auto source = OpenSource("synthetic?width=160&height=120&frames=3");
+    ASSERT_TRUE(source.ok());
+    SceneProducerOptions p;
+    p.playback.rate_hz = 60.0;
+    p.playback.loop = false;
+    SceneProducer producer(std::move(source).value(), p);
+    producer.Start();
+    StreamServer server(&producer, {});
+    ASSERT_TRUE(server.Start().ok());
+    ClientAppOptions o = SmallClient(server.port(), "F2");
+    o.render = false;
+    o.session.gaze_rate_hz = 1000.0;
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status().ToString();
+    EXPECT_TRUE(report->ok()) << "run " << run << ": " << report->close_reason;
+    server.Stop();
+    producer.Stop();
+  }
+}
+
 }  // namespace
 }  // namespace fr

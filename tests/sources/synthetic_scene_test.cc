@@ -25,6 +25,43 @@ TEST(SyntheticSceneTest, DeterministicForASeed) {
   EXPECT_GT(cv::norm(fa->rgb, fc->rgb, cv::NORM_L1), 0.0);
 }
 
+TEST(SyntheticSceneTest, TileCullingSeesEveryHitARayCastSees) {
+  // The renderer tests only the boxes whose projection overlaps a pixel's tile; casting every
+  // pixel's ray against every box must give the same depth and labels, frame after frame
+  // (the camera circles the room, the ball moves, boxes leave and enter the view).
+  SyntheticSceneOptions o;
+  o.intrinsics.width = 160;
+  o.intrinsics.height = 120;
+  o.intrinsics.fx = o.intrinsics.fy = 131.25;
+  o.intrinsics.cx = 79.5;
+  o.intrinsics.cy = 59.5;
+  const SyntheticScene scene(o);
+  int box_pixels = 0, ball_pixels = 0;
+  for (double t = 0.0; t < 40.0; t += 2.5) {
+    const Eigen::Isometry3d T = scene.CameraPose(t);
+    cv::Mat rgb, depth, labels;
+    scene.Render(t, T, &rgb, &depth, &labels);
+    for (int v = 0; v < o.intrinsics.height; ++v) {
+      for (int u = 0; u < o.intrinsics.width; ++u) {
+        const Eigen::Vector3d ray((u - o.intrinsics.cx) / o.intrinsics.fx,
+                                  (v - o.intrinsics.cy) / o.intrinsics.fy, 1.0);
+        const auto hit = scene.CastRay(T.translation(), T.linear() * ray.normalized(), t);
+        ASSERT_EQ(labels.at<std::uint16_t>(v, u),
+                  hit ? hit->object : static_cast<std::uint16_t>(SyntheticScene::kNoObject))
+            << "t " << t << " pixel " << u << "," << v;
+        if (hit) {
+          ASSERT_NEAR(depth.at<float>(v, u), hit->distance / ray.norm(), 1e-4);
+          box_pixels +=
+              hit->object >= SyntheticScene::kTable && hit->object < SyntheticScene::kBall;
+          ball_pixels += hit->object == SyntheticScene::kBall;
+        }
+      }
+    }
+  }
+  EXPECT_GT(box_pixels, 1000);  // the culling had boxes to cull and keep
+  EXPECT_GT(ball_pixels, 10);
+}
+
 TEST(SyntheticSceneTest, FloorPointsLieOnTheFloorPlane) {
   auto src = OpenRoom();
   cv::Mat labels;

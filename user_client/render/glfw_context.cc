@@ -42,6 +42,11 @@ class GlfwContext final : public RenderContext {
       }
       self->last_x_ = x, self->last_y_ = y, self->has_last_ = true;
     });
+    glfwSetKeyCallback(window_, [](GLFWwindow* w, int key, int, int action, int mods) {
+      auto* self = static_cast<GlfwContext*>(glfwGetWindowUserPointer(w));
+      if (action == GLFW_PRESS && self->input_.on_press)
+        self->input_.on_press(key, (mods & GLFW_MOD_SHIFT) != 0);
+    });
     auto api = GlApi::Load(GlfwLoader);
     if (!api.ok()) return api.status();
     api_ = *api;
@@ -77,6 +82,7 @@ class GlfwContext final : public RenderContext {
     return !glfwWindowShouldClose(window_) && glfwGetKey(window_, GLFW_KEY_ESCAPE) != GLFW_PRESS;
   }
   std::string description() const override { return "GLFW window"; }
+  void SetTitle(const std::string& title) override { glfwSetWindowTitle(window_, title.c_str()); }
 
  private:
   GLFWwindow* window_ = nullptr;

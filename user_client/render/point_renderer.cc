@@ -101,16 +101,19 @@ Status PointRenderer::Init() {
   u_px_ = gl.GetUniformLocation(program_, "u_px_per_unit");
   u_min_px_ = gl.GetUniformLocation(program_, "u_min_px");
   gl.GenBuffers(1, &buffer_);
+  gl.GenBuffers(1, &overlay_buffer_);
   return Status::Ok();
 }
 
 PointRenderer::~PointRenderer() {
   const GlApi& gl = context_->api();
   if (buffer_ != 0) gl.DeleteBuffers(1, &buffer_);
+  if (overlay_buffer_ != 0) gl.DeleteBuffers(1, &overlay_buffer_);
   if (program_ != 0) gl.DeleteProgram(program_);
 }
 
-void PointRenderer::Upload(const std::vector<RenderRegion>& regions) {
+void PointRenderer::Upload(const std::vector<RenderRegion>& regions,
+                           const RenderViewOptions& view) {
   std::size_t n = 0;
   for (const auto& r : regions) n += r.cloud->size();
   staging_.resize(n);
@@ -122,7 +125,8 @@ void PointRenderer::Upload(const std::vector<RenderRegion>& regions) {
       v.x = c.positions[i].x(), v.y = c.positions[i].y(), v.z = c.positions[i].z();
       v.r = c.colours_rgb[i][0], v.g = c.colours_rgb[i][1], v.b = c.colours_rgb[i][2];
       v.pad = 255;
-      v.size = c.has_radii() ? std::max(r.splat_size_m, 2.0f * c.radii_m[i]) : r.splat_size_m;
+      const float voxel = r.splat_size_m * view.splat_scale;
+      v.size = c.has_radii() ? std::max(r.splat_size_m, 2.0f * c.radii_m[i]) : voxel;
     }
   }
   count_ = n;
@@ -134,13 +138,38 @@ void PointRenderer::Upload(const std::vector<RenderRegion>& regions) {
 
 void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderViewOptions& o) {
   const GlApi& gl = context_->api();
-  const int w = context_->width(), h = context_->height();
   gl.ClearColor(o.background[0], o.background[1], o.background[2], 1.0f);
   gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   gl.Enable(GL_DEPTH_TEST);
+  DrawEyes(buffer_, T_world_head, o, o.min_point_px, count_);
+}
+
+void PointRenderer::DrawOverlay(const std::vector<OverlayPoint>& points,
+                                const Eigen::Isometry3f& T_world_head, const RenderViewOptions& o,
+                                float size_px) {
+  overlay_staging_.resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    Vertex& v = overlay_staging_[i];
+    v.x = points[i].position.x(), v.y = points[i].position.y(), v.z = points[i].position.z();
+    v.r = points[i].rgb[0], v.g = points[i].rgb[1], v.b = points[i].rgb[2], v.pad = 255;
+    v.size = 0.0f;  // every dot size_px
+  }
+  const GlApi& gl = context_->api();
+  gl.BindBuffer(kArrayBuffer, overlay_buffer_);
+  gl.BufferData(kArrayBuffer, static_cast<std::ptrdiff_t>(points.size() * sizeof(Vertex)),
+                overlay_staging_.data(), kStreamDraw);
+  gl.Disable(GL_DEPTH_TEST);
+  DrawEyes(overlay_buffer_, T_world_head, o, size_px, points.size());
+  gl.Enable(GL_DEPTH_TEST);
+}
+
+void PointRenderer::DrawEyes(GLuint buffer, const Eigen::Isometry3f& T_world_head,
+                             const RenderViewOptions& o, float min_px, std::size_t count) {
+  const GlApi& gl = context_->api();
+  const int w = context_->width(), h = context_->height();
   gl.Enable(kVertexProgramPointSize);
   gl.UseProgram(program_);
-  gl.BindBuffer(kArrayBuffer, buffer_);
+  gl.BindBuffer(kArrayBuffer, buffer);
   gl.EnableVertexAttribArray(0);
   gl.EnableVertexAttribArray(1);
   gl.EnableVertexAttribArray(2);
@@ -156,7 +185,7 @@ void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderView
       static_cast<float>(h) /
       (2.0f * std::tan(o.vertical_fov_deg * static_cast<float>(M_PI) / 360.0f));
   gl.Uniform1f(u_px_, px_per_unit);
-  gl.Uniform1f(u_min_px_, o.min_point_px);
+  gl.Uniform1f(u_min_px_, min_px);
   const Eigen::Matrix4f proj =
       ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / h, o.near_m, o.far_m);
   gl.UniformMatrix4fv(u_proj_, 1, GL_FALSE, proj.data());
@@ -167,7 +196,7 @@ void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderView
     const Eigen::Matrix4f view = ViewMatrixGl(eye);
     gl.UniformMatrix4fv(u_view_, 1, GL_FALSE, view.data());
     gl.Viewport(e * eye_w, 0, eye_w, h);
-    gl.DrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count_));
+    gl.DrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count));
   }
   gl.UseProgram(0);
 }

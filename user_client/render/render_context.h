@@ -17,6 +17,7 @@ struct WindowInput {
   std::function<void(float ndc_x, float ndc_y)> on_cursor;
   std::function<void(float dx_px, float dy_px)> on_look;  // right mouse button held
   std::function<void(int key)> on_key;                    // GLFW key codes, while held
+  std::function<void(int key, bool shift)> on_press;      // GLFW key codes, once per press
 };
 
 class RenderContext {
@@ -32,6 +33,8 @@ class RenderContext {
   // Window events; false when the window wants to close.
   virtual bool PollEvents() = 0;
   virtual std::string description() const = 0;
+  // The window's title (off-screen: nothing).
+  virtual void SetTitle(const std::string& title) { (void)title; }
 };
 
 StatusOr<std::unique_ptr<RenderContext>> CreateOffscreenContext(int width, int height);

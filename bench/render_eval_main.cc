@@ -1,0 +1,89 @@
+// fr_render_eval: holes and drawing time of each condition's render against the FREF render,
+// off-screen, on one source frame with the gaze along the camera axis; and the seam profile
+// across band boundaries on a flat wall (bench/render_eval.h, docs/rendering.md).
+//   fr_render_eval --source icl:../shared/datasets/icl_nuim_livingroom1 --frame 100
+//                  --width 720 --height 800 [--save out/render] [--json out.json]
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "bench/render_eval.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fr_render_eval: holes, seams and drawing time of the client's renderer"};
+  fr::bench::RenderEvalOptions o;
+  std::string conditions = "F1,F2,F3,continuous", json_path, seam_condition = "F2";
+  app.add_option("--source", o.source, "source URI (default synthetic)");
+  app.add_option("--frame", o.frame, "frame index (default 0)");
+  app.add_option("--width", o.width, "render width (default 720)");
+  app.add_option("--height", o.height, "render height (default 800)");
+  app.add_option("--fov", o.view.vertical_fov_deg, "vertical field of view, degrees (110)");
+  app.add_option("--splat-scale", o.view.splat_scale,
+                 "splat footprint over the voxel's projected size (renderer default)");
+  app.add_option("--conditions", conditions, "comma-separated conditions (F1,F2,F3,continuous)");
+  app.add_option("--repeats", o.timing_repeats, "draws timed per condition (10)");
+  app.add_option("--seam-condition", seam_condition, "condition of the seam test (F2)");
+  app.add_option("--save", o.save_dir, "write every render as PNG into this directory");
+  app.add_option("--json", json_path, "write the results as JSON");
+  CLI11_PARSE(app, argc, argv);
+  o.conditions.clear();
+  std::stringstream cs(conditions);
+  for (std::string c; std::getline(cs, c, ',');) o.conditions.push_back(c);
+
+  auto r = fr::bench::EvaluateRendering(o);
+  if (!r.ok()) {
+    std::fprintf(stderr, "fr_render_eval: %s\n", r.status().ToString().c_str());
+    return 1;
+  }
+  auto seams = fr::bench::MeasureSeams(seam_condition, o.width, o.height, o.view);
+  if (!seams.ok()) {
+    std::fprintf(stderr, "fr_render_eval: seams: %s\n", seams.status().ToString().c_str());
+    return 1;
+  }
+  std::printf(
+      "%s frame %lld, %d x %d, splat scale %.2f; FREF: %zu points, %zu px covered, draw "
+      "%.1f ms median\n",
+      o.source.c_str(), static_cast<long long>(o.frame), o.width, o.height, o.view.splat_scale,
+      r->reference_points, r->reference_covered_px, r->reference_draw_ms.median);
+  std::printf(
+      "| condition | points | holes %% of FREF-covered | draw ms median / p95 |\n"
+      "|---|---|---|---|\n");
+  nlohmann::json j = {{"source", o.source},
+                      {"frame", o.frame},
+                      {"width", o.width},
+                      {"height", o.height},
+                      {"splat_scale", o.view.splat_scale},
+                      {"reference_covered_px", r->reference_covered_px},
+                      {"reference_draw_ms", r->reference_draw_ms.median}};
+  for (const auto& row : r->rows) {
+    std::printf("| %s | %zu | %.2f | %.1f / %.1f |\n", row.condition.c_str(), row.points,
+                100 * row.hole_fraction, row.draw_ms.median, row.draw_ms.p95);
+    j["conditions"][row.condition] = {{"points", row.points},
+                                      {"hole_fraction", row.hole_fraction},
+                                      {"draw_ms_median", row.draw_ms.median},
+                                      {"draw_ms_p95", row.draw_ms.p95}};
+  }
+  std::printf(
+      "\nseams (%s, flat wall, gaze at its centre):\n| bound ° | inside | outside | jump %% |\n"
+      "|---|---|---|---|\n",
+      seam_condition.c_str());
+  for (const auto& s : *seams) {
+    std::printf("| %.0f | %.1f | %.1f | %+.1f |\n", s.bound_deg, s.inside, s.outside, 100 * s.jump);
+    j["seams"].push_back({{"bound_deg", s.bound_deg},
+                          {"inside", s.inside},
+                          {"outside", s.outside},
+                          {"jump", s.jump}});
+  }
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << j.dump(2) << "\n";
+    if (!out) {
+      std::fprintf(stderr, "fr_render_eval: %s: cannot write\n", json_path.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
