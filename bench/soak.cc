@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -231,7 +232,17 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
              "--connect-timeout", "30"},
             (dir / "client.out").string(), (dir / "client.err").string());
   if (client < 0) return UnavailableError(o.client_binary + ": cannot start");
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the client streams first
+  // The attacks start once the real client has its session (the server logs it): its
+  // connections come from the same address as the attackers', whose per-address quota it must
+  // not have to compete for. At most 30 s (a slow, sanitized build), then the attacks start
+  // anyway and the client's result says what happened.
+  for (int i = 0; i < 300; ++i) {
+    std::ifstream log(dir / "server.err");
+    const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+    if (text.find("session 1 from") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the client streams first
 
   std::atomic<bool> done{false};
   double rss_max = result.server_rss_start_mb;

@@ -58,6 +58,10 @@ struct ConditionChange {
 struct FilterChange {
   proto::ObjectFilter filter;
 };
+// A client pings a few times a second (4 by default: the clock offset); a peer that pings
+// faster than this floods — each Ping commands a Pong — and its session ends.
+inline constexpr int kMaxPingsPerSecond = 100;
+
 struct PingRequest {
   proto::Ping ping;
 };

@@ -294,6 +294,13 @@ void Session::OnControlMessage(proto::Message message) {
     std::lock_guard<std::mutex> lock(inputs_->mutex);
     inputs_->filter = filter->filter;
   } else if (auto* ping = std::get_if<PingRequest>(&action)) {
+    const std::int64_t now = SteadyNowMicros();
+    if (now - ping_window_start_us_ > 1'000'000) ping_window_start_us_ = now, pings_in_window_ = 0;
+    if (++pings_in_window_ > kMaxPingsPerSecond) {
+      return Close(
+          proto::ByeCode::kProtocolError,
+          "ping flood: more than " + std::to_string(kMaxPingsPerSecond) + " Pings in a second");
+    }
     proto::Pong pong;
     pong.client_time_us = ping->ping.client_time_us;
     pong.sequence = ping->ping.sequence;

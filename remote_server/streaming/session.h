@@ -99,6 +99,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t inflight_remaining_ = 0;
   std::int64_t inflight_dispatch_us_ = 0;
   bool closed_ = false;
+  std::int64_t ping_window_start_us_ = 0;  // io thread: the Ping rate limit
+  int pings_in_window_ = 0;
   bool end_of_stream_ = false;
   std::int64_t started_us_ = 0;
   bool link_polling_ = false;

@@ -87,8 +87,9 @@ TEST(HardeningTest, AForgedStreamJoinClosesOnlyTheJoiningConnection) {
 }
 
 // Every Ping used to queue a Pong without bound; a peer that pings without reading now holds
-// at most a few Pongs (the newest) and its frames under the one-frame policy.
-TEST(HardeningTest, APingFloodThatNeverReadsKeepsTheQueueBounded) {
+// at most a few Pongs (the newest) and its frames under the one-frame policy, and more than
+// kMaxPingsPerSecond Pings in a second end its session.
+TEST(HardeningTest, APingFloodThatNeverReadsKeepsTheQueueBoundedAndEndsItsSession) {
   StreamServerOptions options;
   options.encoder.codec = codec::CodecId::kRaw;
   TestServer server(kSmallScene, 30.0, options);
@@ -103,12 +104,15 @@ TEST(HardeningTest, APingFloodThatNeverReadsKeepsTheQueueBounded) {
     pings.insert(pings.end(), one.begin(), one.end());
   }
   std::size_t worst = 0;
-  for (int round = 0; round < 25; ++round) {  // 50,000 pings
-    ASSERT_TRUE(flooder.SendBytes(pings).ok());
+  for (int round = 0; round < 25; ++round) {  // up to 50,000 pings, until the server hangs up
+    if (!flooder.SendBytes(pings).ok()) break;
     worst = std::max(worst, server.server().queued_bytes());
   }
   // Two raw frames of 76,800 points (15 B each) plus a few Pongs, not 50,000 Pongs.
   EXPECT_LE(worst, 2 * (76800 * 15 + 4096) + 8 * 64) << "queued " << worst << " bytes";
+  for (int i = 0; i < 500 && server.server().active_sessions() > 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(server.server().active_sessions(), 0u) << "the flooder's session is still open";
 }
 
 // Draco sizes its buffers from the point count in the payload: a 30-byte header claiming half a

@@ -127,7 +127,10 @@ TEST(ClientExitTest, ZeroOnlyWhenTheClientStoppedOrTheStreamEnded) {
   {
     TestServer server(kSmallScene);
     const std::string where = "127.0.0.1:" + std::to_string(server.port());
-    EXPECT_EQ(RunUserClient({"--connect", where, "--no-render", "--frames", "3"}), 0);
+    // (A generous handshake deadline: sanitized builds on a loaded machine are slow.)
+    EXPECT_EQ(RunUserClient(
+                  {"--connect", where, "--no-render", "--frames", "3", "--connect-timeout", "30"}),
+              0);
     // Refused (an unknown condition): non-zero.
     EXPECT_NE(RunUserClient({"--connect", where, "--no-render", "--condition", "F9"}), 0);
   }
@@ -142,9 +145,9 @@ TEST(ClientExitTest, ZeroOnlyWhenTheClientStoppedOrTheStreamEnded) {
     producer.Start();
     StreamServer server(&producer, {});
     ASSERT_TRUE(server.Start().ok());
-    EXPECT_EQ(
-        RunUserClient({"--connect", "127.0.0.1:" + std::to_string(server.port()), "--no-render"}),
-        0);
+    EXPECT_EQ(RunUserClient({"--connect", "127.0.0.1:" + std::to_string(server.port()),
+                             "--no-render", "--connect-timeout", "30"}),
+              0);
     server.Stop();
     producer.Stop();
   }
