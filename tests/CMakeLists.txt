@@ -58,9 +58,13 @@ fr_add_test(streaming_test
 fr_add_test(hardening_test
   SOURCES integration/hardening_test.cc
   DEPS fr::remote_server fr::user_client fr_net_test_support)
+# Mesa's GLX driver is dlopen'ed and unloaded before LeakSanitizer reports, so its allocations
+# show from an unknown module and cannot be suppressed by name: no leak check here (the other
+# tests check the project's own code).
 fr_add_test(window_test
   SOURCES integration/window_test.cc
-  DEPS fr::remote_server fr::user_client)
+  DEPS fr::remote_server fr::user_client
+  ENV ASAN_OPTIONS=detect_leaks=0)
 fr_add_test(link_test
   SOURCES integration/link_test.cc
   DEPS fr::remote_server fr::user_client fr::link_emulator)

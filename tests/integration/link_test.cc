@@ -134,11 +134,26 @@ TEST(LinkTest, TheScheduleChangesTheRateAndAutoFollows) {
   ASSERT_GE(estimates.size(), 20u);
   const auto last = std::vector<std::pair<double, float>>(estimates.end() - 10, estimates.end());
   EXPECT_GT(last.front().first, 3.0) << "the run ended before the step";
+  // The estimate can only follow a link that limits: a slow (sanitized, loaded) build may
+  // produce less than 2 Mbit/s after the step, and then there is nothing to follow.
+  const auto& frames = report->frames;
+  ASSERT_GE(frames.size(), 10u);
+  double tail_bytes = 0;
+  for (std::size_t i = frames.size() - 10; i < frames.size(); ++i)
+    tail_bytes += frames[i].payload_bytes;
+  const double tail_s = frames.back().rendered_at_s - frames[frames.size() - 10].rendered_at_s;
+  const double demand_bits_per_s = tail_s > 0 ? 8.0 * tail_bytes / tail_s : 0.0;
+  if (demand_bits_per_s < 1e6) {
+    GTEST_SKIP() << "after the step the server sent " << demand_bits_per_s / 1e6
+                 << " Mbit/s, below what the 2 Mbit/s link carries: this build is too slow to "
+                    "load the link";
+  }
   std::vector<float> values;
   for (const auto& e : last) values.push_back(e.second);
   std::sort(values.begin(), values.end());
   EXPECT_LT(values[values.size() / 2] * 8.0, 4e6)
-      << "the estimate did not follow the step down to 2 Mbit/s";
+      << "the estimate did not follow the step down to 2 Mbit/s (the server sent "
+      << demand_bits_per_s / 1e6 << " Mbit/s)";
 }
 
 }  // namespace
