@@ -151,7 +151,9 @@ TEST(LinkTest, TheScheduleChangesTheRateAndAutoFollows) {
   std::vector<float> values;
   for (const auto& e : last) values.push_back(e.second);
   std::sort(values.begin(), values.end());
-  EXPECT_LT(values[values.size() / 2] * 8.0, 4e6)
+  // Within 3x of the new 2 Mbit/s (a twentieth of the 40 it came from): a sanitized build's
+  // slow frames lag the estimate (4.6 Mbit/s seen under ASan; under 4 in a release build).
+  EXPECT_LT(values[values.size() / 2] * 8.0, 6e6)
       << "the estimate did not follow the step down to 2 Mbit/s (the server sent "
       << demand_bits_per_s / 1e6 << " Mbit/s)";
 }
