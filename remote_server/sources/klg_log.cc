@@ -110,9 +110,13 @@ StatusOr<std::unique_ptr<KlgSource>> KlgSource::Open(const std::string& path,
   src->info_.frame_count = count;
   src->info_.has_ground_truth = !src->trajectory_.empty();
   if (src->offsets_.size() >= 2) {
-    const double span_s =
-        (src->offsets_.back().timestamp_us - src->offsets_.front().timestamp_us) * 1e-6;
-    if (span_s > 0) src->info_.nominal_rate_hz = (src->offsets_.size() - 1) / span_s;
+    // In double: the file's timestamps are arbitrary 64-bit values (a fuzzer found their
+    // difference overflowing int64).
+    const double span_s = (static_cast<double>(src->offsets_.back().timestamp_us) -
+                           static_cast<double>(src->offsets_.front().timestamp_us)) *
+                          1e-6;
+    if (span_s > 0 && std::isfinite(span_s))
+      src->info_.nominal_rate_hz = (src->offsets_.size() - 1) / span_s;
   }
   return src;
 }
