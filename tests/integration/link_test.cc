@@ -115,7 +115,9 @@ TEST(LinkTest, TheRelayAddsItsDelayToTheRoundTrip) {
 }
 
 TEST(LinkTest, TheScheduleChangesTheRateAndAutoFollows) {
-  FR_REQUIRE_LINK(link, "rate=40mbit@0s,2mbit@2s");
+  // A 16 KiB bucket: every frame larger than that is paced by the new rate, however slowly a
+  // loaded machine makes frames (a 256 KiB bucket at 2 Mbit/s holds a second of a slow source).
+  FR_REQUIRE_LINK(link, "rate=40mbit@0s,2mbit@2s,burst=16kb");
   TestServer server("synthetic?width=320&height=240");
   auto port = link->Attach(server.port());
   ASSERT_TRUE(port.ok()) << port.status();
