@@ -8,6 +8,7 @@ fr_add_library(user_client
     client_stats.cc
     decoder_pool.cc
     frame_assembler.cc
+    video_recorder.cc
     window_controls.cc
     render/gaze_overlay.cc
     render/gl_api.cc
@@ -15,7 +16,8 @@ fr_add_library(user_client
     render/osmesa_context.cc
     render/point_renderer.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::net fr::gaze Boost::headers nlohmann_json::nlohmann_json
-              opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+              opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+              Threads::Threads
   PRIVATE_DEPS PkgConfig::OSMESA glfw)
 
 fr_add_executable(user_client

@@ -12,6 +12,7 @@
 #include "core/ply_io.h"
 #include "gaze/angles.h"
 #include "user_client/render/gaze_overlay.h"
+#include "user_client/video_recorder.h"
 #include "user_client/window_controls.h"
 
 namespace fr {
@@ -38,6 +39,11 @@ Status MakeDirectory(const std::string& dir, const char* what) {
 StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   FR_RETURN_IF_ERROR(MakeDirectory(o.save_frames_dir, "--save-frames"));
   FR_RETURN_IF_ERROR(MakeDirectory(o.save_ply_dir, "--save-ply"));
+  std::unique_ptr<VideoRecorder> video;
+  if (!o.save_video.empty()) {
+    if (!o.render) return InvalidArgumentError("--save-video needs rendering (not --no-render)");
+    FR_ASSIGN_OR_RETURN(video, VideoRecorder::Open(o.save_video, o.width, o.height, o.video_fps));
+  }
   FrameAssembler assembler(o.assembly_deadline_ms, o.assembler);
   ClientSession session(o.session, &assembler);
   const std::int64_t start_us = SteadyNowMicros();
@@ -214,13 +220,13 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
                               g.T_world_head, o.view);
       }
       double read_ms = 0.0;
-      if (!o.save_frames_dir.empty() && rendered % std::max(1, o.save_every) == 0) {
+      save_image = !o.save_frames_dir.empty() && rendered % std::max(1, o.save_every) == 0;
+      if (save_image || video) {
         // Read before the window swaps (its back buffer is undefined after); not part of the
         // rendering stage.
         StageTimer read;
         context->ReadRgb(&image);
         read_ms = read.ElapsedMs();
-        save_image = true;
       }
       context->Present();
       rec.rendering_ms = draw.ElapsedMs() - read_ms;
@@ -263,6 +269,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     ++rendered;
     last_progress_us = done;
     // Saving is outside the measured stages: it is not part of displaying a frame.
+    if (video) FR_RETURN_IF_ERROR(video->Write(image, rec.rendered_at_s));
     if (save_image) {
       save_image = false;
       cv::Mat bgr;
@@ -286,6 +293,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     if (o.on_rendered) o.on_rendered(rendered, session);
   }
   const std::int64_t end_us = SteadyNowMicros();
+  if (video) FR_RETURN_IF_ERROR(video->Close());
   if (report.close_reason.empty())
     report.close_reason = session.closed() ? session.close_reason() : "done";
   const AssemblerStats astats = assembler.stats();

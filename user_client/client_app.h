@@ -37,6 +37,10 @@ struct ClientAppOptions {
   std::string save_frames_dir;  // PNG per rendered frame (every save_every-th)
   int save_every = 1;
   std::string save_ply_dir;  // PLY of every received frame
+  // Every rendered frame into this video (.mp4, .mkv, .mov, .avi), placed at the time it was
+  // shown so the video plays as the run looked (video_recorder.h).
+  std::string save_video;
+  double video_fps = 30.0;
   std::string stats_json;    // summary (+ per-frame list) as JSON
   bool stats_per_frame = true;
   std::string source_label;  // for the summary only

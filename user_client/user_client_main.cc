@@ -75,6 +75,10 @@ int main(int argc, char** argv) {
                  "write rendered frames as PNG into this directory");
   app.add_option("--save-every", o.save_every, "save every n-th rendered frame");
   app.add_option("--save-ply", o.save_ply_dir, "write received frames as PLY into this directory");
+  app.add_option("--save-video", o.save_video,
+                 "write the rendered frames as a video (.mp4/.mkv/.mov H.264, .avi Motion JPEG), "
+                 "each at the time it was shown");
+  app.add_option("--video-fps", o.video_fps, "frame rate of --save-video (default 30)");
   app.add_option("--stats-json", o.stats_json, "write the statistics as JSON");
   std::string objects;
   app.add_option("--objects", objects,

@@ -13,33 +13,43 @@ constexpr double kRoomMin[3] = {-3.0, -2.5, 0.0};
 constexpr double kRoomMax[3] = {3.0, 2.5, 2.8};
 
 // Deterministic lattice hash in [0, 1): the basis of the procedural textures.
-double Hash3(int x, int y, int z) {
+float Hash3(int x, int y, int z) {
   std::uint32_t h = static_cast<std::uint32_t>(x) * 73856093u ^
                     static_cast<std::uint32_t>(y) * 19349663u ^
                     static_cast<std::uint32_t>(z) * 83492791u;
   h ^= h >> 13;
   h *= 0x5bd1e995u;
   h ^= h >> 15;
-  return (h & 0xffffff) / static_cast<double>(0x1000000);
+  return static_cast<float>(h & 0xffffff) * (1.0f / 0x1000000);
 }
 
-// Trilinear value noise at `p / cell`, in [0, 1).
-double ValueNoise(const Eigen::Vector3d& p, double cell) {
-  const Eigen::Vector3d q = p / cell;
-  const int x0 = static_cast<int>(std::floor(q.x())), y0 = static_cast<int>(std::floor(q.y())),
-            z0 = static_cast<int>(std::floor(q.z()));
-  const double fx = q.x() - x0, fy = q.y() - y0, fz = q.z() - z0;
-  double acc = 0.0;
-  for (int dz = 0; dz < 2; ++dz) {
-    for (int dy = 0; dy < 2; ++dy) {
-      for (int dx = 0; dx < 2; ++dx) {
-        const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz);
-        acc += w * Hash3(x0 + dx, y0 + dy, z0 + dz);
-      }
-    }
-  }
-  return acc;
+// Bilinear value noise in [0, 1) at (a, b) / cell on the surface's own plane; `layer` (the
+// plane's axis and offset) decorrelates the planes. Every textured surface of the room is an
+// axis-aligned plane, so the noise needs two coordinates, not three: half the lattice lookups
+// of trilinear noise, in float (foveation_bench BM_SyntheticFrame: shading was 60 % of the
+// frame with 3-D noise in double; docs/rendering.md has the before/after).
+float PlaneNoise(float a, float b, float cell, int layer) {
+  const float qa = a / cell, qb = b / cell;
+  const float fa0 = std::floor(qa), fb0 = std::floor(qb);
+  const int a0 = static_cast<int>(fa0), b0 = static_cast<int>(fb0);
+  const float fa = qa - fa0, fb = qb - fb0;
+  const float h00 = Hash3(a0, b0, layer), h10 = Hash3(a0 + 1, b0, layer);
+  const float h01 = Hash3(a0, b0 + 1, layer), h11 = Hash3(a0 + 1, b0 + 1, layer);
+  const float lo = h00 + fa * (h10 - h00), hi = h01 + fa * (h11 - h01);
+  return lo + fb * (hi - lo);
 }
+
+// Value noise on the axis-aligned plane with this normal through p.
+float SurfaceNoise(const Eigen::Vector3d& p, const Eigen::Vector3d& normal, float cell) {
+  const int axis = std::abs(normal.x()) > 0.5 ? 0 : std::abs(normal.y()) > 0.5 ? 1 : 2;
+  const int u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
+  // The layer: the axis and the plane's offset in centimetres (the two faces of a box differ).
+  const int layer = axis * 100003 + static_cast<int>(std::lround(p[axis] * 100.0));
+  return PlaneNoise(static_cast<float>(p[u]), static_cast<float>(p[v]), cell, layer);
+}
+
+// x - period * floor(x / period): in [0, period) for any sign.
+double Wrap(double x, double period) { return x - period * std::floor(x / period); }
 
 Rgb8 Scale(const Eigen::Vector3d& c) {
   return {static_cast<std::uint8_t>(std::clamp(c.x(), 0.0, 255.0)),
@@ -204,31 +214,32 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
           (static_cast<int>(std::floor(p.x() / 0.5)) + static_cast<int>(std::floor(p.y() / 0.5))) &
           1;
       albedo = checker ? Eigen::Vector3d(170, 130, 90) : Eigen::Vector3d(115, 80, 50);
-      const double plank = std::fmod(std::abs(p.y()) + 10.0, 0.125) < 0.006 ? 0.7 : 1.0;
-      albedo *= plank * (0.8 + 0.4 * ValueNoise(p, 0.07));
+      const double plank = Wrap(std::abs(p.y()), 0.125) < 0.006 ? 0.7 : 1.0;
+      albedo *= plank * (0.8 + 0.4 * SurfaceNoise(p, hit.normal, 0.07f));
       break;
     }
     case kCeiling:
-      albedo = Eigen::Vector3d(225, 225, 215) * (0.9 + 0.1 * ValueNoise(p, 0.3));
+      albedo = Eigen::Vector3d(225, 225, 215) * (0.9 + 0.1 * SurfaceNoise(p, hit.normal, 0.3f));
       break;
     case kWall: {
       const bool x_wall = std::abs(hit.normal.x()) > 0.5;
       albedo = x_wall ? Eigen::Vector3d(200, 190, 160) : Eigen::Vector3d(170, 190, 200);
-      const double stripes = 0.85 + 0.15 * std::sin((x_wall ? p.y() : p.x()) * 18.0);
-      albedo *= stripes * (0.75 + 0.5 * ValueNoise(p, 0.12));
+      const float stripes =
+          0.85f + 0.15f * std::sin(static_cast<float>(x_wall ? p.y() : p.x()) * 18.0f);
+      albedo *= stripes * (0.75 + 0.5 * SurfaceNoise(p, hit.normal, 0.12f));
       if (p.z() < 0.12) albedo = Eigen::Vector3d(90, 90, 90);  // skirting board
       break;
     }
     case kBall: {
       const Eigen::Vector3d local = p - BallCentre(t_s);
       const double angle = std::atan2(local.y(), local.x()) + 3.0 * t_s;
-      albedo = std::fmod(angle + 20 * M_PI, M_PI / 3) < M_PI / 6 ? Eigen::Vector3d(220, 30, 30)
-                                                                 : Eigen::Vector3d(240, 240, 240);
+      albedo = Wrap(angle, M_PI / 3) < M_PI / 6 ? Eigen::Vector3d(220, 30, 30)
+                                                : Eigen::Vector3d(240, 240, 240);
       break;
     }
     default: {
       if (hit.box >= 0) albedo = ToVec(boxes_[hit.box].albedo);
-      albedo *= 0.8 + 0.4 * ValueNoise(p, hit.object == kTable ? 0.03 : 0.08);
+      albedo *= 0.8 + 0.4 * SurfaceNoise(p, hit.normal, hit.object == kTable ? 0.03f : 0.08f);
       break;
     }
   }

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <boost/asio.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/clock.h"
 #include "remote_server/sources/source_factory.h"
@@ -25,14 +26,16 @@ using testing::kSmallScene;
 using testing::SmallClient;
 using testing::TestServer;
 
+// Whether a pixel differs from the renderer's background.
+bool IsCovered(const cv::Vec3b& bgr) {
+  return (std::abs(bgr[2] - 20) + std::abs(bgr[1] - 20) + std::abs(bgr[0] - 26)) > 12;
+}
+
 // Fraction of pixels that differ from the renderer's background.
 double CoveredFraction(const cv::Mat& bgr) {
   int covered = 0;
   for (int v = 0; v < bgr.rows; ++v) {
-    for (int u = 0; u < bgr.cols; ++u) {
-      const cv::Vec3b p = bgr.at<cv::Vec3b>(v, u);
-      covered += (std::abs(p[2] - 20) + std::abs(p[1] - 20) + std::abs(p[0] - 26)) > 12;
-    }
+    for (int u = 0; u < bgr.cols; ++u) covered += IsCovered(bgr.at<cv::Vec3b>(v, u));
   }
   return static_cast<double>(covered) / (bgr.rows * bgr.cols);
 }
@@ -71,6 +74,29 @@ INSTANTIATE_TEST_SUITE_P(Modes, StreamModeTest,
                          [](const auto& info) {
                            return std::string(proto::StreamModeToString(info.param));
                          });
+
+TEST(StreamingTest, SaveVideoPlaysTheRunAsItWasShown) {
+  TestServer server(kSmallScene);
+  ClientAppOptions o = SmallClient(server.port(), "F2");
+  o.frames = 12;
+  o.save_video = testing::MakeScratchDir("video") + "/run.mp4";
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  ASSERT_EQ(report->frames.size(), 12u);
+  cv::VideoCapture capture(o.save_video, cv::CAP_FFMPEG);
+  ASSERT_TRUE(capture.isOpened()) << o.save_video;
+  std::vector<cv::Mat> frames;
+  for (cv::Mat f; capture.read(f);) frames.push_back(f.clone());
+  // One video frame per 1/30 s of the run: at least one per distinct display slot, at most the
+  // run's length in slots (plus the first).
+  const double shown_s = report->frames.back().rendered_at_s - report->frames.front().rendered_at_s;
+  EXPECT_GE(frames.size(), 2u);
+  EXPECT_LE(frames.size(), static_cast<std::size_t>(shown_s * 30.0 + 2.0));
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.back().cols, o.width);
+  EXPECT_EQ(frames.back().rows, o.height);
+  EXPECT_GT(CoveredFraction(frames.back()), 0.05) << "the video shows no scene";
+}
 
 TEST(StreamingTest, IclNuimFramesArrive) {
   FR_REQUIRE_DATASET(dir, "icl_nuim_livingroom1");
@@ -121,7 +147,7 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
           (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
       if (r < 0.8 * r_fovea) {
         inside += d, ++n_in;
-      } else if (r > 3 * r_fovea) {
+      } else if (r > 3 * r_fovea && IsCovered(b)) {  // the periphery where FREF shows the room
         outside += d, ++n_out;
       }
     }
@@ -129,6 +155,7 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
   inside /= std::max(n_in, 1);
   outside /= std::max(n_out, 1);
   EXPECT_GT(n_in, 50);
+  EXPECT_GT(n_out, 1000) << "too little of the room in the periphery to compare";
   EXPECT_LT(inside, 3.0) << "foveal difference F2 vs FREF";
   EXPECT_GT(outside, inside) << "the periphery should differ more than the fovea";
 }
