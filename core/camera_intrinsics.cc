@@ -32,7 +32,7 @@ StatusOr<CameraIntrinsics> IntrinsicsPreset(const std::string& name) {
   CameraIntrinsics k;
   if (name == "icl") {
     k.fx = 481.2, k.fy = 480.0, k.cx = 319.5, k.cy = 239.5;
-  } else if (name == "tum") {
+  } else if (name == "tum" || name == "primesense") {  // Open3D's PrimeSenseDefault too
     k.fx = 525.0, k.fy = 525.0, k.cx = 319.5, k.cy = 239.5;
   } else if (name == "fr1") {
     k.fx = 517.3, k.fy = 516.5, k.cx = 318.6, k.cy = 255.3;
@@ -46,7 +46,7 @@ StatusOr<CameraIntrinsics> IntrinsicsPreset(const std::string& name) {
     k.fx = 585.0, k.fy = 585.0, k.cx = 320.0, k.cy = 240.0;
   } else {
     return InvalidArgumentError("unknown intrinsics preset '" + name +
-                                "' (known: icl, tum, fr1, fr2, fr3, 7scenes)");
+                                "' (known: icl, tum, primesense, fr1, fr2, fr3, 7scenes)");
   }
   return k;
 }

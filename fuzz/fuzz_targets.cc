@@ -13,6 +13,7 @@
 #include "core/ply_io.h"
 #include "proto/messages.h"
 #include "remote_server/sources/klg_log.h"
+#include "remote_server/sources/open3d_source.h"
 #include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/stream_server.h"
 #include "user_client/frame_assembler.h"
@@ -231,11 +232,33 @@ bool KlgReader(const std::uint8_t* data, std::size_t size) {
   return any;
 }
 
+bool Open3dMetadata(const std::uint8_t* data, std::size_t size) {
+  static const std::string log_path = ScratchPath(".log");
+  static const std::string json_path = ScratchPath(".json");
+  if (!WriteScratch(log_path, data, size) || !WriteScratch(json_path, data, size)) return false;
+  bool any = false;
+  if (auto poses = LoadRedwoodLog(log_path); poses.ok()) {
+    for (const auto& T : *poses) {
+      const Eigen::Matrix3d R = T.linear();
+      FR_FUZZ_CHECK(T.matrix().allFinite());
+      FR_FUZZ_CHECK((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() <= 1e-3);
+    }
+    any = !poses->empty();
+  }
+  if (auto k = LoadOpen3dIntrinsicJson(json_path); k.ok()) {
+    FR_FUZZ_CHECK(k->Validate().ok() && k->width > 0 && k->height > 0);
+    any = true;
+  }
+  return any;
+}
+
 const std::vector<NamedTarget>& Targets() {
   static const std::vector<NamedTarget> kTargets = {
-      {"message_parser", MessageParser}, {"raw_decode", RawDecode}, {"draco_decode", DracoDecode},
-      {"octree_framing", OctreeFraming}, {"assembler", Assembler},  {"handshake", Handshake},
-      {"ply_reader", PlyReader},         {"klg_reader", KlgReader}};
+      {"message_parser", MessageParser},  {"raw_decode", RawDecode},
+      {"draco_decode", DracoDecode},      {"octree_framing", OctreeFraming},
+      {"assembler", Assembler},           {"handshake", Handshake},
+      {"ply_reader", PlyReader},          {"klg_reader", KlgReader},
+      {"open3d_metadata", Open3dMetadata}};
   return kTargets;
 }
 

@@ -35,6 +35,9 @@ bool Handshake(const std::uint8_t* data, std::size_t size);
 // File readers, on the input written to a scratch file.
 bool PlyReader(const std::uint8_t* data, std::size_t size);
 bool KlgReader(const std::uint8_t* data, std::size_t size);
+// The Open3D / Redwood folder's metadata: the input as a Redwood .log trajectory and as an
+// Open3D intrinsic JSON; every pose accepted is rigid, every intrinsic valid.
+bool Open3dMetadata(const std::uint8_t* data, std::size_t size);
 
 struct NamedTarget {
   const char* name;  // also the corpus directory under fuzz/corpus/

@@ -243,6 +243,18 @@ int main(int argc, char** argv) {
     log.resize(log.size() / 2);
     Write(dir, "truncated", log);
   }
+  {
+    const auto dir = root / "open3d_metadata";
+    auto text = [](const std::string& s) { return Bytes(s.begin(), s.end()); };
+    Write(dir, "trajectory_two_blocks",
+          text("0 0 2\n1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
+               "1 1 2\n0 -1 0 0\n1 0 0 0\n0 0 1 0.25\n0 0 0 1\n"));
+    Write(dir, "trajectory_short_row", text("0 0 1\n1 0 0\n"));
+    Write(dir, "intrinsic_json",
+          text(R"({"width": 640, "height": 480, "intrinsic_matrix": )"
+               R"([525.0, 0.0, 0.0, 0.0, 525.0, 0.0, 319.5, 239.5, 1.0]})"));
+    Write(dir, "intrinsic_json_no_matrix", text(R"({"width": 640, "height": 480})"));
+  }
   std::filesystem::remove_all(tmp);
   std::printf("wrote the seed corpora under %s\n", root.string().c_str());
   return 0;

@@ -18,6 +18,7 @@ fr_add_library(remote_server
     sources/back_projection.cc
     sources/internal/dataset_io.cc
     sources/klg_log.cc
+    sources/open3d_source.cc
     sources/openni2_source.cc
     sources/rgbd_frame.cc
     sources/seven_scenes_source.cc
@@ -36,7 +37,7 @@ fr_add_library(remote_server
     streaming/session.cc
     streaming/stream_server.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::foveation fr::net Boost::headers opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
-  PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd opencv_dnn)
+  PRIVATE_DEPS ZLIB::ZLIB opencv_rgbd opencv_dnn nlohmann_json::nlohmann_json)
 if(OPENNI2_FOUND)
   target_link_libraries(fr_remote_server PRIVATE PkgConfig::OPENNI2)
   target_compile_definitions(fr_remote_server PRIVATE FR_HAVE_OPENNI2=1)

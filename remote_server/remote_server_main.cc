@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
   int port = 7878;
   app.add_option(
       "--source", source_uri,
-      "source URI: icl:<dir> tum:<dir> 7scenes:<dir> klg:<file> openni2[:uri] synthetic");
+      "source URI: icl:<dir> tum:<dir> 7scenes:<dir> open3d:<dir> klg:<file> openni2[:uri] "
+      "synthetic");
   app.add_option(
       "--mode", mode,
       "raw: each frame's back-projected cloud | map: the surfel map reconstructed so far");

@@ -17,7 +17,10 @@
 namespace fr {
 
 struct RgbdFrame {
-  std::int64_t index = 0;         // position in the source's stream, 0-based
+  std::int64_t index = 0;  // position in the source's stream, 0-based
+  // The frame's own number where its files carry one (7-Scenes frame-000015 -> 15, an Open3D
+  // folder's 00042.png -> 42), so gapped folders keep their numbering; -1 where they carry none.
+  std::int64_t source_id = -1;
   std::int64_t timestamp_us = 0;  // capture time in microseconds (source clock)
   cv::Mat rgb;                    // CV_8UC3, RGB order
   cv::Mat depth_m;                // CV_32FC1, metres, 0 = invalid

@@ -13,9 +13,9 @@
 namespace fr {
 
 struct SourceInfo {
-  std::string uri;                // as given to OpenSource()
-  std::string kind;               // "icl", "tum", "7scenes", "klg", "openni2", "synthetic"
-  CameraIntrinsics intrinsics;    // of every frame this source delivers
+  std::string uri;              // as given to OpenSource()
+  std::string kind;             // "icl", "tum", "7scenes", "open3d", "klg", "openni2", "synthetic"
+  CameraIntrinsics intrinsics;  // of every frame this source delivers
   std::int64_t frame_count = -1;  // -1 for live sources (no end known)
   bool has_ground_truth = false;  // frames carry T_world_camera
   double nominal_rate_hz = 30.0;  // capture rate the timestamps follow

@@ -1,12 +1,15 @@
 // SevenScenesSource: Microsoft 7-Scenes / 3DMatch directories: frame-XXXXXX.color.{jpg,png},
 // frame-XXXXXX.depth.png (millimetres, 0 and 65535 invalid), frame-XXXXXX.pose.txt (4x4
-// camera-to-world, row-major), camera-intrinsics.txt (3x3 K). Frame i of the stream is
-// frame-<first + i>; a number missing from the run is reported when read, not skipped silently.
-// 7-Scenes has no timestamps: frames are stamped at 30 Hz from their number.
+// camera-to-world, row-major), camera-intrinsics.txt (3x3 K). The stream is every frame whose
+// depth image exists, in number order (any zero padding; gaps, e.g. every other frame, are
+// fine) and each frame keeps its number as RgbdFrame::source_id. 7-Scenes has no timestamps:
+// frames are stamped at 30 Hz from their number, and a folder that keeps every n-th frame plays
+// at 30 / n Hz (n the median step between numbers).
 #pragma once
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_options.h"
@@ -24,11 +27,16 @@ class SevenScenesSource final : public RgbdSource {
 
  private:
   SevenScenesSource() = default;
-  std::string FramePath(std::int64_t number, const std::string& suffix) const;
+  struct Frame {
+    std::int64_t number = 0;
+    std::string stem;  // "frame-000015"
+  };
+  static constexpr double kRecordingRateHz = 30.0;
+  std::string FramePath(const Frame& frame, const std::string& suffix) const;
 
   std::string dir_;
   SourceInfo info_;
-  std::int64_t first_number_ = 0;
+  std::vector<Frame> frames_;
   double depth_scale_ = 1000.0;
 };
 

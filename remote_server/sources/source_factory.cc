@@ -1,6 +1,7 @@
 #include "remote_server/sources/source_factory.h"
 
 #include "remote_server/sources/klg_log.h"
+#include "remote_server/sources/open3d_source.h"
 #include "remote_server/sources/openni2_source.h"
 #include "remote_server/sources/seven_scenes_source.h"
 #include "remote_server/sources/source_uri.h"
@@ -23,8 +24,8 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
   FR_ASSIGN_OR_RETURN(const SourceUri uri, SourceUri::Parse(text));
   SourceOptions options = base_options;
   FR_RETURN_IF_ERROR(uri.ApplyQuery(&options));
-  const bool needs_path =
-      uri.scheme == "icl" || uri.scheme == "tum" || uri.scheme == "7scenes" || uri.scheme == "klg";
+  const bool needs_path = uri.scheme == "icl" || uri.scheme == "tum" || uri.scheme == "7scenes" ||
+                          uri.scheme == "open3d" || uri.scheme == "klg";
   if (needs_path && uri.path.empty()) {
     return InvalidArgumentError("source URI '" + text + "': " + uri.scheme +
                                 ": needs a path, e.g. " + uri.scheme + ":/data/sequence");
@@ -35,6 +36,7 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
     return Upcast(TumLayoutSource::Open(uri.path, flavour, options, text));
   }
   if (uri.scheme == "7scenes") return Upcast(SevenScenesSource::Open(uri.path, options, text));
+  if (uri.scheme == "open3d") return Upcast(Open3dSource::Open(uri.path, options, text));
   if (uri.scheme == "klg") return Upcast(KlgSource::Open(uri.path, options, text));
   if (uri.scheme == "openni2") return OpenOpenNI2Source(uri.path, options, text);
   return Upcast(SyntheticSource::Open(uri.path, options, text));

@@ -2,7 +2,8 @@
 //
 //   icl:<dir>        ICL-NUIM frei_png layout         tum:<dir>      TUM RGB-D layout
 //   7scenes:<dir>    7-Scenes / 3DMatch layout        klg:<file>     ElasticFusion raw log
-//   openni2[:<uri>]  OpenNI2 camera or .oni file      synthetic[:<scene>]  embedded room scene
+//   open3d:<dir>     Open3D / Redwood layout          openni2[:<uri>] OpenNI2 camera or .oni
+//   synthetic[:<scene>]  embedded room scene
 //
 // Query keys (?key=value&...) override `options`: depth_scale, max_gap_s, intrinsics, width,
 // height, seed, frames.

@@ -5,7 +5,7 @@
 namespace fr {
 namespace {
 
-constexpr std::array<const char*, 6> kSchemes = {"icl", "tum",     "7scenes",
+constexpr std::array<const char*, 7> kSchemes = {"icl", "tum",     "7scenes",  "open3d",
                                                  "klg", "openni2", "synthetic"};
 
 StatusOr<double> ParseDouble(const std::string& key, const std::string& value) {

@@ -132,7 +132,7 @@ TEST(BadInputTest, FrameRangeAndPacing) {
   EXPECT_FALSE(bad.Validate().ok());
 }
 
-TEST(BadInputTest, MissingSevenScenesFrameInTheMiddle) {
+TEST(BadInputTest, SevenScenesFrameMissingInTheMiddleIsSkippedAndNumbersKept) {
   FR_REQUIRE_DATASET(real, "7scenes_redkitchen");
   const std::string dir = testing::MakeScratchDir("7s");
   for (int i = 0; i < 4; ++i) {
@@ -147,10 +147,12 @@ TEST(BadInputTest, MissingSevenScenesFrameInTheMiddle) {
   fs::copy_file(fs::path(real) / "camera-intrinsics.txt", fs::path(dir) / "camera-intrinsics.txt");
   auto s = OpenSource("7scenes:" + dir);
   ASSERT_TRUE(s.ok()) << s.status();
-  EXPECT_EQ((*s)->info().frame_count, 4);
-  ExpectMessageHas((*s)->ReadFrame(2).status(), "frame-000002.depth.png", "missing");
+  EXPECT_EQ((*s)->info().frame_count, 3);
+  auto third = (*s)->ReadFrame(2);
+  ASSERT_TRUE(third.ok()) << third.status();
+  EXPECT_EQ(third->source_id, 3) << "frame-000002 is missing: the third frame is frame-000003";
   { std::ofstream(fs::path(dir) / "frame-000003.pose.txt", std::ios::trunc) << "1 0 0\n0 x 1\n"; }
-  ExpectMessageHas((*s)->ReadFrame(3).status(), "frame-000003.pose.txt:2", "'x'");
+  ExpectMessageHas((*s)->ReadFrame(2).status(), "frame-000003.pose.txt:2", "'x'");
 }
 
 }  // namespace
