@@ -103,11 +103,13 @@ bool OctreeFraming(const std::uint8_t* data, std::size_t size) {
 }
 
 bool Assembler(const std::uint8_t* data, std::size_t size) {
-  // Records of 8 bytes: op, frame delta (i16), region index, region count, payload KiB, time
-  // step (ms), spare. Small bounds so that the input can reach them.
+  // Records of 8 bytes: op, frame delta (i16), region index, region count, payload size in
+  // 128-byte units, time step (ms), fill byte. Small bounds so that the input can reach them:
+  // payloads up to 32 KiB against a 16 KiB byte bound (larger payloads only cost allocation
+  // and memset under ASan, 366 executions/s with 255 KiB; fuzz.sh --runs needs thousands).
   AssemblerLimits limits;
   limits.max_pending_frames = 4;
-  limits.max_pending_bytes = 64 * 1024;
+  limits.max_pending_bytes = 16 * 1024;
   limits.max_frame_id_jump = 1000;
   FrameAssembler assembler(20.0, limits);
   std::int64_t now = 1'000'000;
@@ -128,7 +130,7 @@ bool Assembler(const std::uint8_t* data, std::size_t size) {
         c.region_count = static_cast<std::uint16_t>(std::max(1, r[4] % 9));
         c.region_index = static_cast<std::uint16_t>(r[3] % 9);
         if (c.region_index >= c.region_count) break;  // the parser never lets such a chunk in
-        c.payload.assign(static_cast<std::size_t>(r[5]) * 1024, r[7]);
+        c.payload.assign(static_cast<std::size_t>(r[5]) * 128, r[7]);
         (void)assembler.Add(std::move(c), now);
         break;
       }

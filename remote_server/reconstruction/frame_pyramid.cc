@@ -100,6 +100,15 @@ FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
                                const CameraIntrinsics& intrinsics, const FramePyramidOptions& o) {
   FramePyramid p;
   cv::Mat depth = depth_m;
+  if (o.bilateral_sigma_depth_m > 0.0f) {
+    // Missing depth (0) stays missing and takes no part: its range distance to any real depth
+    // is metres, many σ, so its weight vanishes.
+    cv::Mat filtered;
+    cv::bilateralFilter(depth_m, filtered, 2 * o.bilateral_radius_px + 1, o.bilateral_sigma_depth_m,
+                        o.bilateral_sigma_space_px);
+    filtered.setTo(0.0f, depth_m <= 0.0f);
+    depth = filtered;
+  }
   cv::Mat intensity;
   if (!rgb.empty()) {
     cv::Mat grey;

@@ -33,6 +33,13 @@ struct FramePyramidOptions {
   float downsample_depth_tolerance_m = 0.03f;
   // Neighbours further apart than this fraction of their depth are not a surface (no normal).
   float normal_max_relative_jump = 0.05f;
+  // Edge-preserving smoothing of the depth before the vertex and normal maps (KinectFusion's
+  // bilateral filter): range σ in metres (0 = off), spatial σ and radius in pixels. A
+  // structured-light sensor's per-pixel noise and disparity steps otherwise turn flat surfaces
+  // into staircases whose normals do not match the map's.
+  float bilateral_sigma_depth_m = 0.06f;  // docs/reconstruction.md: chosen on five sequences
+  float bilateral_sigma_space_px = 4.5f;
+  int bilateral_radius_px = 2;
 };
 
 // `depth_m` CV_32FC1 (0 = invalid), `rgb` CV_8UC3 (may be empty: intensity 0).

@@ -23,9 +23,13 @@ struct SourceOptions {
   // Image size for formats that do not store it (.klg). Datasets read it from their images.
   int width = 640;
   int height = 480;
-  // Synthetic scene: random seed and number of frames.
+  // Synthetic scene: random seed and number of frames; its depth noise ("none": exact depth,
+  // "kinect": a structured-light sensor, depth_noise.h) and how fast the camera and the ball
+  // move (1 = the default trajectory; 2 = twice as far per frame).
   std::uint32_t seed = 1;
   std::int64_t synthetic_frames = 900;
+  std::string synthetic_noise = "none";
+  double synthetic_speed = 1.0;
 
   Status Validate() const;
 };

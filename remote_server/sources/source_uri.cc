@@ -33,6 +33,14 @@ Status SourceOptions::Validate() const {
     return InvalidArgumentError("width/height must be in 1..8192, got " + std::to_string(width) +
                                 "x" + std::to_string(height));
   }
+  if (synthetic_noise != "none" && synthetic_noise != "kinect") {
+    return InvalidArgumentError("synthetic noise must be none or kinect, got '" + synthetic_noise +
+                                "'");
+  }
+  if (!(synthetic_speed > 0.0 && synthetic_speed <= 10.0)) {
+    return InvalidArgumentError("synthetic speed must be in (0, 10], got " +
+                                std::to_string(synthetic_speed));
+  }
   if (synthetic_frames <= 0) {
     return InvalidArgumentError("synthetic frames must be > 0, got " +
                                 std::to_string(synthetic_frames));
@@ -84,6 +92,10 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       options->intrinsics = value;
       continue;
     }
+    if (key == "noise") {
+      options->synthetic_noise = value;
+      continue;
+    }
     FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
     if (key == "depth_scale") {
       options->depth_scale = v;
@@ -97,10 +109,13 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       options->seed = static_cast<std::uint32_t>(v);
     } else if (key == "frames") {
       options->synthetic_frames = static_cast<std::int64_t>(v);
+    } else if (key == "speed") {
+      options->synthetic_speed = v;
     } else {
       return InvalidArgumentError(
           "source URI: unknown query key '" + key +
-          "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames)");
+          "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames, "
+          "noise, speed)");
     }
   }
   return options->Validate();

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "remote_server/sources/depth_noise.h"
+
 namespace fr {
 
 StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::string& scene,
@@ -21,6 +23,8 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
         "an intrinsics override is not supported");
   }
   auto src = std::unique_ptr<SyntheticSource>(new SyntheticSource(o));
+  src->noisy_ = options.synthetic_noise == "kinect";
+  src->speed_ = options.synthetic_speed;
   src->info_.uri = uri;
   src->info_.kind = "synthetic";
   src->info_.intrinsics = o.intrinsics;
@@ -40,8 +44,14 @@ StatusOr<RgbdFrame> SyntheticSource::ReadFrameWithLabels(std::int64_t index, cv:
   const double t_s = static_cast<double>(index) / info_.nominal_rate_hz;
   f.timestamp_us = std::llround(t_s * 1e6);
   f.intrinsics = info_.intrinsics;
-  f.T_world_camera = scene_.CameraPose(t_s);
-  scene_.Render(t_s, *f.T_world_camera, &f.rgb, &f.depth_m, labels);
+  // The scene's clock runs `speed` times faster than the frames' (a faster camera and ball).
+  const double scene_t = t_s * speed_;
+  f.T_world_camera = scene_.CameraPose(scene_t);
+  scene_.Render(scene_t, *f.T_world_camera, &f.rgb, &f.depth_m, labels);
+  if (noisy_) {
+    f.depth_m = ApplyStructuredLightNoise(f.depth_m, f.intrinsics, DepthNoiseOptions{},
+                                          scene_.options().seed, index);
+  }
   return f;
 }
 

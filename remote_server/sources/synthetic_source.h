@@ -1,4 +1,6 @@
-// SyntheticSource: frames of SyntheticScene along its camera trajectory, with exact poses.
+// SyntheticSource: frames of SyntheticScene along its camera trajectory, with exact poses;
+// exact depth, or with `noise=kinect` a structured-light sensor's (depth_noise.h), and with
+// `speed=s` the trajectory s times faster.
 #pragma once
 
 #include <memory>
@@ -28,6 +30,8 @@ class SyntheticSource final : public RgbdSource {
   SyntheticSource(const SyntheticSceneOptions& o) : scene_(o) {}
   SyntheticScene scene_;
   SourceInfo info_;
+  bool noisy_ = false;
+  double speed_ = 1.0;
 };
 
 }  // namespace fr

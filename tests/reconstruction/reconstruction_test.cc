@@ -11,6 +11,7 @@
 #include "remote_server/reconstruction/surfel_map.h"
 #include "remote_server/reconstruction/trajectory_metrics.h"
 #include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/depth_noise.h"
 #include "remote_server/sources/source_factory.h"
 #include "tests/support/test_support.h"
 
@@ -59,6 +60,47 @@ TEST(FramePyramidTest, VerticesAndNormalsOfAPlane) {
     const cv::Vec3f corner = l.vertex.at<cv::Vec3f>(3, 3);
     EXPECT_NEAR(corner[2], 2.0f, 1e-5);
   }
+}
+
+// The bilateral pre-filter on a noisy wall at 2 m with a box 1 m in front: the normals it
+// leaves are closer to the wall's, and the box's edge stays a step (no depth in between).
+TEST(FramePyramidTest, TheBilateralFilterSmoothsNoiseAndKeepsDepthEdges) {
+  CameraIntrinsics k;
+  k.width = 640, k.height = 480, k.fx = k.fy = 525, k.cx = 319.5, k.cy = 239.5;
+  cv::Mat exact(480, 640, CV_32FC1, cv::Scalar(2.0));
+  exact(cv::Rect(400, 100, 200, 280)).setTo(1.0);
+  const cv::Mat noisy = ApplyStructuredLightNoise(exact, k, DepthNoiseOptions{}, 3, 0);
+  FramePyramidOptions raw_options;
+  raw_options.bilateral_sigma_depth_m = 0.0f;
+  const FramePyramid raw = BuildFramePyramid(noisy, cv::Mat(), k, raw_options);
+  const FramePyramid smooth = BuildFramePyramid(noisy, cv::Mat(), k);  // the default filters
+  ASSERT_GT(FramePyramidOptions().bilateral_sigma_depth_m, 0.0f);
+  auto mean_normal_error_deg = [](const PyramidLevel& l) {
+    double sum = 0;
+    int n = 0;
+    for (int v = 20; v < 460; ++v) {
+      for (int u = 20; u < 380; ++u) {  // the wall, away from the box
+        const cv::Vec3f nn = l.normal.at<cv::Vec3f>(v, u);
+        if (nn[2] == 0.0f) continue;
+        sum += std::acos(std::min(1.0f, std::abs(nn[2]))) * 180.0 / M_PI, ++n;
+      }
+    }
+    return n > 0 ? sum / n : 180.0;
+  };
+  const double raw_error = mean_normal_error_deg(raw.levels[0]);
+  const double smooth_error = mean_normal_error_deg(smooth.levels[0]);
+  EXPECT_LT(smooth_error, 0.5 * raw_error) << raw_error << " deg unfiltered";
+  int between = 0, valid = 0;
+  for (int v = 100; v < 380; ++v) {
+    for (int u = 380; u < 420; ++u) {  // across the box's left edge
+      const float z = smooth.levels[0].vertex.at<cv::Vec3f>(v, u)[2];
+      if (z <= 0.0f) continue;
+      ++valid;
+      between += z > 1.15f && z < 1.8f;
+    }
+  }
+  EXPECT_GT(valid, 1000);
+  EXPECT_EQ(between, 0) << "the filter blurred the depth step";
 }
 
 TEST(SurfelMapTest, FusingTheSameFrameTwiceKeepsTheCountAndRaisesConfidence) {
