@@ -161,6 +161,17 @@ StatusOr<RgbdFrame> KlgSource::ReadFrame(std::int64_t index) {
     f.rgb = cv::Mat(k.height, k.width, CV_8UC3);
     std::memcpy(f.rgb.data, image, pixels * 3);
   } else {
+    // The header's size first: OpenCV allocates whatever a (hostile) header declares.
+    const auto declared = internal::JpegDimensions(image, static_cast<std::size_t>(r.image_size));
+    if (!declared) {
+      return MalformedError(FrameWhere(path_, index) + ": colour JPEG has no frame header");
+    }
+    if (declared->width != k.width || declared->height != k.height) {
+      return MalformedError(FrameWhere(path_, index) + ": colour image is " +
+                            std::to_string(declared->width) + "x" +
+                            std::to_string(declared->height) + ", expected " +
+                            std::to_string(k.width) + "x" + std::to_string(k.height));
+    }
     const cv::Mat encoded(1, r.image_size, CV_8UC1, const_cast<unsigned char*>(image));
     const cv::Mat bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
     if (bgr.empty()) return MalformedError(FrameWhere(path_, index) + ": colour JPEG is corrupt");

@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+
+#include "remote_server/sources/internal/dataset_io.h"
 #include "remote_server/sources/source_factory.h"
 #include "tests/support/test_support.h"
 
@@ -106,6 +109,53 @@ TEST(KlgLogTest, WrongResolutionIsReported) {
   const auto f = (*replay)->ReadFrame(0);
   ASSERT_FALSE(f.ok());
   EXPECT_NE(f.status().message().find("wrong width/height"), std::string::npos) << f.status();
+}
+
+// A colour JPEG whose frame header declares a huge image is refused from the header, before
+// OpenCV would allocate it (a fuzzer's inputs made it allocate tens of MB per frame).
+TEST(KlgLogTest, AJpegDeclaringAnotherSizeIsRefusedBeforeDecoding) {
+  const std::string path = testing::MakeScratchDir("klg") + "/forged.klg";
+  auto source = OpenSource("synthetic?width=160&height=120");
+  ASSERT_TRUE(source.ok());
+  {
+    auto writer = KlgWriter::Create(path, (*source)->info().intrinsics);
+    ASSERT_TRUE(writer.ok());
+    ASSERT_TRUE((*writer)->Append(*(*source)->ReadFrame(0)).ok());
+  }
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::size_t soi = bytes.find("\xff\xd8\xff");  // the JPEG, after the zlib depth
+  ASSERT_NE(soi, std::string::npos);
+  const std::size_t sof = bytes.find("\xff\xc0", soi);
+  ASSERT_NE(sof, std::string::npos) << "the writer's JPEG has a baseline frame header";
+  // Length (2), precision (1), then height and width: 3000 x 4000.
+  bytes[sof + 5] = '\x0b', bytes[sof + 6] = '\xb8';
+  bytes[sof + 7] = '\x0f', bytes[sof + 8] = '\xa0';
+  { std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes; }
+  auto replay = OpenSource("klg:" + path + "?width=160&height=120");
+  ASSERT_TRUE(replay.ok()) << replay.status();
+  const auto f = (*replay)->ReadFrame(0);
+  ASSERT_FALSE(f.ok());
+  EXPECT_NE(f.status().message().find("colour image is 4000x3000, expected 160x120"),
+            std::string::npos)
+      << f.status();
+}
+
+TEST(KlgLogTest, JpegDimensionsComeFromTheFrameHeader) {
+  std::vector<unsigned char> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", cv::Mat(21, 37, CV_8UC3, cv::Scalar(1, 2, 3)), jpeg));
+  const auto size = internal::JpegDimensions(jpeg.data(), jpeg.size());
+  ASSERT_TRUE(size.has_value());
+  EXPECT_EQ(size->width, 37);
+  EXPECT_EQ(size->height, 21);
+  EXPECT_FALSE(internal::JpegDimensions(jpeg.data(), 12).has_value()) << "cut before the header";
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", cv::Mat(21, 37, CV_8UC3), png));
+  EXPECT_FALSE(internal::JpegDimensions(png.data(), png.size()).has_value());
+  EXPECT_FALSE(internal::JpegDimensions(nullptr, 0).has_value());
 }
 
 TEST(KlgLogTest, GarbageHeaderIsRejected) {

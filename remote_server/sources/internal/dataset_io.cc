@@ -223,6 +223,32 @@ StatusOr<std::vector<StampedPath>> LoadStampedPaths(const std::string& path) {
   return out;
 }
 
+std::optional<cv::Size> JpegDimensions(const unsigned char* data, std::size_t size) {
+  if (size < 4 || data[0] != 0xFF || data[1] != 0xD8) return std::nullopt;
+  std::size_t p = 2;
+  while (p + 1 < size) {
+    if (data[p] != 0xFF) return std::nullopt;
+    while (p < size && data[p] == 0xFF) ++p;  // fill bytes
+    if (p >= size) return std::nullopt;
+    const unsigned char marker = data[p++];
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD8)) continue;  // no length
+    if (marker == 0xD9 || marker == 0xDA) return std::nullopt;  // end, or the scan: no header
+    if (p + 2 > size) return std::nullopt;
+    const std::size_t length = (static_cast<std::size_t>(data[p]) << 8) | data[p + 1];
+    if (length < 2 || p + length > size) return std::nullopt;
+    const bool frame_header =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (frame_header) {
+      if (length < 7) return std::nullopt;
+      const int height = (data[p + 3] << 8) | data[p + 4];
+      const int width = (data[p + 5] << 8) | data[p + 6];
+      return cv::Size(width, height);
+    }
+    p += length;
+  }
+  return std::nullopt;
+}
+
 StatusOr<CameraIntrinsics> LoadIntrinsicsFile(const std::string& path, int width, int height) {
   FR_ASSIGN_OR_RETURN(const std::string text, ReadTextFile(path));
   std::vector<double> v;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,11 @@ StatusOr<cv::Mat> LoadDepthMetres(const std::string& path, double scale, int exp
 // Raw 16-bit depth to metres: value * float(1 / scale); 0 and `invalid_raw` become 0. The one
 // conversion every reader uses, so a write/read round trip is bit-exact.
 cv::Mat DepthRawToMetres(const cv::Mat& raw16, double scale, int invalid_raw = -1);
+// The width x height a JPEG's frame header (SOFn) declares, read without decoding; nothing when
+// the bytes hold no frame header before the scan. Lets a reader refuse an image of the wrong
+// size before OpenCV allocates what the header asks for (up to 2^30 pixels).
+std::optional<cv::Size> JpegDimensions(const unsigned char* data, std::size_t size);
+
 // Loads a colour image as CV_8UC3 in RGB order, checking its size when expected_* > 0.
 StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width, int expected_height);
 
