@@ -28,7 +28,7 @@ if ! command -v clang++ > /dev/null; then
   exit 0
 fi
 [ ${#targets[@]} -gt 0 ] || targets=(message_parser raw_decode draco_decode octree_framing assembler
-                                     handshake ply_reader klg_reader)
+                                     handshake ply_reader klg_reader open3d_metadata)
 export CCACHE_BASEDIR="$root"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DFR_BUILD_FUZZERS=ON -DFR_BUILD_TESTS=OFF -DFR_BUILD_BENCH=OFF > /dev/null
@@ -45,6 +45,9 @@ for t in "${targets[@]}"; do
   cp fuzz/corpus/"$t"/* "$scratch/$t/"
   limit=(-max_total_time="$seconds")
   [ -n "$runs" ] && limit=(-runs="$runs")
+  # The assembler's inputs are 8-byte records: 128 of them reach every bound, and longer inputs
+  # only slow it (1.7 k executions/s at libFuzzer's 4096-byte default, 17 k at 1024).
+  [ "$t" = assembler ] && limit+=(-max_len=1024)
   log="$out/$t.log"
   set +e
   ./build-fuzz/fuzz/fuzz_"$t" "$scratch/$t" "${limit[@]}" -rss_limit_mb=2048 -malloc_limit_mb=1024 \
