@@ -116,6 +116,36 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
   const std::size_t messages = static_cast<std::size_t>((t1 - t0) * o.gaze_rate_hz) + 1;
   const double fovea = condition.bounds_deg.front();
   const foveation::AcuityModel acuity;
+  // The foresight bound (ForesightBound): only frames whose saccade began after the message's
+  // newest sample can miss, with the error of holding that sample.
+  {
+    gaze::GazePredictor hold(gaze::PredictionMethod::kNone);
+    std::size_t next = 0, k = 0;
+    std::vector<gaze::GazePrediction> held(messages);
+    for (; k < messages; ++k) {
+      const double t = t0 + k / o.gaze_rate_hz;
+      for (; next < samples.size() && samples[next].t_s <= t; ++next)
+        hold.Observe(samples[next].t_s, samples[next].direction, samples[next].valid);
+      held[k] = hold.Predict(t);
+    }
+    for (const FrameLatency& f : schedule) {
+      const double sent = f.display_s - f.latency_s;
+      if (sent < t0) continue;
+      const std::size_t m =
+          std::min(messages - 1, static_cast<std::size_t>((sent - t0) * o.gaze_rate_hz));
+      const auto truth = gaze::DirectionAt(trace, f.display_s);
+      if (!held[m].valid || !truth) continue;
+      const double sent_s = t0 + m / o.gaze_rate_hz;
+      bool unforeseeable = false;
+      for (const auto& sac : saccades)
+        unforeseeable |= sac.start_s > sent_s && sac.start_s <= f.display_s;
+      ++r.bound.frames;
+      r.bound.misses += unforeseeable && gaze::AngleDeg(*truth, held[m].direction) >
+                                             fovea + o.predictor.fovea_margin_deg;
+    }
+    if (r.bound.frames > 0)
+      r.bound.foveal_hit_rate = 1.0 - static_cast<double>(r.bound.misses) / r.bound.frames;
+  }
   for (gaze::PredictionMethod method : o.methods) {
     gaze::GazePredictor predictor(method, o.predictor);
     std::vector<gaze::GazePrediction> predictions(messages);
@@ -252,6 +282,11 @@ nlohmann::json GazeEvalToJson(const GazeEvalResult& r) {
             {"fixation_fraction", t.fixation_fraction},
             {"saccade_fraction", t.saccade_fraction},
             {"pursuit_fraction", t.pursuit_fraction}}},
+          {"fovea_margin_deg", r.options.predictor.fovea_margin_deg},
+          {"foresight_bound",
+           {{"frames", r.bound.frames},
+            {"misses", r.bound.misses},
+            {"foveal_hit_rate", r.bound.foveal_hit_rate}}},
           {"methods", methods}};
 }
 
@@ -273,6 +308,10 @@ std::string GazeEvalTable(const GazeEvalResult& r) {
                   m.seen_voxel_ratio.p95, m.fovea_area_factor_mean);
     os << line;
   }
+  std::snprintf(line, sizeof(line),
+                "| foresight bound | %zu | – | – | – | %.3f | – | %zu (%zu) | – | – |\n",
+                r.bound.frames, r.bound.foveal_hit_rate, r.bound.misses, r.bound.misses);
+  os << line;
   return os.str();
 }
 

@@ -70,6 +70,14 @@ struct MethodGazeEval {
   double fovea_area_factor_mean = 1;
 };
 
+// What no causal predictor can beat: one that foresaw every frame whose saccade had begun by
+// the time its Gaze was sent (it misses none of those), and for a saccade that began later
+// could only hold the gaze it had (the fovea margin, if any, still covers small ones).
+struct ForesightBound {
+  std::size_t frames = 0, misses = 0;
+  double foveal_hit_rate = 0;
+};
+
 struct TraceSummary {
   double duration_s = 0, valid_fraction = 0, median_interval_s = 0;
   std::size_t saccades = 0;
@@ -84,6 +92,7 @@ struct GazeEvalResult {
   TraceSummary trace;
   gaze::EventClassification events;
   std::vector<MethodGazeEval> methods;
+  ForesightBound bound;
 };
 
 StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOptions& options);

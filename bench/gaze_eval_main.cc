@@ -48,7 +48,8 @@ bool RunGnuplot(const std::string& script) {
 
 std::string PlotScript(const fr::bench::GazeEvalResult& r, const std::string& dir) {
   std::ostringstream gp;
-  gp << "set terminal pngcairo noenhanced size 1400,500\nset output '" << dir << "/gaze_error.png'\n"
+  gp << "set terminal pngcairo noenhanced size 1400,500\nset output '" << dir
+     << "/gaze_error.png'\n"
      << "set datafile separator ','\nset key top right\nset xlabel 'time (s)'\n"
      << "set ylabel 'error at display (deg)'\nset yrange [0:*]\n"
      << "set title '" << r.trace_name << ": gaze error at display, latency "
@@ -97,6 +98,9 @@ int main(int argc, char** argv) {
                  "prediction horizon (default: the latency, or the recorded median)");
   app.add_option("--condition", o.condition, "banded condition for the fovea and acuity (F2)");
   app.add_option("--methods", methods, "comma-separated: none, velocity, saccade");
+  app.add_option("--fovea-margin-deg", o.predictor.fovea_margin_deg,
+                 "a constant widening of the fovea, every method (user_client --fovea-margin-deg)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_option("--duration", duration_s, "seconds of a synthetic gaze (scanpath, fixed)");
   bool eye_in_head = false;
   app.add_flag("--eye-in-head", eye_in_head,

@@ -195,8 +195,13 @@ GazePrediction GazePredictor::PredictSaccade(double target_t_s) const {
 }
 
 GazePrediction GazePredictor::Predict(double target_t_s) const {
-  if (method_ == PredictionMethod::kSaccade) return PredictSaccade(target_t_s);
-  return Extrapolate(target_t_s);
+  GazePrediction p =
+      method_ == PredictionMethod::kSaccade ? PredictSaccade(target_t_s) : Extrapolate(target_t_s);
+  if (p.valid) {
+    p.uncertainty_deg = std::min(std::max(o_.max_uncertainty_deg, o_.fovea_margin_deg),
+                                 std::max(p.uncertainty_deg, o_.fovea_margin_deg));
+  }
+  return p;
 }
 
 Eigen::Isometry3f ExtrapolatePose(const Eigen::Isometry3f& a, double ta_s,

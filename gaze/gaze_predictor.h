@@ -56,6 +56,10 @@ struct PredictorOptions {
   // landing.
   double blink_uncertainty_deg = 6.0;
   double max_uncertainty_deg = 10.0;
+  // A floor under every prediction's uncertainty, whatever the method (`none` too): a constant
+  // widening of the fovea that covers the small gaze shifts no causal predictor can foresee and
+  // the tracker's calibration error, at a constant price in bytes (docs/gaze.md, section 6).
+  double fovea_margin_deg = 0.0;
 };
 
 struct GazePrediction {

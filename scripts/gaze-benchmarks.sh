@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # The gaze tables of docs/gaze.md: fr_gaze_eval on every Vive recording under a folder (and the
-# synthetic scanpath) at 50 and 100 ms, a JSON and plot per run, and one summary table.
-#   scripts/gaze-benchmarks.sh [trace-dir] [out-dir]     (defaults ../shared/gaze, out/gaze)
+# synthetic scanpath) at 50 and 100 ms, a JSON and plot per run, and two summary tables: the
+# methods without a fovea margin, and with one (what no causal predictor can beat beside it).
+#   scripts/gaze-benchmarks.sh [trace-dir] [out-dir] [margin-deg]
+#   (defaults ../shared/gaze, out/gaze, 2)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 dir="${1:-../shared/gaze}"
 out="${2:-out/gaze}"
+margin="${3:-2}"
 eval_bin=build/bench/fr_gaze_eval
 [ -x "$eval_bin" ] || { echo "build first: bash scripts/build-and-test.sh" >&2; exit 1; }
 mkdir -p "$out"
@@ -14,6 +17,11 @@ specs=()
 while IFS= read -r f; do specs+=("vive:$f"); done < <(find "$dir" -name '*.csv' | sort)
 specs+=("scanpath:1")
 summary="$out/summary.md"
+margin_summary="$out/summary_margin.md"
+{
+  echo "| trace | latency ms | misses none | misses saccade | misses saccade + ${margin}° margin | foresight bound, ${margin}° margin | miss cut, saccade + margin | post-saccade error none → saccade + margin ° | hit rate none → saccade + margin |"
+  echo "|---|---|---|---|---|---|---|---|---|"
+} > "$margin_summary"
 {
   echo "| trace | latency ms | saccades/s | misses none → saccade (unforeseeable) | miss cut | foreseeable cut | post-saccade error none → saccade ° | hit rate none → saccade | fovea area × |"
   echo "|---|---|---|---|---|---|---|---|---|"
@@ -37,6 +45,20 @@ print(f"| {sys.argv[2]} | {sys.argv[3]} | {j['trace_summary']['saccades_per_s']:
       f"| {n['post_saccade_error_deg']['mean']:.2f} → {s['post_saccade_error_deg']['mean']:.2f} "
       f"| {n['foveal_hit_rate']:.3f} → {s['foveal_hit_rate']:.3f} | {s['fovea_area_factor']:.2f} |")
 PY
+    "$eval_bin" --gaze "$spec" --latency-ms "$latency" --fovea-margin-deg "$margin" \
+      --json "${run}_margin.json" > "${run}_margin.txt"
+    /usr/bin/python3 - "$run.json" "${run}_margin.json" "$name" "$latency" >> "$margin_summary" <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+n, s, sm = a["methods"]["none"], a["methods"]["saccade"], b["methods"]["saccade"]
+cut = lambda x, y: f"{100 * (x - y) / x:.0f} %" if x else "–"
+print(f"| {sys.argv[3]} | {sys.argv[4]} | {n['misses']} | {s['misses']} | {sm['misses']} "
+      f"| {b['foresight_bound']['misses']} | {cut(n['misses'], sm['misses'])} "
+      f"| {n['post_saccade_error_deg']['mean']:.2f} → {sm['post_saccade_error_deg']['mean']:.2f} "
+      f"| {n['foveal_hit_rate']:.3f} → {sm['foveal_hit_rate']:.3f} |")
+PY
   done
 done
 cat "$summary"
+echo
+cat "$margin_summary"

@@ -2,7 +2,8 @@
 # The live check of docs/gaze.md: remote_server on a sequence, user_client replaying a Vive
 # trace with and without gaze prediction; prints the gaze error, foveal hit rate and bytes per
 # frame from the client's stats.
-#   scripts/gaze-live-check.sh [trace.csv] [source] [condition] [frames]
+# (and with the saccade method plus a constant fovea margin, default 2°).
+#   scripts/gaze-live-check.sh [trace.csv] [source] [condition] [frames] [margin-deg]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -17,17 +18,21 @@ client=build/user_client/user_client
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 printf '| prediction | frames | e2e median ms | gaze-to-photon median ms | gaze error mean / p95 ° | foveal hit rate (unwidened) | bytes / frame median (mean) |\n|---|---|---|---|---|---|---|\n'
-for predict in none saccade; do
+margin="${5:-2}"
+for run in none saccade "saccade+$margin"; do
+  predict="${run%%+*}"
+  m=0
+  [ "$run" != "$predict" ] && m="${run#*+}"
   rm -f "$work/port"
   "$server" --source "$source" --port 0 --port-file "$work/port" --max-clients 1 > "$work/server.log" 2>&1 &
   pid=$!
   for _ in $(seq 100); do [ -s "$work/port" ] && break; sleep 0.1; done
   "$client" --connect "127.0.0.1:$(cat "$work/port")" --condition "$condition" --gaze "vive:$trace" \
-    --gaze-predict "$predict" --no-render --frames "$frames" --stats-json "$work/$predict.json" \
+    --gaze-predict "$predict" --fovea-margin-deg "$m" --no-render --frames "$frames" --stats-json "$work/$run.json" \
     > "$work/client.log" 2>&1 || { echo "client failed:"; cat "$work/client.log"; }
   kill "$pid" 2> /dev/null || true
   wait "$pid" 2> /dev/null || true
-  /usr/bin/python3 - "$work/$predict.json" "$predict" <<'PY'
+  /usr/bin/python3 - "$work/$run.json" "$run" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1]))
 print(f"| {sys.argv[2]} | {s['frames_rendered']} | {s['e2e_ms']['median']:.1f} | {s['gaze_to_photon_ms']['median']:.1f} "

@@ -57,6 +57,10 @@ Status ClientSessionOptions::Validate() const {
     return InvalidArgumentError("max message size must be in [16 KiB, 64 MiB]");
   if (max_buffered_bytes < (1u << 20)) return InvalidArgumentError("buffer bound must be >= 1 MiB");
   if (max_data_streams < 1) return InvalidArgumentError("max_data_streams must be >= 1");
+  if (!(fovea_margin_deg >= 0.0 && fovea_margin_deg <= proto::kMaxGazeUncertaintyDeg)) {
+    return InvalidArgumentError("fovea margin must be in [0, " +
+                                std::to_string(proto::kMaxGazeUncertaintyDeg) + "] degrees");
+  }
   return Status::Ok();
 }
 
@@ -66,7 +70,11 @@ ClientSession::ClientSession(const ClientSessionOptions& options, FrameAssembler
       gaze_timer_(io_),
       ping_timer_(io_),
       write_grace_timer_(io_),
-      predictor_(options.gaze_prediction) {
+      predictor_(options.gaze_prediction, [&options] {
+        gaze::PredictorOptions p;
+        p.fovea_margin_deg = options.fovea_margin_deg;
+        return p;
+      }()) {
   options_.hello.max_message_bytes = options_.max_incoming_bytes;
 }
 
@@ -420,18 +428,20 @@ void ClientSession::GazeTick() {
   g.sequence = ++gaze_sequence_;
   Eigen::Isometry3f head = s.T_world_head;
   Eigen::Vector3f direction = s.direction, origin = s.origin_m;
-  float uncertainty = 0.0f;
+  // The horizon: the measured gaze-to-photon latency, else the round trip and one frame.
+  double horizon_s = prediction_horizon_s_;
+  if (!(horizon_s >= 0.0))
+    horizon_s = (has_clock_offset() ? best_rtt_ms() * 1e-3 : 0.0) + 1.0 / 30.0;
+  horizon_s = std::clamp(horizon_s, 0.0, 0.5);
+  // The gaze is predicted in the world frame, where the frame is foveated: while the head
+  // turns, the vestibulo-ocular reflex holds the world gaze still although the eye turns in
+  // the head. The head pose is extrapolated on its own (the rendering and the eye position).
+  // `none` observes too: it holds the newest sample, with the fovea margin as its uncertainty.
+  predictor_.Observe(t_s, s.direction);
+  const gaze::GazePrediction p = predictor_.Predict(t_s + horizon_s);
+  const float uncertainty =
+      static_cast<float>(std::min<double>(p.uncertainty_deg, proto::kMaxGazeUncertaintyDeg));
   if (options_.gaze_prediction != gaze::PredictionMethod::kNone) {
-    // The horizon: the measured gaze-to-photon latency, else the round trip and one frame.
-    double horizon_s = prediction_horizon_s_;
-    if (!(horizon_s >= 0.0))
-      horizon_s = (has_clock_offset() ? best_rtt_ms() * 1e-3 : 0.0) + 1.0 / 30.0;
-    horizon_s = std::clamp(horizon_s, 0.0, 0.5);
-    // The gaze is predicted in the world frame, where the frame is foveated: while the head
-    // turns, the vestibulo-ocular reflex holds the world gaze still although the eye turns in
-    // the head. The head pose is extrapolated on its own (the rendering and the eye position).
-    predictor_.Observe(t_s, s.direction);
-    const gaze::GazePrediction p = predictor_.Predict(t_s + horizon_s);
     if (last_head_ && t_s > last_head_t_s_) {
       head =
           gaze::ExtrapolatePose(*last_head_, last_head_t_s_, s.T_world_head, t_s, t_s + horizon_s);
@@ -440,8 +450,6 @@ void ClientSession::GazeTick() {
     last_head_t_s_ = t_s;
     direction = p.direction;
     origin = head * (s.T_world_head.inverse() * s.origin_m);
-    uncertainty =
-        static_cast<float>(std::min<double>(p.uncertainty_deg, proto::kMaxGazeUncertaintyDeg));
     g.target_time_us = now + static_cast<std::int64_t>(horizon_s * 1e6);
   }
   g.uncertainty_deg = uncertainty;

@@ -41,6 +41,9 @@ struct ClientSessionOptions {
   // Each Gaze carries the eye-in-head direction predicted for its display time (now + the
   // measured gaze-to-photon latency, set_prediction_horizon_s) and its uncertainty.
   gaze::PredictionMethod gaze_prediction = gaze::PredictionMethod::kSaccade;
+  // Added to every Gaze's uncertainty, so the server's fovea is always this much wider
+  // (gaze::PredictorOptions::fovea_margin_deg; with any method, `none` too).
+  double fovea_margin_deg = 0.0;
   double ping_interval_s = 0.25;
   double connect_timeout_s = 5.0;  // connect + TLS + Hello/Welcome + joins
   std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;  // per message (sent in Hello)

@@ -53,6 +53,10 @@ int main(int argc, char** argv) {
   app.add_option("--gaze-predict", gaze_predict,
                  "predict the gaze at display time: none | velocity | saccade (default; widens the "
                  "fovea while the eye is in flight), docs/gaze.md");
+  app.add_option(
+      "--fovea-margin-deg", o.session.fovea_margin_deg,
+      "widen the server's fovea by this much always (default 0): covers small "
+      "unforeseeable gaze shifts and tracker error at a constant byte cost, docs/gaze.md");
   app.add_flag("--offscreen", o.offscreen, "render off-screen through OSMesa (default)");
   app.add_flag("--window", window, "render in a GLFW window (mouse look, WASD)");
   app.add_flag("--no-render", no_render, "decode only, no GL");

@@ -2,6 +2,7 @@
 // reader, and the command line.
 #include "bench/gaze_eval.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 
@@ -25,6 +26,11 @@ const MethodGazeEval& Method(const GazeEvalResult& r, gaze::PredictionMethod m) 
     if (x.method == m) return x;
   ADD_FAILURE() << "no method " << gaze::PredictionMethodName(m);
   return r.methods.front();
+}
+
+double SolidAngleRatio(double a_deg, double b_deg) {
+  const double r = M_PI / 180.0;
+  return (1.0 - std::cos(b_deg * r)) / (1.0 - std::cos(a_deg * r));
 }
 
 TEST(GazeEvalTest, SaccadesCauseMissesThatPredictionAndWideningRemove) {
@@ -64,6 +70,39 @@ TEST(GazeEvalTest, SaccadesCauseMissesThatPredictionAndWideningRemove) {
     EXPECT_TRUE(j["methods"][m]["error_deg"].contains("p95"));
   }
   EXPECT_NE(GazeEvalTable(*r).find("| saccade |"), std::string::npos);
+}
+
+// The foresight bound counts only misses nothing causal could avoid: never more than any
+// method's unforeseeable misses with the same margin, and a margin widens every method's fovea.
+TEST(GazeEvalTest, TheForesightBoundAndTheFoveaMarginAreConsistent) {
+  GazeEvalOptions o;
+  o.latency_s = 0.1;
+  auto plain = EvaluateGaze(SaccadicTrace(), o);
+  ASSERT_TRUE(plain.ok()) << plain.status().ToString();
+  o.predictor.fovea_margin_deg = 3.0;
+  auto margin = EvaluateGaze(SaccadicTrace(), o);
+  ASSERT_TRUE(margin.ok()) << margin.status().ToString();
+  for (const auto* r : {&*plain, &*margin}) {
+    const auto& none = Method(*r, gaze::PredictionMethod::kNone);
+    EXPECT_EQ(r->bound.frames, none.frames.size());
+    EXPECT_GT(r->bound.misses, 0u);  // at 100 ms, saccades begin between send and display
+    for (const auto& m : r->methods) EXPECT_LE(r->bound.misses, m.misses);
+    // Holding is what `none` does: its unforeseeable misses are exactly the bound's.
+    EXPECT_EQ(r->bound.misses, none.unforeseeable_misses);
+  }
+  EXPECT_LT(margin->bound.misses, plain->bound.misses);
+  for (gaze::PredictionMethod m :
+       {gaze::PredictionMethod::kNone, gaze::PredictionMethod::kSaccade}) {
+    const auto& a = Method(*plain, m);
+    const auto& b = Method(*margin, m);
+    EXPECT_LT(b.misses, a.misses) << gaze::PredictionMethodName(m);
+    for (const auto& f : b.frames) EXPECT_GE(f.uncertainty_deg, 3.0);
+    EXPECT_GT(b.fovea_area_factor_mean, SolidAngleRatio(5.0, 8.0) - 1e-9);
+  }
+  const nlohmann::json j = GazeEvalToJson(*margin);
+  EXPECT_EQ(j["fovea_margin_deg"].get<double>(), 3.0);
+  EXPECT_EQ(j["foresight_bound"]["misses"].get<std::size_t>(), margin->bound.misses);
+  EXPECT_NE(GazeEvalTable(*margin).find("| foresight bound |"), std::string::npos);
 }
 
 TEST(GazeEvalTest, RecordedLatenciesAreReadAndBadOnesNamed) {

@@ -126,6 +126,34 @@ TEST(GazePredictorTest, ABlinkHoldsTheLastDirection) {
   EXPECT_FALSE(GazePredictor(PredictionMethod::kVelocity).Predict(1.0).valid);
 }
 
+// The fovea margin is a floor under every method's uncertainty (none's too), and a saccade's
+// larger uncertainty still shows above it; before the first sample nothing is widened.
+TEST(GazePredictorTest, TheFoveaMarginFloorsEveryMethodsUncertainty) {
+  TraceBuilder b(120.0, 0.05, 5);
+  b.Fixate(0.5).Saccade(15, 0).Fixate(0.3);
+  const Trace trace = b.Build();
+  PredictorOptions o;
+  o.fovea_margin_deg = 2.5;
+  for (auto m : {PredictionMethod::kNone, PredictionMethod::kVelocity, PredictionMethod::kSaccade}) {
+    GazePredictor p(m, o);
+    EXPECT_EQ(p.Predict(0.0).uncertainty_deg, 0.0);
+    double most = 0.0;
+    std::size_t n = 0;
+    for (double t = 0.1; t < 0.9; t += 1.0 / 120.0) {
+      const GazePrediction q = FeedAndPredict(&p, trace, &n, t, t + 0.05);
+      ASSERT_TRUE(q.valid);
+      EXPECT_GE(q.uncertainty_deg, 2.5) << PredictionMethodName(m) << " at " << t;
+      EXPECT_LE(q.uncertainty_deg, o.max_uncertainty_deg);
+      most = std::max(most, q.uncertainty_deg);
+    }
+    if (m == PredictionMethod::kSaccade) {
+      EXPECT_GT(most, 5.0);
+    } else {
+      EXPECT_EQ(most, 2.5) << PredictionMethodName(m);
+    }
+  }
+}
+
 TEST(GazePredictorTest, MethodNamesRoundTrip) {
   for (auto m : {PredictionMethod::kNone, PredictionMethod::kVelocity, PredictionMethod::kSaccade})
     EXPECT_EQ(*PredictionMethodFromString(PredictionMethodName(m)), m);
