@@ -6,6 +6,7 @@ fr_add_library(foveation
     foveated_sampler.cc
     gaze_cone_partitioner.cc
     internal/voxel_accumulator.cc
+    voxel_grid.cc
     metrics.cc
     quality_ladder.cc
     region_byte_model.cc

@@ -104,9 +104,10 @@ bool OctreeFraming(const std::uint8_t* data, std::size_t size) {
 
 bool Assembler(const std::uint8_t* data, std::size_t size) {
   // Records of 8 bytes: op, frame delta (i16), region index, region count, payload size in
-  // 128-byte units, time step (ms), fill byte. Small bounds so that the input can reach them:
-  // payloads up to 32 KiB against a 16 KiB byte bound (larger payloads only cost allocation
-  // and memset under ASan, 366 executions/s with 255 KiB; fuzz.sh --runs needs thousands).
+  // 128-byte units, time step (ms), fill byte (odd: a delta map chunk). Small bounds so that the
+  // input can reach them: payloads up to 32 KiB against a 16 KiB byte bound (larger payloads only
+  // cost allocation and memset under ASan, 366 executions/s with 255 KiB; fuzz.sh --runs needs
+  // thousands).
   AssemblerLimits limits;
   limits.max_pending_frames = 4;
   limits.max_pending_bytes = 16 * 1024;
@@ -131,6 +132,8 @@ bool Assembler(const std::uint8_t* data, std::size_t size) {
         c.region_index = static_cast<std::uint16_t>(r[3] % 9);
         if (c.region_index >= c.region_count) break;  // the parser never lets such a chunk in
         c.payload.assign(static_cast<std::size_t>(r[5]) * 128, r[7]);
+        // Delta map frames follow other rules (never superseded): odd fill bytes make one.
+        if (r[7] & 1) c.kind = proto::ChunkKind::kBlockUpdate, c.map_sequence = 1;
         (void)assembler.Add(std::move(c), now);
         break;
       }

@@ -105,6 +105,13 @@ int main(int argc, char** argv) {
     chunk.payload = {1, 2, 3};
     proto::RegionChunk object = chunk;
     object.object = {7, 1, 56, 0.75f, {10, 20, 30, 40}, "chair"};
+    proto::RegionChunk block = chunk;  // delta map streaming (v5)
+    block.kind = proto::ChunkKind::kBlockUpdate;
+    block.block_key = {-3, 1, 4};
+    block.block_level = 2, block.block_version = 5, block.map_sequence = 9;
+    proto::RegionChunk removal;
+    removal.frame_id = 4, removal.kind = proto::ChunkKind::kBlockRemove;
+    removal.block_key = {1, 2, 3}, removal.map_sequence = 10;
     Write(dir, "hello", Encode(hello));
     Write(dir, "hello_parallel", Encode(parallel));
     Write(dir, "welcome", Encode(welcome));
@@ -112,6 +119,9 @@ int main(int argc, char** argv) {
     Write(dir, "set_condition", Encode(proto::SetCondition{"auto:F1"}));
     Write(dir, "chunk", Encode(chunk));
     Write(dir, "chunk_object", Encode(object));
+    Write(dir, "chunk_block", Encode(block));
+    Write(dir, "chunk_block_removal", Encode(removal));
+    Write(dir, "map_resync", Encode(proto::MapResync{9}));
     Write(dir, "ping", Encode(proto::Ping{1, 2}));
     Write(dir, "pong", Encode(proto::Pong{1, 2, 3, 4}));
     Write(dir, "bye", Encode(proto::Bye{proto::ByeCode::kEndOfStream, "done"}));

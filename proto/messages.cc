@@ -50,6 +50,8 @@ const char* MessageTypeToString(MessageType t) {
       return "ObjectFilter";
     case MessageType::kFrameReceipt:
       return "FrameReceipt";
+    case MessageType::kMapResync:
+      return "MapResync";
   }
   return "Unknown";
 }
@@ -100,6 +102,7 @@ struct TypeVisitor {
   MessageType operator()(const StreamJoin&) const { return MessageType::kStreamJoin; }
   MessageType operator()(const ObjectFilter&) const { return MessageType::kObjectFilter; }
   MessageType operator()(const FrameReceipt&) const { return MessageType::kFrameReceipt; }
+  MessageType operator()(const MapResync&) const { return MessageType::kMapResync; }
 };
 
 void PutHeader(MessageType type, std::size_t payload, std::vector<std::uint8_t>* out) {
@@ -142,10 +145,16 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.quality_scale);
   w.Put(c.quality_stage);
   w.Put(c.rate_estimate_bytes_per_s);
+  w.Put(static_cast<std::uint8_t>(c.kind));
+  for (std::int32_t k : c.block_key) w.Put(k);
+  w.Put(c.block_level);
+  w.Put(c.block_version);
+  w.Put(c.map_sequence);
 }
 std::size_t ChunkFieldBytes(const RegionChunk& c) {
   return 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
-         std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4);
+         std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4) +
+         (1 + 3 * 4 + 1 + 4 + 4);
 }
 
 struct PayloadWriter {
@@ -228,6 +237,7 @@ struct PayloadWriter {
     for (std::size_t i = 0; i < std::min<std::size_t>(m.classes.size(), 256); ++i)
       w.PutString(m.classes[i].substr(0, kMaxClassName));
   }
+  void operator()(const MapResync& m) const { w.Put(m.last_sequence); }
   void operator()(const StreamJoin& m) const {
     w.Put(m.session_id);
     w.Put(m.stream_index);
@@ -380,6 +390,29 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.quality_scale, "RegionChunk", "quality_scale");
   FR_GET(r, &m.quality_stage, "RegionChunk", "quality_stage");
   FR_GET(r, &m.rate_estimate_bytes_per_s, "RegionChunk", "rate_estimate_bytes_per_s");
+  std::uint8_t kind = 0;
+  FR_GET(r, &kind, "RegionChunk", "kind");
+  for (auto& k : m.block_key) FR_GET(r, &k, "RegionChunk", "block_key");
+  FR_GET(r, &m.block_level, "RegionChunk", "block_level");
+  FR_GET(r, &m.block_version, "RegionChunk", "block_version");
+  FR_GET(r, &m.map_sequence, "RegionChunk", "map_sequence");
+  if (kind > kMaxChunkKind) {
+    return MalformedError("RegionChunk: kind " + std::to_string(kind) + " is not 0..3");
+  }
+  m.kind = static_cast<ChunkKind>(kind);
+  if (m.block_level > kMaxBlockLevel) {
+    return MalformedError("RegionChunk: block_level " + std::to_string(m.block_level) +
+                          " is over " + std::to_string(kMaxBlockLevel));
+  }
+  if ((m.kind == ChunkKind::kBlockRemove || m.kind == ChunkKind::kMapHeartbeat) &&
+      (m.point_count != 0 || r.remaining() != 0)) {
+    return MalformedError(std::string("RegionChunk: a ") +
+                          (m.kind == ChunkKind::kBlockRemove ? "block removal" : "map heartbeat") +
+                          " carries points");
+  }
+  if (m.kind != ChunkKind::kRegion && m.map_sequence == 0) {
+    return MalformedError("RegionChunk: a map chunk without map_sequence");
+  }
   if (!std::isfinite(m.quality_scale) || m.quality_scale < 0.0f || m.quality_scale > 1.0f) {
     return MalformedError("RegionChunk: quality_scale is not in [0, 1]");
   }
@@ -457,7 +490,7 @@ StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
                                    " is not supported (this build speaks " +
                                    std::to_string(kProtocolVersion) + ")");
   }
-  if (type < 1 || type > static_cast<std::uint16_t>(MessageType::kFrameReceipt)) {
+  if (type < 1 || type > static_cast<std::uint16_t>(MessageType::kMapResync)) {
     return MalformedError("header: unknown message type " + std::to_string(type));
   }
   h.type = static_cast<MessageType>(type);
@@ -521,6 +554,12 @@ StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std:
       FR_GET(r, &m.stream_index, "StreamJoin", "stream_index");
       if (!GetArray(r, &m.join_secret)) return Truncated("StreamJoin", "join_secret");
       FR_RETURN_IF_ERROR(Finish(r, "StreamJoin"));
+      return Message(m);
+    }
+    case MessageType::kMapResync: {
+      MapResync m;
+      FR_GET(r, &m.last_sequence, "MapResync", "last_sequence");
+      FR_RETURN_IF_ERROR(Finish(r, "MapResync"));
       return Message(m);
     }
     case MessageType::kFrameReceipt: {

@@ -20,7 +20,7 @@ inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
 // 2: object labels, ObjectFilter. 3: join secrets, Bye codes, FrameReceipt, the client's message
 // limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk. 4: the
 // predicted gaze's target display time and uncertainty in Gaze.
-inline constexpr std::uint16_t kProtocolVersion = 4;
+inline constexpr std::uint16_t kProtocolVersion = 5;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
 // Chunks per frame: regions (split to fit the client's message limit), or regions × objects for
@@ -46,6 +46,7 @@ enum class MessageType : std::uint16_t {
   kStreamJoin = 9,
   kObjectFilter = 10,
   kFrameReceipt = 11,
+  kMapResync = 12,
 };
 const char* MessageTypeToString(MessageType t);
 
@@ -136,6 +137,21 @@ struct ObjectLabel {
 };
 
 // Server -> client: one encoded region of one frame.
+// What a RegionChunk carries. Region streams (every mode but delta map streaming) send only
+// kRegion. A delta map frame (docs/delta_streaming.md) is a set of changes to the client's
+// persistent block map: kBlockUpdate replaces block `block_key` with the payload (sampled at
+// `block_level`, of `block_version`), kBlockRemove drops it, kMapHeartbeat says nothing changed
+// (both without payload and points).
+enum class ChunkKind : std::uint8_t {
+  kRegion = 0,
+  kBlockUpdate = 1,
+  kBlockRemove = 2,
+  kMapHeartbeat = 3
+};
+inline constexpr std::uint8_t kMaxChunkKind = 3;
+// Block levels: 0 = every surfel of the block, l >= 1 = one point per voxel of base * 2^(l-1).
+inline constexpr std::uint8_t kMaxBlockLevel = 15;
+
 struct RegionChunk {
   std::uint64_t frame_id = 0;
   std::uint16_t region_index = 0;
@@ -158,6 +174,13 @@ struct RegionChunk {
   float quality_scale = 1.0f;
   std::uint8_t quality_stage = 0;
   float rate_estimate_bytes_per_s = 0.0f;
+  // Delta map streaming (kind != kRegion): the block, its level and version, and the session's
+  // count of delta frames (1, 2, 3, ... without gaps: a gap means the client lost one).
+  ChunkKind kind = ChunkKind::kRegion;
+  std::array<std::int32_t, 3> block_key{};
+  std::uint8_t block_level = 0;
+  std::uint32_t block_version = 0;
+  std::uint32_t map_sequence = 0;
   std::vector<std::uint8_t> payload;
 };
 
@@ -212,6 +235,13 @@ struct FrameReceipt {
   float client_processing_ms = 0.0f;
 };
 
+// Client -> server: the client lost a delta map frame (a gap in map_sequence, a partial or
+// evicted frame) and has emptied its block map; the server forgets what it sent and sends every
+// block again. `last_sequence` is the last map_sequence the client applied.
+struct MapResync {
+  std::uint32_t last_sequence = 0;
+};
+
 // Client -> server: which objects to stream (thesis §4.5 use cases). Applies to object-level
 // conditions; ids and class names select objects (a class name matches semantic objects).
 enum class ObjectFilterMode : std::uint8_t {
@@ -231,7 +261,7 @@ struct ObjectFilter {
 StatusOr<ObjectFilter> ParseObjectFilter(const std::string& text);
 
 using Message = std::variant<Hello, Welcome, Gaze, SetCondition, RegionChunk, Ping, Pong, Bye,
-                             StreamJoin, ObjectFilter, FrameReceipt>;
+                             StreamJoin, ObjectFilter, FrameReceipt, MapResync>;
 MessageType TypeOf(const Message& m);
 
 // Serialises `m` (header + payload) into `out` (overwritten).

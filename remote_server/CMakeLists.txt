@@ -32,7 +32,10 @@ fr_add_library(remote_server
     sources/tum_layout_writer.cc
     streaming/admission.cc
     streaming/connection.cc
+    streaming/delta_frame_builder.cc
+    streaming/delta_map.cc
     streaming/frame_encoder.cc
+    streaming/map_blocks.cc
     streaming/rate_controller.cc
     streaming/scene_producer.cc
     streaming/session.cc

@@ -58,6 +58,15 @@ int main(int argc, char** argv) {
   std::string tracker = "model";
   app.add_option("--tracker", tracker, "map mode with --pose track: opencv | model");
   app.add_option("--max-surfels", producer_options.fusion.map.max_surfels, "map mode: surfel cap");
+  std::string map_stream = "delta";
+  app.add_option("--map-stream", map_stream,
+                 "map mode: delta (each client holds a block map; only changed or refined blocks "
+                 "are sent, docs/delta_streaming.md) | full (the foveated map every frame)")
+      ->check(CLI::IsMember({"delta", "full"}));
+  app.add_option("--block-size", producer_options.blocks.block_size_m,
+                 "delta map: block edge in metres (default 0.5)");
+  app.add_option("--map-frame-bytes", options.delta_map.max_frame_bytes,
+                 "delta map: payload bytes per frame at most (default 1 MiB)");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
   app.add_option("--port", port, "TCP port (0 = any free port; see --port-file)");
   app.add_option("--port-file", port_file, "write the port actually bound to this file");
@@ -128,6 +137,9 @@ int main(int argc, char** argv) {
   if (!backend.ok()) return Fail(backend.status().WithContext("--tracker"));
   producer_options.fusion.tracker_backend = *backend;
   producer_options.map_stable_only = !map_all;
+  producer_options.map_blocks = map_stream == "delta";
+  if (auto s = producer_options.blocks.Validate(); !s.ok())
+    return Fail(s.WithContext("--block-size"));
   if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));
   options.port = static_cast<std::uint16_t>(port);
   source_cli.playback.loop = !no_loop;

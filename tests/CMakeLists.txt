@@ -95,3 +95,6 @@ fr_add_test(gaze_test
   DEPS fr::gaze)
 fr_add_test(client_test SOURCES client/window_controls_test.cc client/video_recorder_test.cc
   DEPS fr::user_client fr_test_support)
+fr_add_test(delta_map_test
+  SOURCES streaming/delta_map_test.cc
+  DEPS fr::remote_server fr::user_client)

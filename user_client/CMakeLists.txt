@@ -5,6 +5,7 @@ fr_add_library(user_client
   SOURCES
     client_app.cc
     client_session.cc
+    block_map.cc
     client_stats.cc
     decoder_pool.cc
     frame_assembler.cc

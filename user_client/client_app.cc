@@ -11,6 +11,7 @@
 #include "core/clock.h"
 #include "core/ply_io.h"
 #include "gaze/angles.h"
+#include "user_client/block_map.h"
 #include "user_client/render/gaze_overlay.h"
 #include "user_client/video_recorder.h"
 #include "user_client/window_controls.h"
@@ -116,6 +117,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   std::size_t title_frames = 0;
   std::uint64_t title_rx = 0;
   DecoderPool decoder(static_cast<std::size_t>(o.decode_threads), {}, o.trust_octree);
+  ClientBlockMap block_map;  // delta map streaming
   ClientReport report;
   if (context) report.renderer = context->description();
   std::int64_t last_progress_us = SteadyNowMicros();
@@ -198,6 +200,16 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     }
     rec.points = frame.points();
     rec.payload_bytes = frame.payload_bytes();
+    // Delta map frames change the persistent block map, which is what is shown.
+    const ClientBlockMap::Result map_result = block_map.Apply(&frame);
+    rec.map_frame = map_result != ClientBlockMap::Result::kNotAMapFrame;
+    if (map_result == ClientBlockMap::Result::kNeedsResync)
+      session.RequestMapResync(block_map.last_sequence());
+    if (rec.map_frame) {
+      rec.points_per_region.clear();  // one "region" per block: not a per-region statistic
+      rec.map_blocks = block_map.blocks();
+      rec.map_points = block_map.points();
+    }
     rec.log_read_ms = frame.server.log_read_ms;
     rec.conversion_server_ms = frame.server.conversion_ms;
     rec.partition_ms = frame.server.partition_ms;
@@ -209,7 +221,11 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     if (renderer) {
       StageTimer convert;
       std::vector<gl::RenderRegion> regions;
-      for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
+      if (rec.map_frame) {
+        regions = block_map.RenderRegions();
+      } else {
+        for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
+      }
       renderer->Upload(regions, o.view);
       rec.conversion_client_ms = convert.ElapsedMs();
       StageTimer draw;
@@ -280,11 +296,14 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     }
     if (!o.save_ply_dir.empty()) {
       PointCloud all;
-      for (const auto& r : frame.regions) {
-        all.positions.insert(all.positions.end(), r.cloud.positions.begin(),
-                             r.cloud.positions.end());
-        all.colours_rgb.insert(all.colours_rgb.end(), r.cloud.colours_rgb.begin(),
-                               r.cloud.colours_rgb.end());
+      auto append = [&all](const PointCloud& c) {
+        all.positions.insert(all.positions.end(), c.positions.begin(), c.positions.end());
+        all.colours_rgb.insert(all.colours_rgb.end(), c.colours_rgb.begin(), c.colours_rgb.end());
+      };
+      if (rec.map_frame) {
+        for (const auto& [key, b] : block_map.map()) append(b.cloud);
+      } else {
+        for (const auto& r : frame.regions) append(r.cloud);
       }
       char name[64];
       std::snprintf(name, sizeof(name), "frame_%06d.ply", rendered - 1);
@@ -312,6 +331,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   s.rx_bytes_per_s = s.rx_bytes / std::max(s.wall_s, 1e-6);
   s.tx_bytes_per_s = s.tx_bytes / std::max(s.wall_s, 1e-6);
   s.clock_offset_ms = session.clock_offset_us() / 1000.0;
+  s.map_resyncs = block_map.resyncs();
   s.best_rtt_ms = session.best_rtt_ms();
   if (!o.stats_json.empty()) {
     std::ofstream out(o.stats_json);

@@ -41,7 +41,7 @@ struct ClientAppOptions {
   // shown so the video plays as the run looked (video_recorder.h).
   std::string save_video;
   double video_fps = 30.0;
-  std::string stats_json;    // summary (+ per-frame list) as JSON
+  std::string stats_json;  // summary (+ per-frame list) as JSON
   bool stats_per_frame = true;
   std::string source_label;  // for the summary only
   // Hooks (tests, bench): after each decoded frame, and after each rendered frame.

@@ -498,6 +498,12 @@ void ClientSession::SetObjectFilter(const proto::ObjectFilter& filter) {
   asio::post(io_, [this, filter] { SendOnControl(filter, WriteClass::kAlways); });
 }
 
+void ClientSession::RequestMapResync(std::uint32_t last_sequence) {
+  asio::post(io_, [this, last_sequence] {
+    SendOnControl(proto::MapResync{last_sequence}, WriteClass::kAlways);
+  });
+}
+
 void ClientSession::OnWriteFailed(const std::string& error) {
   if (closing_) return Fail("closed by the client");  // our own Bye could not go out: done
   // A server that ends the session sends Bye and closes; a Gaze written in between fails

@@ -76,6 +76,8 @@ class ClientSession {
   // Switches the condition / object filter at run time (thread-safe).
   void SetCondition(const std::string& condition);
   void SetObjectFilter(const proto::ObjectFilter& filter);
+  // Asks the server to send the whole block map again (the client lost a delta map frame).
+  void RequestMapResync(std::uint32_t last_sequence);
   // Sends Bye and closes every connection (thread-safe, idempotent).
   void Close();
 

@@ -35,6 +35,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
   std::vector<double> e2e, points, bytes, g2p, rate, quality, gaze_error, uncertainty;
+  std::vector<double> map_points, map_blocks;
   std::size_t hits = 0, hits_unwidened = 0;
   int last_stage = -1;
   std::map<std::string, std::vector<double>> stages;
@@ -59,6 +60,11 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     }
     points.push_back(static_cast<double>(f.points));
     bytes.push_back(static_cast<double>(f.payload_bytes));
+    if (f.map_frame) {
+      s.map_delta = true;
+      map_points.push_back(static_cast<double>(f.map_points));
+      map_blocks.push_back(static_cast<double>(f.map_blocks));
+    }
     const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
                              f.sampling_ms, f.encoding_ms,          f.transfer_ms,
                              f.decoding_ms, f.conversion_client_ms, f.rendering_ms};
@@ -91,6 +97,8 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     s.quality_scale_median = ComputePercentiles(quality).median;
     s.quality_scale_min = *std::min_element(quality.begin(), quality.end());
   }
+  s.map_points = ComputePercentiles(map_points);
+  s.map_blocks = ComputePercentiles(map_blocks);
   s.points_per_frame = ComputePercentiles(points);
   s.bytes_per_frame = ComputePercentiles(bytes);
   for (auto& [name, v] : stages) s.stage_ms[name] = ComputePercentiles(v);
@@ -142,6 +150,11 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
     j["quality_scale"] = {{"median", s.quality_scale_median}, {"min", s.quality_scale_min}};
     j["condition_switches"] = s.condition_switches;
   }
+  if (s.map_delta) {
+    j["map_points"] = pct(s.map_points);
+    j["map_blocks"] = pct(s.map_blocks);
+    j["map_resyncs"] = s.map_resyncs;
+  }
   if (!s.objects.empty()) {
     static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
     nlohmann::json objects = nlohmann::json::array();
@@ -164,6 +177,8 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"points", f.points},
                       {"bytes", f.payload_bytes},
                       {"points_per_region", f.points_per_region},
+                      {"map_points", f.map_points},
+                      {"map_blocks", f.map_blocks},
                       {"e2e_ms", f.e2e_ms},
                       {"rendered_at_s", f.rendered_at_s},
                       {"gaze_to_photon_ms", f.gaze_to_photon_ms},
@@ -231,6 +246,12 @@ std::string SummaryTable(const ClientSummary& s) {
                   "stage switches\n",
                   s.rate_estimate_bps.median / 1e6, s.quality_scale_median, s.quality_scale_min,
                   s.condition_switches);
+    os << line;
+  }
+  if (s.map_delta) {
+    std::snprintf(
+        line, sizeof(line), "delta map: %.0f blocks, %.0f points held (median), %llu resyncs\n",
+        s.map_blocks.median, s.map_points.median, static_cast<unsigned long long>(s.map_resyncs));
     os << line;
   }
   if (!s.objects.empty()) {

@@ -46,6 +46,9 @@ struct FrameRecord {
   double quality_scale = 1;
   int quality_stage = 0;
   double rate_estimate_bytes_per_s = 0;
+  // Delta map streaming: a map frame, and the client's block map after it (blocks, points).
+  bool map_frame = false;
+  std::size_t map_blocks = 0, map_points = 0;
 };
 
 struct Percentiles {
@@ -84,6 +87,11 @@ struct ClientSummary {
     std::size_t frames = 0, points = 0;
   };
   std::map<std::uint32_t, ObjectSeen> objects;  // every object id received
+  // Delta map streaming (some frame was a map frame): the block map's size after each frame,
+  // and how often the client asked for it again.
+  bool map_delta = false;
+  Percentiles map_points, map_blocks;
+  std::uint64_t map_resyncs = 0;
 };
 
 ClientSummary Summarise(const std::vector<FrameRecord>& frames);

@@ -76,6 +76,16 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
       r.eccentricity_hi_deg = c.eccentricity_hi_deg;
       r.declared_points = c.point_count;
       r.payload_bytes = c.payload.size();
+      r.kind = c.kind;
+      r.block_key = c.block_key;
+      r.block_level = c.block_level;
+      r.block_version = c.block_version;
+      r.map_sequence = c.map_sequence;
+      if (c.kind == proto::ChunkKind::kBlockRemove || c.kind == proto::ChunkKind::kMapHeartbeat) {
+        r.status = Status::Ok();  // no payload (the parser checked)
+        r.cloud.clear();
+        return;
+      }
       codec::RegionCodec* codec = CodecFor(worker, c.codec);
       if (codec == nullptr) {
         r.status = MalformedError("region " + std::to_string(c.region_index) + ": unknown codec " +

@@ -21,6 +21,11 @@ struct DecodedRegion {
   std::uint32_t declared_points = 0;
   std::size_t payload_bytes = 0;
   proto::ObjectLabel object;  // the object this chunk belongs to (object-level conditions)
+  // Delta map frames: what the chunk does to the client's block map (proto::ChunkKind).
+  proto::ChunkKind kind = proto::ChunkKind::kRegion;
+  std::array<std::int32_t, 3> block_key{};
+  std::uint8_t block_level = 0;
+  std::uint32_t block_version = 0, map_sequence = 0;
   PointCloud cloud;
   Status status;  // not OK: the region is left empty
 };

@@ -60,6 +60,7 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
       return Status::Ok();
     }
     pending_bytes_ += bytes;
+    f.map |= chunk.kind != proto::ChunkKind::kRegion;
     f.chunks.push_back(std::move(chunk));
     f.complete = f.chunks.size() == f.region_count;
   }
@@ -80,9 +81,18 @@ std::size_t FrameAssembler::pending_bytes() const {
 }
 
 std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
-  // The newest complete frame wins; otherwise the oldest frame past its deadline.
+  // The newest complete frame wins; otherwise the oldest frame past its deadline. A map frame
+  // ends the search: it is handed on (complete, or partial past its deadline) or waited for,
+  // after any region frame before it.
   auto ready = pending_.end();
   for (auto it = pending_.begin(); it != pending_.end(); ++it) {
+    if (it->second.map) {
+      if (ready == pending_.end() &&
+          (it->second.complete || now_us - it->second.first_rx_us >= deadline_us_)) {
+        ready = it;
+      }
+      break;
+    }
     if (it->second.complete) ready = it;
   }
   if (ready == pending_.end()) {

@@ -3,7 +3,9 @@
 // A frame is ready when all of its regions arrived, or when `deadline_ms` passed since its
 // first chunk (then with what arrived, flagged partial). A ready frame supersedes every older
 // one still waiting (they are dropped), and chunks of frames older than the last one handed on
-// are discarded, so an older frame is never rendered after a newer one. Thread-safe: the
+// are discarded, so an older frame is never rendered after a newer one. Delta map frames are
+// the exception: each changes what the client holds, so none is superseded; they are handed on
+// in order (a newer frame waits for an older map frame until that one's deadline). Thread-safe: the
 // network thread adds, the render thread pops. No I/O.
 //
 // The server is not trusted: at most `max_pending_frames` frames wait (the oldest is dropped
@@ -29,6 +31,9 @@ struct AssembledFrame {
   std::uint16_t region_count = 0;
   std::vector<proto::RegionChunk> chunks;  // in region order; only those that arrived
   bool complete = false;
+  // A delta map frame (its chunks change the client's block map): never superseded by a newer
+  // frame, handed on in order, partial only past its deadline.
+  bool map = false;
   std::int64_t first_rx_us = 0, last_rx_us = 0;  // client clock
 };
 

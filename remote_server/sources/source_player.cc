@@ -24,6 +24,10 @@ Status PlaybackOptions::Validate() const {
     return InvalidArgumentError("frame_count must be > 0 or -1 (all), got " +
                                 std::to_string(frame_count));
   }
+  if (hold_last_frames < 0) {
+    return InvalidArgumentError("hold_last_frames must be >= 0, got " +
+                                std::to_string(hold_last_frames));
+  }
   return Status::Ok();
 }
 
@@ -48,19 +52,30 @@ void SourcePlayer::Pace() {
 StatusOr<RgbdFrame> SourcePlayer::Next() {
   const std::int64_t total = source_->info().frame_count;
   while (!stopped_) {
-    if (options_.frame_count >= 0 && played_ >= options_.frame_count) break;
-    if (total >= 0 && next_index_ >= total) {
-      if (!options_.loop || next_index_ == options_.first_frame) break;
-      next_index_ = options_.first_frame;
+    bool ended = options_.frame_count >= 0 && played_ >= options_.frame_count;
+    if (!ended && total >= 0 && next_index_ >= total) {
+      if (!options_.loop || next_index_ == options_.first_frame) {
+        ended = true;
+      } else {
+        next_index_ = options_.first_frame;
+      }
     }
-    const std::int64_t index = next_index_++;
-    ++played_;
+    std::int64_t index;
+    if (ended) {
+      if (last_index_ < 0 || held_ >= options_.hold_last_frames) break;
+      index = last_index_;
+      ++held_;
+    } else {
+      index = next_index_++;
+      ++played_;
+    }
     Pace();  // wait for the frame's slot first, so a frame is delivered as soon as it is read
     const StageTimer read_timer;
     auto frame = source_->ReadFrame(index);
     last_read_ms_ = read_timer.ElapsedMs();
     if (frame.ok()) {
       ++stats_.frames_delivered;
+      last_index_ = index;
       return frame;
     }
     if (frame.status().code() == StatusCode::kOutOfRange) break;

@@ -22,6 +22,9 @@ struct PlaybackOptions {
   std::int64_t first_frame = 0;   // first index played
   std::int64_t frame_count = -1;  // frames to play; -1 = to the end of the source
   bool loop = false;              // restart at first_frame at the end (recorded sources only)
+  // After the range (without loop): deliver the last frame this many more times, a camera that
+  // stopped (e.g. to measure what a static scene costs once its map is built).
+  std::int64_t hold_last_frames = 0;
   BadFramePolicy on_bad_frame = BadFramePolicy::kSkip;
   Status Validate() const;
 };
@@ -55,6 +58,7 @@ class SourcePlayer {
   std::function<void(const Status&)> on_skip_;
   std::int64_t next_index_;
   std::int64_t played_ = 0;
+  std::int64_t last_index_ = -1, held_ = 0;
   bool stopped_ = false;
   std::int64_t start_us_ = -1;
   std::int64_t paced_frames_ = 0;

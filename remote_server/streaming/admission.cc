@@ -120,6 +120,7 @@ ControlAction InterpretControl(const proto::Message& message, bool has_objects) 
   if (auto* filter = std::get_if<proto::ObjectFilter>(&message)) return FilterChange{*filter};
   if (auto* ping = std::get_if<proto::Ping>(&message)) return PingRequest{*ping};
   if (auto* receipt = std::get_if<proto::FrameReceipt>(&message)) return ReceiptReport{*receipt};
+  if (auto* resync = std::get_if<proto::MapResync>(&message)) return ResyncRequest{*resync};
   if (auto* bye = std::get_if<proto::Bye>(&message)) return ClientBye{bye->reason};
   return Refusal{proto::ByeCode::kProtocolError,
                  std::string("unexpected ") + proto::MessageTypeToString(proto::TypeOf(message)) +

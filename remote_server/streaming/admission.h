@@ -71,8 +71,11 @@ struct ReceiptReport {
 struct ClientBye {
   std::string reason;
 };
+struct ResyncRequest {
+  proto::MapResync resync;
+};
 using ControlAction = std::variant<GazeUpdate, ConditionChange, FilterChange, PingRequest,
-                                   ReceiptReport, ClientBye, Refusal>;
+                                   ReceiptReport, ResyncRequest, ClientBye, Refusal>;
 ControlAction InterpretControl(const proto::Message& message, bool has_objects);
 
 // Regions a condition produces (the parallel mode's default stream count).

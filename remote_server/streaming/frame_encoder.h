@@ -56,6 +56,7 @@ struct EncodedFrame {
   foveation::QualityStage stage = foveation::QualityStage::kBase;
   std::vector<RegionEncodeStat> regions;  // plain conditions only
   std::int64_t ready_us = 0;              // steady clock, when encoding finished
+  bool map_delta = false;                 // a delta map frame (never dropped for a newer one)
 };
 
 // A chunk's payload may hold at most this many bytes per point: the split size for clients

@@ -12,6 +12,8 @@ SceneProducer::SceneProducer(std::unique_ptr<RgbdSource> source,
     : source_(std::move(source)), options_(options), projector_(source_->info().intrinsics) {
   if (options_.scene == SceneMode::kMap)
     fusion_ = std::make_unique<recon::SurfelFusion>(options_.fusion);
+  if (options_.scene == SceneMode::kMap && options_.map_blocks)
+    block_tracker_ = std::make_unique<BlockTracker>(options_.blocks);
 }
 
 SceneProducer::~SceneProducer() { Stop(); }
@@ -122,6 +124,7 @@ void SceneProducer::Loop() {
       } else {
         scene->cloud = fusion_->map().ExtractCloud(stable_only);
       }
+      if (block_tracker_ != nullptr) scene->blocks = block_tracker_->Update(scene->cloud);
       frame->T_world_camera = fused->T_world_camera.cast<double>();
     } else if (objects_ != nullptr) {
       projector_.Project(*frame, options_.projection, &scene->cloud, &pixels_);

@@ -23,6 +23,7 @@
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_player.h"
+#include "remote_server/streaming/map_blocks.h"
 
 namespace fr {
 
@@ -37,6 +38,8 @@ struct SceneFrame {
   bool tracking_lost = false;  // map mode: this frame was not fused
   // Raw mode with an object pipeline: each point's instance (null without an object layer).
   std::shared_ptr<const objects::SceneObjects> objects;
+  // Map mode with delta streaming: the map in versioned blocks (null otherwise).
+  std::shared_ptr<const BlockSnapshot> blocks;
 };
 
 enum class SceneMode { kRaw, kMap };
@@ -48,6 +51,9 @@ struct SceneProducerOptions {
   SceneMode scene = SceneMode::kRaw;
   recon::SurfelFusionOptions fusion;  // map mode
   bool map_stable_only = true;        // map mode: stream only stable surfels
+  // Map mode: also cut the map into versioned blocks for delta streaming (SceneFrame::blocks).
+  bool map_blocks = false;
+  BlockTrackerOptions blocks;
 };
 
 class SceneProducer {
@@ -96,6 +102,7 @@ class SceneProducer {
   std::unique_ptr<recon::SurfelFusion> fusion_;  // map mode
   std::unique_ptr<objects::ObjectPipeline> objects_;
   std::unique_ptr<objects::ObjectMaps> object_maps_;  // map mode with objects
+  std::unique_ptr<BlockTracker> block_tracker_;       // map mode with delta streaming
   std::vector<std::uint32_t> pixels_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;

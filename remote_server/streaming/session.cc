@@ -45,6 +45,8 @@ struct PipelineContext {
   std::uint32_t max_message_bytes = proto::kMaxPayloadBytes;
   double target_latency_s = 0.1;
   double fx = 0.0;  // the source's focal length, pixels
+  DeltaMapOptions delta_map;
+  std::shared_ptr<BlockEncodeCache> block_cache;
 };
 
 }  // namespace
@@ -70,6 +72,7 @@ Session::Session(StreamServer* server, std::uint64_t id, std::shared_ptr<Connect
 Session::~Session() {
   inputs_->stop = true;
   inputs_->ready_cv.notify_all();
+  inputs_->dispatched_cv.notify_all();
   if (pipeline_.joinable()) server_->Reap(std::move(pipeline_));
 }
 
@@ -143,9 +146,13 @@ void Session::Start() {
   ctx.max_message_bytes = plan_.max_message_bytes;
   ctx.target_latency_s = plan_.target_latency_s;
   ctx.fx = info.intrinsics.fx;
+  ctx.delta_map = server_->options().delta_map;
+  ctx.block_cache = server_->block_cache();
   pipeline_ = std::thread([ctx, inputs = inputs_, weak] {
     ParallelExecutor pool(static_cast<std::size_t>(ctx.threads));
     FrameEncoder encoder(ctx.encoder, &pool);
+    DeltaFrameBuilder delta(ctx.encoder, ctx.delta_map, ctx.block_cache);
+    bool last_was_delta = false;
     RateController rate(ctx.rate_control);
     // The byte model's prior: a camera's pixels lie 1/fx apart per metre of depth.
     AdaptivePlanner planner(1.0, ctx.fx > 0 ? 1.0 / ctx.fx : 1.0 / 525.0);
@@ -170,6 +177,17 @@ void Session::Start() {
         }
         break;
       }
+      {
+        // The previous delta frame must be on its way before the next is made (delta frames are
+        // never dropped); then the newest scene is the one to send.
+        std::unique_lock<std::mutex> lock(inputs->mutex);
+        inputs->dispatched_cv.wait(
+            lock, [&] { return inputs->undispatched == 0 || inputs->stop.load(); });
+      }
+      if (inputs->stop) break;
+      if (auto newer = ctx.producer->Latest(); newer && newer->frame_id > scene->frame_id) {
+        scene = std::move(newer);
+      }
       last = scene->frame_id;
       if (last_capture_us > 0 && scene->capture_time_us > last_capture_us) {
         const double dt = (scene->capture_time_us - last_capture_us) * 1e-6;
@@ -178,8 +196,11 @@ void Session::Start() {
       last_capture_us = scene->capture_time_us;
       EncodeRequest request;
       std::deque<LinkEvent> events;
+      bool resync = false;
       {
         std::lock_guard<std::mutex> lock(inputs->mutex);
+        resync = inputs->resync;
+        inputs->resync = false;
         request.condition = inputs->condition;
         request.filter = inputs->filter;
         if (inputs->gaze) {
@@ -215,7 +236,14 @@ void Session::Start() {
       if (ctx.before_encode) ctx.before_encode(ctx.session_id);
       if (inputs->stop) break;
       auto frame = std::make_shared<EncodedFrame>();
-      const Status s = encoder.Encode(*scene, request, frame.get());
+      const bool use_delta = scene->blocks != nullptr && SupportsDeltaMap(request.condition);
+      // Entering delta mode (first frame, or back from a region stream, after which the client
+      // emptied its block map) or a resync: the client holds nothing.
+      if (use_delta && (!last_was_delta || resync)) delta.Resync();
+      last_was_delta = use_delta;
+      const Status s =
+          use_delta ? delta.Build(*scene, request, ctx.delta_map.max_frame_bytes, frame.get())
+                    : encoder.Encode(*scene, request, frame.get());
       if (!s.ok()) {
         const std::string reason = "encoding failed: " + s.message();
         asio::post(*ctx.io, [weak, reason] {
@@ -228,6 +256,10 @@ void Session::Start() {
         const proto::ServerTimings& t = frame->chunks[0].timings;
         // Capture time is stamped after reading and conversion: e2e counts from there on.
         processing_s = (t.partition_ms + t.sampling_ms + t.encoding_ms) * 1e-3;
+      }
+      if (frame->map_delta) {
+        std::lock_guard<std::mutex> lock(inputs->mutex);
+        ++inputs->undispatched;
       }
       asio::post(*ctx.io, [weak, frame] {
         if (auto session = weak.lock()) session->Deliver(frame);
@@ -308,6 +340,9 @@ void Session::OnControlMessage(proto::Message message) {
     pong.server_send_us = SteadyNowMicros();
     // A peer that pings without reading keeps at most a few Pongs queued (kLatest).
     connections_[0]->SendMessage(pong, SendClass::kLatest);
+  } else if (std::holds_alternative<ResyncRequest>(action)) {
+    std::lock_guard<std::mutex> lock(inputs_->mutex);
+    inputs_->resync = true;
   } else if (auto* receipt = std::get_if<ReceiptReport>(&action)) {
     if (inputs_->adaptive) PushLinkEvent(receipt->receipt);
   } else if (auto* bye = std::get_if<ClientBye>(&action)) {
@@ -337,6 +372,13 @@ void Session::Deliver(std::shared_ptr<EncodedFrame> frame) {
 }
 
 void Session::Dispatch(std::shared_ptr<EncodedFrame> frame) {
+  if (frame->map_delta) {
+    {
+      std::lock_guard<std::mutex> lock(inputs_->mutex);
+      --inputs_->undispatched;
+    }
+    inputs_->dispatched_cv.notify_all();
+  }
   inflight_ = frame;
   inflight_remaining_ = frame->chunks.size();
   inflight_dispatch_us_ = SteadyNowMicros();
@@ -426,6 +468,8 @@ void Session::Close(proto::ByeCode code, const std::string& reason) {
   closed_ = true;
   inputs_->stop = true;
   inputs_->ready_cv.notify_all();
+  { std::lock_guard<std::mutex> lock(inputs_->mutex); }
+  inputs_->dispatched_cv.notify_all();
   join_timer_.cancel();
   link_timer_.cancel();
   server_->producer()->WakeAll();

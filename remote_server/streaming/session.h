@@ -25,6 +25,7 @@
 #include "foveation/condition.h"
 #include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/connection.h"
+#include "remote_server/streaming/delta_frame_builder.h"
 #include "remote_server/streaming/frame_encoder.h"
 #include "remote_server/streaming/rate_controller.h"
 
@@ -71,6 +72,12 @@ class Session : public std::enable_shared_from_this<Session> {
     std::deque<LinkEvent> link_events;  // bounded
     std::atomic<bool> adaptive{false};
     std::atomic<std::size_t> queued_frame_bytes{0};
+    // Delta map frames are never dropped for a newer one (the client's map would miss their
+    // changes): the pipeline starts the next only once every delta frame it posted was
+    // dispatched (`undispatched`, under `mutex`, signalled on `dispatched_cv`).
+    int undispatched = 0;
+    std::condition_variable dispatched_cv;
+    bool resync = false;  // the client asked for its block map again (MapResync)
   };
 
  private:

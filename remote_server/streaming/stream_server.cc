@@ -43,6 +43,7 @@ bool IsLoopbackAddress(const std::string& address) {
 Status StreamServerOptions::Validate() const {
   FR_RETURN_IF_ERROR(encoder.Validate());
   FR_RETURN_IF_ERROR(rate_control.Validate());
+  FR_RETURN_IF_ERROR(delta_map.Validate());
   FR_RETURN_IF_ERROR(foveation::ParseCondition(default_condition).status());
   if (max_clients < 1) return InvalidArgumentError("max_clients must be >= 1");
   if (!(hello_timeout_s > 0) || !(write_timeout_s > 0) || !(idle_timeout_s > 0)) {
@@ -76,7 +77,11 @@ Status StreamServerOptions::Validate() const {
 }
 
 StreamServer::StreamServer(SceneProducer* producer, const StreamServerOptions& options)
-    : producer_(producer), options_(options), acceptor_(io_), accept_backoff_timer_(io_) {}
+    : producer_(producer),
+      block_cache_(std::make_shared<BlockEncodeCache>(options.delta_map.cache_bytes)),
+      options_(options),
+      acceptor_(io_),
+      accept_backoff_timer_(io_) {}
 
 StreamServer::~StreamServer() { Stop(); }
 

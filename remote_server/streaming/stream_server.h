@@ -34,6 +34,7 @@
 #include <boost/asio/ssl/context.hpp>
 
 #include "remote_server/streaming/connection.h"
+#include "remote_server/streaming/delta_map.h"
 #include "remote_server/streaming/frame_encoder.h"
 #include "remote_server/streaming/rate_controller.h"
 #include "remote_server/streaming/scene_producer.h"
@@ -66,6 +67,8 @@ struct StreamServerOptions {
   std::string tcp_congestion;  // TCP_CONGESTION for every connection ("" = system default)
   double default_target_latency_ms = 100.0;  // when a Hello asks for none
   RateControllerOptions rate_control;
+  // Delta map streaming, when the producer's scenes carry blocks (map mode, --map-stream delta).
+  DeltaMapOptions delta_map;
   // Tests only: called on a session's pipeline thread before it encodes each frame.
   std::function<void(std::uint64_t session_id)> before_encode_for_test;
   Status Validate() const;
@@ -117,6 +120,8 @@ class StreamServer {
   // Used by sessions (io thread).
   const StreamServerOptions& options() const { return options_; }
   SceneProducer* producer() const { return producer_; }
+  // Delta map encodings, shared by every session.
+  const std::shared_ptr<BlockEncodeCache>& block_cache() const { return block_cache_; }
   boost::asio::io_context& io() { return io_; }
   void OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats,
                        std::vector<double> send_queue_ms);
@@ -136,6 +141,7 @@ class StreamServer {
   ConnectionLimits PendingLimits() const;
 
   SceneProducer* producer_;
+  std::shared_ptr<BlockEncodeCache> block_cache_;
   StreamServerOptions options_;
   boost::asio::io_context io_;
   boost::asio::ip::tcp::acceptor acceptor_;

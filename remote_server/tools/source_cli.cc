@@ -21,6 +21,8 @@ void SourceCli::AddTo(CLI::App* app, bool with_playback) {
   app->add_option("--rate", playback.rate_hz,
                   "playback rate in Hz (0 = source rate, < 0 = as fast as possible)");
   app->add_flag("--loop", playback.loop, "restart at --first at the end of a recorded source");
+  app->add_option("--hold-last", playback.hold_last_frames,
+                  "after the last frame, deliver it N more times (a camera that stopped)");
   app->add_option("--on-bad-frame", on_bad_frame, "skip|stop: what a bad frame does to playback");
 }
 

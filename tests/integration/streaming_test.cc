@@ -160,6 +160,69 @@ TEST(StreamingTest, FovealRegionOfF2MatchesTheReferenceRender) {
   EXPECT_GT(outside, inside) << "the periphery should differ more than the fovea";
 }
 
+// Map mode (ground-truth poses) on a static scene from a fixed head: the client's block map
+// (delta streaming) looks like the whole-map F1 stream inside the fovea, its map grows to the
+// whole scene, and once it is built the frames are tiny.
+TEST(StreamingTest, DeltaMapStreamMatchesTheFullMapInsideTheFovea) {
+  cv::Mat images[2];
+  std::optional<ClientReport> reports[2];
+  for (int delta = 0; delta < 2; ++delta) {
+    SceneProducerOptions p = TestServer::Looped(30.0);
+    p.scene = SceneMode::kMap;
+    p.fusion.pose = recon::PoseMode::kGroundTruth;
+    p.map_blocks = delta == 1;
+    TestServer server("synthetic:room-static?width=320&height=240&frames=1", p);
+    ClientAppOptions o = SmallClient(server.port(), "F1");
+    // The map's surfels become stable over the first ten frames and keep joining the stable map
+    // for a few dozen more (each re-fusion raises their confidence).
+    o.frames = 60;
+    o.save_frames_dir = testing::MakeScratchDir(delta ? "delta" : "full");
+    o.save_every = 1;
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status();
+    images[delta] = cv::imread(o.save_frames_dir + "/frame_000059.png");
+    ASSERT_FALSE(images[delta].empty());
+    reports[delta] = std::move(report).value();
+  }
+  const ClientSummary& full = reports[0]->summary;
+  const ClientSummary& delta = reports[1]->summary;
+  EXPECT_FALSE(full.map_delta);
+  ASSERT_TRUE(delta.map_delta);
+  EXPECT_EQ(delta.map_resyncs, 0u);
+  EXPECT_EQ(delta.frames_partial, 0u);
+  // The last fifteen frames: the map is built and the head still, so little is sent.
+  double delta_bytes = 0, full_bytes = 0;
+  for (int i = 45; i < 60; ++i) {
+    delta_bytes += reports[1]->frames[i].payload_bytes;
+    full_bytes += reports[0]->frames[i].payload_bytes;
+  }
+  EXPECT_LT(delta_bytes, 0.1 * full_bytes);
+  EXPECT_GT(reports[1]->frames.back().map_points, reports[0]->frames.back().points / 2);
+  // The map's surfels overlap on each surface, so which of two coplanar surfels wins a pixel
+  // depends on the drawing order (regions vs blocks): colours differ slightly at many pixels.
+  // Missing or thinned foveal data would differ visibly (> 25 grey levels) at many.
+  const int h = images[0].rows, w = images[0].cols;
+  const double r_fovea = std::tan(5 * M_PI / 180) / std::tan(55 * M_PI / 180) * h / 2;
+  double inside = 0;
+  int n_in = 0, covered = 0, visible = 0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      if (std::hypot(u - (w - 1) / 2.0, v - (h - 1) / 2.0) >= 0.8 * r_fovea) continue;
+      const cv::Vec3b a = images[0].at<cv::Vec3b>(v, u), b = images[1].at<cv::Vec3b>(v, u);
+      const double d =
+          (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
+      inside += d;
+      visible += d > 25.0;
+      ++n_in;
+      covered += IsCovered(a);
+    }
+  }
+  EXPECT_GT(n_in, 50);
+  EXPECT_GT(covered, n_in / 2) << "the full map should cover the fovea";
+  EXPECT_LT(inside / std::max(n_in, 1), 6.0) << "foveal difference delta vs full map";
+  EXPECT_LT(visible, std::max(1, n_in / 30)) << "pixels that differ visibly in the fovea";
+}
+
 // Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
 // region's points of each frame received after `skip` frames.
 struct FoveaProbe {

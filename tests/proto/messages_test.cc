@@ -126,6 +126,58 @@ TEST(MessagesTest, LongStringsAreCutToWhatTheReaderAccepts) {
   EXPECT_EQ(bye.reason.size(), kMaxStringBytes);
 }
 
+// Protocol v5: the delta map fields of RegionChunk and MapResync.
+TEST(MessagesTest, DeltaMapChunksAndResyncRoundTripAndAreValidated) {
+  RegionChunk update;
+  update.frame_id = 9;
+  update.region_count = 3;
+  update.kind = ChunkKind::kBlockUpdate;
+  update.block_key = {-4, 7, 123456};
+  update.block_level = 3;
+  update.block_version = 17;
+  update.map_sequence = 42;
+  update.point_count = 2;
+  update.payload = {9, 8, 7};
+  const auto u = std::get<RegionChunk>(RoundTrip(update));
+  EXPECT_EQ(u.kind, ChunkKind::kBlockUpdate);
+  EXPECT_EQ(u.block_key, update.block_key);
+  EXPECT_EQ(u.block_level, 3);
+  EXPECT_EQ(u.block_version, 17u);
+  EXPECT_EQ(u.map_sequence, 42u);
+  EXPECT_EQ(u.payload, update.payload);
+  EXPECT_EQ(std::get<MapResync>(RoundTrip(MapResync{41})).last_sequence, 41u);
+  auto payload_of = [](const Message& m) {
+    std::vector<std::uint8_t> b;
+    EncodeMessage(m, &b);
+    return std::vector<std::uint8_t>(b.begin() + kHeaderBytes, b.end());
+  };
+  auto refused = [&](const RegionChunk& c, const std::string& field) {
+    const auto b = payload_of(c);
+    const auto m = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
+    ASSERT_FALSE(m.ok()) << field;
+    EXPECT_NE(m.status().message().find(field), std::string::npos) << m.status();
+  };
+  RegionChunk bad = update;
+  bad.kind = static_cast<ChunkKind>(4);
+  refused(bad, "kind 4");
+  bad = update;
+  bad.block_level = kMaxBlockLevel + 1;
+  refused(bad, "block_level");
+  bad = update;
+  bad.kind = ChunkKind::kBlockRemove;  // a removal with points and a payload
+  refused(bad, "block removal carries points");
+  bad.point_count = 0;
+  refused(bad, "block removal carries points");
+  bad.payload.clear();
+  EXPECT_EQ(std::get<RegionChunk>(RoundTrip(bad)).kind, ChunkKind::kBlockRemove);
+  bad.kind = ChunkKind::kMapHeartbeat;
+  bad.map_sequence = 0;
+  refused(bad, "without map_sequence");
+  auto b = payload_of(MapResync{1});
+  b.push_back(0);
+  EXPECT_FALSE(DecodePayload(MessageType::kMapResync, b.data(), b.size()).ok());
+}
+
 TEST(MessagesTest, NewV3FieldsAreValidated) {
   auto payload_of = [](const Message& m) {
     std::vector<std::uint8_t> b;

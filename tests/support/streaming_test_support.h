@@ -30,12 +30,13 @@ class TestServer {
  public:
   explicit TestServer(const std::string& uri, double rate_hz = 30.0,
                       StreamServerOptions options = {},
-                      std::optional<objects::ObjectPipelineOptions> objects = std::nullopt) {
+                      std::optional<objects::ObjectPipelineOptions> objects = std::nullopt)
+      : TestServer(uri, Looped(rate_hz), std::move(options), std::move(objects)) {}
+  // With the producer's options (e.g. map mode); playback as given.
+  TestServer(const std::string& uri, SceneProducerOptions p, StreamServerOptions options = {},
+             std::optional<objects::ObjectPipelineOptions> objects = std::nullopt) {
     auto source = OpenSource(uri);
     EXPECT_TRUE(source.ok()) << source.status();
-    SceneProducerOptions p;
-    p.playback.rate_hz = rate_hz;
-    p.playback.loop = true;
     producer_ = std::make_unique<SceneProducer>(std::move(source).value(), p);
     if (objects) {
       auto pipeline = objects::ObjectPipeline::Create(*objects);
@@ -58,6 +59,12 @@ class TestServer {
   StreamServer& server() { return *server_; }
   SceneProducer& producer() { return *producer_; }
   const Status& start_status() const { return start_status_; }
+  static SceneProducerOptions Looped(double rate_hz) {
+    SceneProducerOptions p;
+    p.playback.rate_hz = rate_hz;
+    p.playback.loop = true;
+    return p;
+  }
 
  private:
   std::unique_ptr<SceneProducer> producer_;

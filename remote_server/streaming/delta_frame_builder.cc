@@ -1,0 +1,152 @@
+#include "remote_server/streaming/delta_frame_builder.h"
+
+#include <string>
+
+#include "core/clock.h"
+
+namespace fr {
+
+DeltaFrameBuilder::DeltaFrameBuilder(const FrameEncoderOptions& encoder,
+                                     const DeltaMapOptions& delta,
+                                     std::shared_ptr<BlockEncodeCache> cache)
+    : encoder_options_(encoder),
+      options_(delta),
+      cache_(std::move(cache)),
+      sampler_(encoder.foveation) {
+  auto c = codec::MakeCodec(encoder.codec, encoder.codec_options);
+  if (c.ok()) {
+    codec_ = std::move(c).value();
+  } else {
+    init_status_ = c.status();
+  }
+}
+
+Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& request,
+                                std::size_t budget_bytes, EncodedFrame* out) {
+  FR_RETURN_IF_ERROR(init_status_);
+  if (scene.blocks == nullptr) return InternalError("delta map frame without a block snapshot");
+  if (!SupportsDeltaMap(request.condition)) {
+    return InvalidArgumentError("condition " + request.condition.name +
+                                " cannot be streamed as a delta map");
+  }
+  const BlockSnapshot& snapshot = *scene.blocks;
+  const foveation::Condition& condition = request.condition;
+  const StageTimer plan_timer;
+  const double fovea_deg = condition.bounds_deg.empty() ? 5.0 : condition.bounds_deg.front();
+  const double d0 = FoveaDistanceFromBlocks(snapshot, request.gaze, fovea_deg,
+                                            encoder_options_.foveation.fallback_distance_m);
+  const std::size_t n = snapshot.blocks.size();
+  required_.resize(n);
+  eccentricity_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const BlockView view = ViewOfBlock(snapshot.blocks[i], request.gaze);
+    eccentricity_[i] = view.min_eccentricity_deg;
+    required_[i] =
+        RequiredBlockLevel(condition, sampler_, view, d0, request.gaze.uncertainty_deg, options_);
+  }
+  state_.Plan(snapshot, required_, eccentricity_, &removals_, &updates_);
+  const float plan_ms = static_cast<float>(plan_timer.ElapsedMs());
+
+  stats_ = {};
+  out->frame_id = scene.frame_id;
+  out->capture_time_us = scene.capture_time_us;
+  out->chunks.clear();
+  out->regions.clear();
+  out->points = out->payload_bytes = 0;
+  out->quality = 1.0;
+  out->stage = foveation::QualityStage::kBase;
+  out->map_delta = true;
+  const std::size_t max_chunks = options_.max_blocks_per_frame;
+  for (const BlockKey& key : removals_) {
+    if (out->chunks.size() >= max_chunks) break;
+    proto::RegionChunk c;
+    c.kind = proto::ChunkKind::kBlockRemove;
+    c.block_key = key;
+    out->chunks.push_back(std::move(c));
+    state_.CommitRemoval(key);
+    ++stats_.removals;
+  }
+  const StageTimer encode_timer;
+  const auto codec_id = static_cast<std::uint8_t>(encoder_options_.codec);
+  std::size_t budget_used = 0;
+  for (const DeltaMapState::Update& u : updates_) {
+    if (out->chunks.size() >= max_chunks) {
+      ++stats_.deferred;
+      continue;
+    }
+    // The finest level at or above the required one whose encoding fits the client's message
+    // limit (a dense block at level 0 may not fit a small limit).
+    std::shared_ptr<const EncodedBlock> encoded;
+    int level = u.level;
+    for (; level <= options_.max_level; ++level) {
+      const BlockEncodeCache::Key key{u.block->key, static_cast<std::uint8_t>(level), codec_id,
+                                      u.block->version};
+      encoded = cache_->Find(key);
+      if (encoded == nullptr) {
+        auto fresh = std::make_shared<EncodedBlock>();
+        FR_RETURN_IF_ERROR(EncodeBlock(*u.block, level, options_, codec_.get(), fresh.get()));
+        encoded = cache_->Insert(key, std::move(fresh));
+        ++stats_.encoded;
+      } else {
+        ++stats_.cache_hits;
+      }
+      if (encoded->payload.size() + 256 <= request.max_message_bytes) break;
+    }
+    if (level > options_.max_level) {
+      return ResourceExhaustedError(
+          "block (" + std::to_string(u.block->key[0]) + ", " + std::to_string(u.block->key[1]) +
+          ", " + std::to_string(u.block->key[2]) + ") does not fit the client's " +
+          std::to_string(request.max_message_bytes) + "-byte message limit at any level");
+    }
+    // Within the budget, but never an empty frame when something is due.
+    if (stats_.updates > 0 && budget_used + encoded->payload.size() > budget_bytes) {
+      ++stats_.deferred;
+      continue;
+    }
+    budget_used += encoded->payload.size();
+    proto::RegionChunk c;
+    c.kind = proto::ChunkKind::kBlockUpdate;
+    c.block_key = u.block->key;
+    c.block_level = static_cast<std::uint8_t>(level);
+    c.block_version = u.block->version;
+    c.voxel_size_m = encoded->voxel_size_m;
+    c.eccentricity_lo_deg = c.eccentricity_hi_deg = static_cast<float>(u.eccentricity_deg);
+    c.codec = codec_id;
+    c.point_count = encoded->points;
+    c.payload = encoded->payload;
+    out->points += encoded->points;
+    out->payload_bytes += c.payload.size();
+    out->chunks.push_back(std::move(c));
+    state_.CommitUpdate(u.block->key, level, u.block->version);
+    ++stats_.updates;
+  }
+  if (out->chunks.empty()) {
+    proto::RegionChunk c;
+    c.kind = proto::ChunkKind::kMapHeartbeat;
+    out->chunks.push_back(std::move(c));
+  }
+  const float encoding_ms = static_cast<float>(encode_timer.ElapsedMs());
+  const std::uint32_t sequence = state_.NextSequence();
+  const std::size_t count = out->chunks.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    proto::RegionChunk& c = out->chunks[i];
+    c.frame_id = scene.frame_id;
+    c.region_index = static_cast<std::uint16_t>(i);
+    c.region_count = static_cast<std::uint16_t>(count);
+    c.capture_time_us = scene.capture_time_us;
+    c.timings.log_read_ms = scene.log_read_ms;
+    c.timings.conversion_ms = scene.conversion_ms;
+    c.timings.partition_ms = plan_ms;
+    c.timings.sampling_ms = 0.0f;  // part of encoding: a cache miss samples and encodes
+    c.timings.encoding_ms = encoding_ms;
+    c.gaze_sequence = request.gaze_sequence;
+    c.gaze_client_time_us = request.gaze_client_time_us;
+    c.rate_estimate_bytes_per_s = request.rate_estimate_bytes_per_s;
+    c.map_sequence = sequence;
+  }
+  stats_.held_blocks = state_.held_blocks();
+  out->ready_us = SteadyNowMicros();
+  return Status::Ok();
+}
+
+}  // namespace fr

@@ -1,0 +1,88 @@
+// The streamed map in world-aligned blocks (delta map streaming, docs/delta_streaming.md).
+//
+// BlockTracker cuts each frame's map cloud into cubes of `block_size_m` and gives every block a
+// version that bumps only when the block changed beyond a threshold since its current version:
+// points added or removed, the points' mean moved, the mean colour changed. A block whose change
+// stays below the thresholds keeps its version *and its points* (the snapshot shares them with the
+// previous one), so an encoding of (block, level, version) is the same whenever and for whomever
+// it is made. No I/O; not thread-safe (the scene producer's thread owns it); snapshots are
+// immutable and shared by every client pipeline.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/point_cloud.h"
+#include "core/status.h"
+
+namespace fr {
+
+using BlockKey = std::array<std::int32_t, 3>;  // floor(position / block size) per axis
+
+struct BlockKeyHash {
+  std::size_t operator()(const BlockKey& k) const {
+    std::uint64_t h = static_cast<std::uint32_t>(k[0]);
+    h = h * 0x9E3779B97F4A7C15ull ^ static_cast<std::uint32_t>(k[1]);
+    h = h * 0x9E3779B97F4A7C15ull ^ static_cast<std::uint32_t>(k[2]);
+    return static_cast<std::size_t>(h ^ (h >> 29));
+  }
+};
+
+struct MapBlock {
+  BlockKey key{};
+  std::uint32_t version = 0;                                                   // 1 when first seen
+  std::shared_ptr<const PointCloud> points;                                    // as of `version`
+  Eigen::Vector3f centroid = Eigen::Vector3f::Zero();                          // of `points`
+  Eigen::Vector3f lo = Eigen::Vector3f::Zero(), hi = Eigen::Vector3f::Zero();  // their bounds
+};
+
+struct BlockSnapshot {
+  std::uint64_t sequence = 0;  // 1, 2, 3, ... per tracker update
+  double block_size_m = 0.5;
+  std::vector<MapBlock> blocks;  // sorted by key
+  std::size_t points() const;
+  // The block with `key`, or null.
+  const MapBlock* Find(const BlockKey& key) const;
+};
+
+struct BlockTrackerOptions {
+  double block_size_m = 0.5;
+  // A block's version bumps when, against the points of its current version, the point count
+  // changed by more than max(change_fraction · n, min_changed_points), the mean position moved
+  // more than move_threshold_m, or a mean colour channel changed more than colour_threshold.
+  double change_fraction = 0.05;
+  std::size_t min_changed_points = 8;
+  double move_threshold_m = 0.005;
+  double colour_threshold = 6.0;
+  Status Validate() const;
+};
+
+class BlockTracker {
+ public:
+  explicit BlockTracker(const BlockTrackerOptions& options = {});
+  // The blocks of `map` (world frame); blocks no longer present are gone from the snapshot.
+  std::shared_ptr<const BlockSnapshot> Update(const PointCloud& map);
+  const BlockTrackerOptions& options() const { return options_; }
+
+ private:
+  struct Reference {
+    std::uint32_t version = 0;
+    std::size_t count = 0;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Eigen::Vector3d colour = Eigen::Vector3d::Zero();
+    MapBlock block;
+  };
+  BlockTrackerOptions options_;
+  std::unordered_map<BlockKey, Reference, BlockKeyHash> references_;
+  std::uint64_t sequence_ = 0;
+};
+
+BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m);
+
+}  // namespace fr

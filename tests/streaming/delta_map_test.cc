@@ -1,0 +1,387 @@
+// Delta map streaming's server side without sockets: block versioning on edits of a synthetic
+// map, the per-client block selection against a brute-force oracle, the shared encode cache,
+// the byte budget, and the client's block map (gaps, resyncs).
+#include "remote_server/streaming/delta_map.h"
+
+#include <cmath>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "foveation/gaze_cone_partitioner.h"
+#include "remote_server/streaming/delta_frame_builder.h"
+#include "user_client/block_map.h"
+#include "user_client/frame_assembler.h"
+
+namespace fr {
+namespace {
+
+// A floor (z = 0.13) and a wall (y = 3.07), 4 m wide, a point every 2 cm, with colour ramps;
+// off the 0.5 m block boundaries, as a real surface mostly is.
+PointCloud Room(float spacing = 0.02f) {
+  PointCloud c;
+  for (float x = -1.99f; x < 2.0f; x += spacing) {
+    for (float y = 0.01f; y < 3.0f; y += spacing) {
+      c.positions.emplace_back(x, y, 0.13f);
+      c.colours_rgb.push_back({120, static_cast<std::uint8_t>(40 * y), 100});
+    }
+    for (float z = 0.01f; z < 2.0f; z += spacing) {
+      c.positions.emplace_back(x, 3.07f, z);
+      c.colours_rgb.push_back({200, 90, static_cast<std::uint8_t>(60 * z)});
+    }
+  }
+  return c;
+}
+
+std::map<BlockKey, std::uint32_t> Versions(const BlockSnapshot& s) {
+  std::map<BlockKey, std::uint32_t> v;
+  for (const auto& b : s.blocks) v[b.key] = b.version;
+  return v;
+}
+
+TEST(BlockTrackerTest, VersionsBumpOnlyForBlocksThatChanged) {
+  BlockTracker tracker;
+  PointCloud map = Room();
+  const auto a = tracker.Update(map);
+  ASSERT_GT(a->blocks.size(), 40u);
+  EXPECT_EQ(a->points(), map.size());
+  for (const auto& b : a->blocks) EXPECT_EQ(b.version, 1u);
+  // The same map again: no block changes, and the points are shared, not copied.
+  const auto b = tracker.Update(map);
+  EXPECT_EQ(Versions(*a), Versions(*b));
+  for (std::size_t i = 0; i < a->blocks.size(); ++i)
+    EXPECT_EQ(a->blocks[i].points.get(), b->blocks[i].points.get());
+  // Sub-threshold noise (0.5 mm) changes nothing either.
+  PointCloud noisy = map;
+  std::mt19937 rng(7);
+  std::normal_distribution<float> n(0.0f, 0.0005f);
+  for (auto& p : noisy.positions) p += Eigen::Vector3f(n(rng), n(rng), n(rng));
+  EXPECT_EQ(Versions(*tracker.Update(noisy)), Versions(*a));
+  // Edits: points added in one block, one block recoloured, one block emptied.
+  const BlockKey added = BlockKeyOf({0.1f, 0.1f, 0.13f}, 0.5);
+  const BlockKey recoloured = BlockKeyOf({-1.9f, 3.07f, 0.1f}, 0.5);
+  const BlockKey emptied = BlockKeyOf({1.6f, 1.6f, 0.13f}, 0.5);
+  PointCloud edited;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const BlockKey k = BlockKeyOf(map.positions[i], 0.5);
+    if (k == emptied) continue;
+    edited.positions.push_back(map.positions[i]);
+    edited.colours_rgb.push_back(k == recoloured ? Rgb8{20, 20, 250} : map.colours_rgb[i]);
+  }
+  for (int i = 0; i < 200; ++i) {  // a box standing in the block
+    edited.positions.emplace_back(0.05f + 0.002f * (i % 20), 0.05f, 0.14f + 0.01f * (i / 20));
+    edited.colours_rgb.push_back({255, 0, 0});
+  }
+  const auto c = tracker.Update(edited);
+  const auto before = Versions(*a), after = Versions(*c);
+  EXPECT_EQ(after.count(emptied), 0u);
+  EXPECT_EQ(after.at(added), 2u);
+  EXPECT_EQ(after.at(recoloured), 2u);
+  for (const auto& [key, version] : after) {
+    if (key != added && key != recoloured) {
+      EXPECT_EQ(version, before.at(key));
+    }
+  }
+  // The emptied block comes back with a version it never had.
+  const auto d = tracker.Update(map);
+  EXPECT_EQ(Versions(*d).at(emptied), 2u);
+}
+
+foveation::Gaze GazeAt(const Eigen::Vector3f& eye, const Eigen::Vector3f& target) {
+  foveation::Gaze g;
+  g.origin_m = eye;
+  g.direction = (target - eye).normalized();
+  return g;
+}
+
+// The level a block needs from its points (the true smallest eccentricity), no shortcuts.
+int OracleLevel(const MapBlock& b, const foveation::Gaze& g, const foveation::Condition& c,
+                const foveation::FoveatedSampler& sampler, double d0, const DeltaMapOptions& o) {
+  double e = 180.0;
+  for (const auto& p : b.points->positions) e = std::min(e, foveation::EccentricityDeg(g, p));
+  std::size_t region = c.bounds_deg.size();
+  for (std::size_t i = 0; i < c.bounds_deg.size(); ++i) {
+    if (e <= c.bounds_deg[i]) {
+      region = i;
+      break;
+    }
+  }
+  if (region == 0) return 0;
+  const double v = sampler.BandVoxelSizeM(c, static_cast<int>(region), d0);
+  int level = 0;
+  while (level < o.max_level && BlockLevelVoxelM(level + 1, o) <= v) ++level;
+  return level;
+}
+
+TEST(DeltaMapStateTest, RequiredLevelsAreNeverCoarserThanThePointsNeed) {
+  BlockTracker tracker;
+  const auto snap = tracker.Update(Room());
+  const auto c = *foveation::ParseCondition("F1");
+  const foveation::FoveatedSampler sampler({});
+  const DeltaMapOptions o;
+  const auto g = GazeAt({0.0f, -1.0f, 1.6f}, {0.3f, 3.0f, 1.0f});
+  const double d0 = FoveaDistanceFromBlocks(*snap, g, 5.0, 1.0);
+  EXPECT_NEAR(d0, (Eigen::Vector3f(0.3f, 3.0f, 1.0f) - g.origin_m).norm(), 0.3);
+  int fine = 0, coarse = 0;
+  for (const auto& b : snap->blocks) {
+    const int level = RequiredBlockLevel(c, sampler, ViewOfBlock(b, g), d0, 0.0, o);
+    const int oracle = OracleLevel(b, g, c, sampler, d0, o);
+    EXPECT_LE(level, oracle);  // conservative: the bounding sphere is nearer the gaze
+    fine += level == 0;
+    coarse += level >= 3;
+  }
+  EXPECT_GT(fine, 0);    // the fovea's blocks keep every surfel
+  EXPECT_GT(coarse, 0);  // the far periphery is thinned
+}
+
+TEST(DeltaMapStateTest, AGazeMoveRefinesExactlyTheBlocksThatBecameFiner) {
+  BlockTracker tracker;
+  const auto snap = tracker.Update(Room());
+  const auto c = *foveation::ParseCondition("F1");
+  const foveation::FoveatedSampler sampler({});
+  const DeltaMapOptions o;
+  auto levels = [&](const foveation::Gaze& g, std::vector<int>* req, std::vector<double>* ecc) {
+    const double d0 = FoveaDistanceFromBlocks(*snap, g, 5.0, 1.0);
+    req->clear();
+    ecc->clear();
+    for (const auto& b : snap->blocks) {
+      const BlockView v = ViewOfBlock(b, g);
+      ecc->push_back(v.min_eccentricity_deg);
+      req->push_back(RequiredBlockLevel(c, sampler, v, d0, 0.0, o));
+    }
+  };
+  DeltaMapState state;
+  std::vector<int> req_a, req_b;
+  std::vector<double> ecc_a, ecc_b;
+  levels(GazeAt({0.0f, -1.0f, 1.6f}, {-1.5f, 3.0f, 1.0f}), &req_a, &ecc_a);
+  std::vector<BlockKey> removals;
+  std::vector<DeltaMapState::Update> updates;
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates);
+  EXPECT_TRUE(removals.empty());
+  ASSERT_EQ(updates.size(), snap->blocks.size());  // a new client lacks everything
+  for (std::size_t i = 1; i < updates.size(); ++i)
+    EXPECT_LE(updates[i - 1].eccentricity_deg, updates[i].eccentricity_deg);  // fovea first
+  for (const auto& u : updates) state.CommitUpdate(u.block->key, u.level, u.block->version);
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates);
+  EXPECT_TRUE(updates.empty());  // nothing changed, nothing to send
+  // The gaze moves across the wall: the oracle is every block whose need got finer.
+  levels(GazeAt({0.0f, -1.0f, 1.6f}, {1.5f, 3.0f, 1.0f}), &req_b, &ecc_b);
+  std::set<BlockKey> expected, got;
+  for (std::size_t i = 0; i < snap->blocks.size(); ++i) {
+    if (req_b[i] < req_a[i]) expected.insert(snap->blocks[i].key);
+  }
+  state.Plan(*snap, req_b, ecc_b, &removals, &updates);
+  for (const auto& u : updates) got.insert(u.block->key);
+  EXPECT_FALSE(expected.empty());
+  EXPECT_EQ(got, expected);
+  // Back to the first gaze: the client holds finer than needed everywhere: nothing to send.
+  for (const auto& u : updates) state.CommitUpdate(u.block->key, u.level, u.block->version);
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates);
+  EXPECT_TRUE(updates.empty());
+  // A block that disappears from the map is removed.
+  state.CommitUpdate({99, 99, 99}, 3, 1);
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates);
+  ASSERT_EQ(removals.size(), 1u);
+  EXPECT_EQ(removals[0], (BlockKey{99, 99, 99}));
+}
+
+SceneFrame SceneOf(std::shared_ptr<const BlockSnapshot> snap, std::uint64_t id) {
+  SceneFrame s;
+  s.frame_id = id;
+  s.blocks = std::move(snap);
+  return s;
+}
+
+EncodeRequest RequestFor(const foveation::Gaze& g) {
+  EncodeRequest r;
+  r.gaze = g;
+  r.condition = *foveation::ParseCondition("F1");
+  return r;
+}
+
+TEST(DeltaFrameBuilderTest, TwoClientsWithTheSameGazeShareEveryEncoding) {
+  BlockTracker tracker;
+  const SceneFrame scene = SceneOf(tracker.Update(Room()), 1);
+  auto cache = std::make_shared<BlockEncodeCache>(std::size_t{64} << 20);
+  DeltaFrameBuilder first({}, {}, cache), second({}, {}, cache);
+  const EncodeRequest request = RequestFor(GazeAt({0.0f, -1.0f, 1.6f}, {0.0f, 3.0f, 1.0f}));
+  EncodedFrame a, b;
+  ASSERT_TRUE(first.Build(scene, request, std::size_t{64} << 20, &a).ok());
+  ASSERT_TRUE(second.Build(scene, request, std::size_t{64} << 20, &b).ok());
+  EXPECT_EQ(first.last_stats().updates, scene.blocks->blocks.size());
+  EXPECT_EQ(first.last_stats().encoded, first.last_stats().updates);
+  EXPECT_EQ(second.last_stats().encoded, 0u);
+  EXPECT_EQ(second.last_stats().cache_hits, first.last_stats().updates);
+  ASSERT_EQ(a.chunks.size(), b.chunks.size());
+  for (std::size_t i = 0; i < a.chunks.size(); ++i) {
+    EXPECT_EQ(a.chunks[i].payload, b.chunks[i].payload);
+    EXPECT_EQ(a.chunks[i].kind, proto::ChunkKind::kBlockUpdate);
+    EXPECT_EQ(a.chunks[i].map_sequence, 1u);
+    EXPECT_EQ(a.chunks[i].region_count, a.chunks.size());
+  }
+  EXPECT_TRUE(a.map_delta);
+  // The second frame of an unchanged map and gaze is a heartbeat.
+  EncodedFrame c;
+  ASSERT_TRUE(first.Build(SceneOf(scene.blocks, 2), request, 1 << 20, &c).ok());
+  ASSERT_EQ(c.chunks.size(), 1u);
+  EXPECT_EQ(c.chunks[0].kind, proto::ChunkKind::kMapHeartbeat);
+  EXPECT_EQ(c.chunks[0].map_sequence, 2u);
+  // A resync starts over at sequence 1 with everything.
+  first.Resync();
+  ASSERT_TRUE(first.Build(SceneOf(scene.blocks, 3), request, std::size_t{64} << 20, &c).ok());
+  EXPECT_EQ(c.chunks.size(), scene.blocks->blocks.size());
+  EXPECT_EQ(c.chunks[0].map_sequence, 1u);
+  EXPECT_GE(cache->stats().hits, first.last_stats().updates * 2);
+}
+
+TEST(DeltaFrameBuilderTest, TheBudgetSpreadsTheMapOverFramesFoveaFirst) {
+  BlockTracker tracker;
+  const auto snap = tracker.Update(Room());
+  auto cache = std::make_shared<BlockEncodeCache>(std::size_t{64} << 20);
+  DeltaFrameBuilder builder({}, {}, cache);
+  const EncodeRequest request = RequestFor(GazeAt({0.0f, -1.0f, 1.6f}, {0.0f, 3.0f, 1.0f}));
+  const std::size_t budget = 4'000;
+  std::size_t frames = 0, sent = 0;
+  double first_max_ecc = 0;
+  while (builder.state().held_blocks() < snap->blocks.size() && frames < 500) {
+    EncodedFrame f;
+    ASSERT_TRUE(builder.Build(SceneOf(snap, frames + 1), request, budget, &f).ok());
+    ASSERT_GE(builder.last_stats().updates, 1u);  // progress every frame
+    // Over the budget only by the one block a frame always carries.
+    if (builder.last_stats().updates > 1) {
+      EXPECT_LE(f.payload_bytes, budget);
+    }
+    if (frames == 0) {
+      for (const auto& c : f.chunks)
+        first_max_ecc = std::max<double>(first_max_ecc, c.eccentricity_lo_deg);
+    }
+    sent += builder.last_stats().updates;
+    ++frames;
+  }
+  EXPECT_EQ(sent, snap->blocks.size());
+  EXPECT_GT(frames, 2u);
+  EXPECT_LT(first_max_ecc, 30.0);  // the first frame holds the blocks nearest the gaze
+}
+
+// A client's block map over a made-up delta stream: updates, removals, a heartbeat, a gap.
+DecodedFrame MapFrame(std::uint32_t sequence, std::vector<DecodedRegion> regions,
+                      bool complete = true) {
+  DecodedFrame f;
+  f.complete = complete;
+  for (auto& r : regions) r.map_sequence = sequence;
+  f.regions = std::move(regions);
+  f.region_count = static_cast<std::uint16_t>(f.regions.size());
+  return f;
+}
+DecodedRegion Update(BlockKey key, std::size_t points, std::uint32_t version = 1) {
+  DecodedRegion r;
+  r.kind = proto::ChunkKind::kBlockUpdate;
+  r.block_key = key;
+  r.block_version = version;
+  for (std::size_t i = 0; i < points; ++i) {
+    r.cloud.positions.emplace_back(0.01f * i, 0.0f, 0.0f);
+    r.cloud.colours_rgb.push_back({1, 2, 3});
+  }
+  return r;
+}
+DecodedRegion Removal(BlockKey key) {
+  DecodedRegion r;
+  r.kind = proto::ChunkKind::kBlockRemove;
+  r.block_key = key;
+  return r;
+}
+
+TEST(ClientBlockMapTest, AppliesChangesAndAsksForAResyncAfterAGap) {
+  ClientBlockMap map;
+  DecodedFrame f = MapFrame(1, {Update({0, 0, 0}, 10), Update({1, 0, 0}, 20)});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);
+  EXPECT_EQ(map.blocks(), 2u);
+  EXPECT_EQ(map.points(), 30u);
+  f = MapFrame(2, {Update({0, 0, 0}, 5, 2), Removal({1, 0, 0}), Removal({7, 7, 7})});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);
+  EXPECT_EQ(map.blocks(), 1u);
+  EXPECT_EQ(map.points(), 5u);
+  DecodedRegion heartbeat;
+  heartbeat.kind = proto::ChunkKind::kMapHeartbeat;
+  f = MapFrame(3, {heartbeat});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);
+  EXPECT_EQ(map.RenderRegions().size(), 1u);
+  // Sequence 5 after 3: frame 4 was lost. The map empties and asks once.
+  f = MapFrame(5, {Update({2, 0, 0}, 8)});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kNeedsResync);
+  EXPECT_EQ(map.resyncs(), 1u);
+  EXPECT_EQ(map.blocks(), 1u);              // this frame's block, the rest is gone
+  f = MapFrame(7, {Update({3, 0, 0}, 8)});  // still waiting: no second request
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);
+  EXPECT_EQ(map.resyncs(), 1u);
+  // The answer starts at 1 and replaces everything.
+  f = MapFrame(1, {Update({0, 0, 0}, 4)});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);
+  EXPECT_EQ(map.blocks(), 1u);
+  EXPECT_EQ(map.points(), 4u);
+  // A partial frame is a loss too; a region frame empties the map.
+  f = MapFrame(2, {Update({5, 0, 0}, 4)}, /*complete=*/false);
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kNeedsResync);
+  DecodedFrame region;
+  region.regions.resize(1);
+  region.complete = true;
+  EXPECT_EQ(map.Apply(&region), ClientBlockMap::Result::kNotAMapFrame);
+  EXPECT_EQ(map.blocks(), 0u);
+  // The first map frame a client sees must be sequence 1.
+  ClientBlockMap late;
+  f = MapFrame(9, {Update({0, 0, 0}, 4)});
+  EXPECT_EQ(late.Apply(&f), ClientBlockMap::Result::kNeedsResync);
+}
+
+// Map frames change what the client holds: a newer frame never supersedes one, and a newer
+// complete frame waits for an older partial map frame until that one's deadline.
+TEST(FrameAssemblerTest, DeltaMapFramesAreHandedOnInOrderAndNeverSuperseded) {
+  FrameAssembler assembler(50.0);
+  auto chunk = [](std::uint64_t frame, std::uint16_t index, std::uint16_t count, bool map) {
+    proto::RegionChunk c;
+    c.frame_id = frame, c.region_index = index, c.region_count = count;
+    if (map) c.kind = proto::ChunkKind::kBlockUpdate, c.map_sequence = 1;
+    c.payload = {1, 2};
+    return c;
+  };
+  const std::int64_t t = 1'000'000;
+  for (std::uint64_t f = 1; f <= 3; ++f) ASSERT_TRUE(assembler.Add(chunk(f, 0, 1, true), t).ok());
+  for (std::uint64_t f = 1; f <= 3; ++f) {
+    auto popped = assembler.Pop(t);
+    ASSERT_TRUE(popped.has_value());
+    EXPECT_EQ(popped->frame_id, f);
+  }
+  // Frame 4 has one of two chunks; frame 5 is complete: 5 waits for 4's deadline.
+  ASSERT_TRUE(assembler.Add(chunk(4, 0, 2, true), t).ok());
+  ASSERT_TRUE(assembler.Add(chunk(5, 0, 1, true), t).ok());
+  EXPECT_FALSE(assembler.Pop(t + 10'000).has_value());
+  auto partial = assembler.Pop(t + 60'000);
+  ASSERT_TRUE(partial.has_value());
+  EXPECT_EQ(partial->frame_id, 4u);
+  EXPECT_FALSE(partial->complete);
+  EXPECT_EQ(assembler.Pop(t + 60'000)->frame_id, 5u);
+  // Region frames are still superseded by newer ones.
+  ASSERT_TRUE(assembler.Add(chunk(6, 0, 1, false), t).ok());
+  ASSERT_TRUE(assembler.Add(chunk(7, 0, 1, false), t).ok());
+  EXPECT_EQ(assembler.Pop(t)->frame_id, 7u);
+  EXPECT_EQ(assembler.stats().frames_dropped, 1u);
+}
+
+TEST(BlockEncodeCacheTest, EvictsTheLeastRecentlyUsedWithinItsBound) {
+  BlockEncodeCache cache(10'000);
+  auto entry = [](std::size_t bytes) {
+    auto e = std::make_shared<EncodedBlock>();
+    e->payload.resize(bytes);
+    return e;
+  };
+  for (int i = 0; i < 5; ++i) cache.Insert({{i, 0, 0}, 0, 2, 1}, entry(3000));
+  EXPECT_LE(cache.stats().bytes, 10'000u);
+  EXPECT_GE(cache.stats().evictions, 2u);
+  EXPECT_EQ(cache.Find({{0, 0, 0}, 0, 2, 1}), nullptr);  // the oldest went first
+  EXPECT_NE(cache.Find({{4, 0, 0}, 0, 2, 1}), nullptr);
+  EXPECT_EQ(cache.Find({{4, 0, 0}, 1, 2, 1}), nullptr);  // another level is another entry
+}
+
+}  // namespace
+}  // namespace fr
