@@ -175,6 +175,10 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       // Map mode: the map grows from the first frame for every condition and position (the
       // thesis streamed ElasticFusion's growing map); ground-truth poses where the source has them.
       producer_options.scene = *SceneModeFromString(o.mode);
+      // The whole-map stream (--map-stream full): its quality samples compare each frame's
+      // foveated map with the reference. The delta stream is measured by
+      // scripts/delta-map-benchmarks.sh (docs/delta_streaming.md).
+      producer_options.map_blocks = false;
       producer_options.fusion.pose =
           first.T_world_camera ? recon::PoseMode::kGroundTruth : recon::PoseMode::kTrack;
       SceneProducer producer(std::move(source), producer_options);

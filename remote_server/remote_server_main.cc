@@ -64,7 +64,10 @@ int main(int argc, char** argv) {
                  "are sent, docs/delta_streaming.md) | full (the foveated map every frame)")
       ->check(CLI::IsMember({"delta", "full"}));
   app.add_option("--block-size", producer_options.blocks.block_size_m,
-                 "delta map: block edge in metres (default 0.5)");
+                 "delta map: block edge in metres (default 0.25)");
+  app.add_option("--block-change", producer_options.blocks.change_fraction,
+                 "delta map: a block is sent again when its surfel count changed by this share "
+                 "(default 0.05)");
   app.add_option("--map-frame-bytes", options.delta_map.max_frame_bytes,
                  "delta map: payload bytes per frame at most (default 1 MiB)");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");

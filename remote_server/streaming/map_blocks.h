@@ -44,7 +44,7 @@ struct MapBlock {
 
 struct BlockSnapshot {
   std::uint64_t sequence = 0;  // 1, 2, 3, ... per tracker update
-  double block_size_m = 0.5;
+  double block_size_m = 0.25;
   std::vector<MapBlock> blocks;  // sorted by key
   std::size_t points() const;
   // The block with `key`, or null.
@@ -52,7 +52,9 @@ struct BlockSnapshot {
 };
 
 struct BlockTrackerOptions {
-  double block_size_m = 0.5;
+  // 0.25 m: the fewest bytes on ICL-NUIM, 7-Scenes and the synthetic room of 0.25 / 0.5 / 1 m
+  // (a change re-sends less; docs/delta_streaming.md, the block-size sweep).
+  double block_size_m = 0.25;
   // A block's version bumps when, against the points of its current version, the point count
   // changed by more than max(change_fraction · n, min_changed_points), the mean position moved
   // more than move_threshold_m, or a mean colour channel changed more than colour_threshold.

@@ -41,7 +41,9 @@ std::map<BlockKey, std::uint32_t> Versions(const BlockSnapshot& s) {
 }
 
 TEST(BlockTrackerTest, VersionsBumpOnlyForBlocksThatChanged) {
-  BlockTracker tracker;
+  BlockTrackerOptions options;
+  options.block_size_m = 0.5;
+  BlockTracker tracker(options);
   PointCloud map = Room();
   const auto a = tracker.Update(map);
   ASSERT_GT(a->blocks.size(), 40u);
