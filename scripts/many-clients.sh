@@ -4,6 +4,7 @@
 # their frame rate and e2e median, and their dropped frames (issue #14's baseline).
 #   scripts/many-clients.sh [source] [condition] [frames] [N...]
 #   (defaults: ICL-NUIM living room 1 if present else synthetic, F2, 300, 1 2 4 8)
+#   SERVER_ARGS="--mode map --pose gt" adds server options (e.g. map mode, --map-stream full).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -25,7 +26,8 @@ echo "| clients | frames/s per client (median, min) | e2e median ms (median over
 echo "|---|---|---|---|"
 for n in "${counts[@]}"; do
   rm -f "$work/port" "$work"/c*.json
-  "$server" --source "$source" --port 0 --port-file "$work/port" --max-clients "$n" > "$work/server.log" 2>&1 &
+  # shellcheck disable=SC2086  # SERVER_ARGS is a list of options
+  "$server" --source "$source" ${SERVER_ARGS:-} --port 0 --port-file "$work/port" --max-clients "$n" > "$work/server.log" 2>&1 &
   pid=$!
   for _ in $(seq 100); do [ -s "$work/port" ] && break; sleep 0.1; done
   clients=()
