@@ -22,6 +22,7 @@
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/map_blocks.h"
 
 namespace fr {
 namespace {
@@ -49,6 +50,41 @@ const Frame& TheFrame() {
   }();
   return frame;
 }
+
+// Frames 0 and 10 of the same source: a block tracker fed them in turn sees a moved camera.
+const PointCloud& TheLaterFrame() {
+  static const PointCloud cloud = [] {
+    PointCloud c;
+    auto source = OpenSource(TheFrame().source);
+    if (!source.ok()) std::abort();
+    auto rgbd = (*source)->ReadFrame(10);
+    if (!rgbd.ok()) std::abort();
+    BackProjector(rgbd->intrinsics).Project(*rgbd, {}, &c);
+    return c;
+  }();
+  return cloud;
+}
+
+// Raw-mode block streaming bins every frame (SceneProducer): its cost is on the capture thread.
+void BM_BlockTrackerUpdate(benchmark::State& state) {
+  BlockTrackerOptions options;
+  options.measure =
+      state.range(0) == 0 ? BlockChangeMeasure::kPoints : BlockChangeMeasure::kCoverage;
+  BlockTracker tracker(options);
+  const PointCloud* clouds[2] = {&TheFrame().cloud, &TheLaterFrame()};
+  std::size_t i = 0;
+  for (auto _ : state) {
+    auto snapshot = tracker.Update(*clouds[i++ % 2]);
+    benchmark::DoNotOptimize(snapshot.get());
+  }
+  state.counters["points"] = static_cast<double>(TheFrame().cloud.size());
+}
+BENCHMARK(BM_BlockTrackerUpdate)
+    ->ArgName("coverage")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 ParallelExecutor& Pool() {
   static ParallelExecutor pool(2);

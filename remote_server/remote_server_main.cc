@@ -63,6 +63,12 @@ int main(int argc, char** argv) {
                  "map mode: delta (each client holds a block map; only changed or refined blocks "
                  "are sent, docs/delta_streaming.md) | full (the foveated map every frame)")
       ->check(CLI::IsMember({"delta", "full"}));
+  std::string raw_stream = "blocks";
+  app.add_option("--raw-stream", raw_stream,
+                 "raw mode: blocks (each frame in versioned blocks on a shared level ladder, "
+                 "encoded once for every client; only blocks that changed are sent) | regions "
+                 "(each client's own foveated regions, the thesis' pipeline)")
+      ->check(CLI::IsMember({"blocks", "regions"}));
   app.add_option("--block-size", producer_options.blocks.block_size_m,
                  "delta map: block edge in metres (default 0.25)");
   app.add_option("--block-change", producer_options.blocks.change_fraction,
@@ -140,7 +146,9 @@ int main(int argc, char** argv) {
   if (!backend.ok()) return Fail(backend.status().WithContext("--tracker"));
   producer_options.fusion.tracker_backend = *backend;
   producer_options.map_stable_only = !map_all;
-  producer_options.map_blocks = map_stream == "delta";
+  producer_options.map_blocks = producer_options.scene == fr::SceneMode::kMap
+                                    ? map_stream == "delta"
+                                    : raw_stream == "blocks";
   if (auto s = producer_options.blocks.Validate(); !s.ok())
     return Fail(s.WithContext("--block-size"));
   if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));
@@ -221,6 +229,16 @@ int main(int argc, char** argv) {
                static_cast<unsigned long long>(stats.frames_sent),
                static_cast<unsigned long long>(stats.frames_dropped),
                stats.tx_bytes / 1e6 / std::max(seconds, 1e-3));
+  const fr::BlockCacheStats cache = server.block_cache()->stats();
+  if (cache.hits + cache.misses > 0) {
+    std::fprintf(stderr,
+                 "remote_server: block encodings: %llu made, %llu shared (%.0f %%), %llu evicted, "
+                 "%.1f MB held\n",
+                 static_cast<unsigned long long>(cache.misses),
+                 static_cast<unsigned long long>(cache.hits),
+                 100.0 * cache.hits / static_cast<double>(cache.hits + cache.misses),
+                 static_cast<unsigned long long>(cache.evictions), cache.bytes / 1e6);
+  }
   if (!stats_json.empty()) {
     const nlohmann::json j = {
         {"wall_s", seconds},
@@ -234,6 +252,11 @@ int main(int argc, char** argv) {
         {"joins_refused", stats.joins_refused},
         {"accept_backoffs", stats.accept_backoffs},
         {"max_frames_held", server.max_frames_held()},
+        {"block_encodings",
+         {{"made", cache.misses},
+          {"shared", cache.hits},
+          {"evicted", cache.evictions},
+          {"bytes", cache.bytes}}},
         {"send_queue_ms",
          {{"median", stats.send_queue_ms.median}, {"p95", stats.send_queue_ms.p95}}}};
     std::ofstream out(stats_json);

@@ -81,15 +81,16 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     for (; level <= options_.max_level; ++level) {
       const BlockEncodeCache::Key key{u.block->key, static_cast<std::uint8_t>(level), codec_id,
                                       u.block->version};
-      encoded = cache_->Find(key);
-      if (encoded == nullptr) {
-        auto fresh = std::make_shared<EncodedBlock>();
-        FR_RETURN_IF_ERROR(EncodeBlock(*u.block, level, options_, codec_.get(), fresh.get()));
-        encoded = cache_->Insert(key, std::move(fresh));
-        ++stats_.encoded;
-      } else {
-        ++stats_.cache_hits;
-      }
+      bool encoded_here = false;
+      auto found = cache_->FindOrEncode(
+          key,
+          [&](EncodedBlock* fresh) {
+            return EncodeBlock(*u.block, level, options_, codec_.get(), fresh);
+          },
+          &encoded_here);
+      FR_RETURN_IF_ERROR(found.status());
+      encoded = std::move(found).value();
+      ++(encoded_here ? stats_.encoded : stats_.cache_hits);
       if (encoded->payload.size() + 256 <= request.max_message_bytes) break;
     }
     if (level > options_.max_level) {

@@ -8,6 +8,18 @@
 #include "foveation/voxel_grid.h"
 
 namespace fr {
+namespace {
+
+// The cosine of a point's eccentricity (-1 at the eye itself, which no gaze sees): comparing
+// cosines spares an acos per point, which was 5 % of the server's CPU with 8 clients (perf).
+double CosEccentricity(const foveation::Gaze& gaze, const Eigen::Vector3d& direction,
+                       const Eigen::Vector3f& p) {
+  const Eigen::Vector3d v = (p - gaze.origin_m).cast<double>();
+  const double n = v.norm();
+  return n == 0.0 ? -1.0 : v.dot(direction) / n;
+}
+
+}  // namespace
 
 Status DeltaMapOptions::Validate() const {
   if (!(base_voxel_m >= 1e-4 && base_voxel_m <= 1.0))
@@ -54,6 +66,8 @@ bool SupportsDeltaMap(const foveation::Condition& c) {
 
 double FoveaDistanceFromBlocks(const BlockSnapshot& snapshot, const foveation::Gaze& gaze,
                                double fovea_deg, double fallback_m) {
+  const Eigen::Vector3d direction = gaze.direction.cast<double>();
+  const double cos_fovea = std::cos(fovea_deg * M_PI / 180.0);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   std::size_t n = 0;
   const MapBlock* nearest = nullptr;
@@ -63,15 +77,15 @@ double FoveaDistanceFromBlocks(const BlockSnapshot& snapshot, const foveation::G
     if (e < nearest_deg) nearest_deg = e, nearest = &b;
     if (e > fovea_deg) continue;
     for (const auto& p : b.points->positions) {
-      if (foveation::EccentricityDeg(gaze, p) <= fovea_deg) sum += p.cast<double>(), ++n;
+      if (CosEccentricity(gaze, direction, p) >= cos_fovea) sum += p.cast<double>(), ++n;
     }
   }
   if (n > 0) return (sum / static_cast<double>(n) - gaze.origin_m.cast<double>()).norm();
   if (nearest == nullptr) return fallback_m;
-  double best_deg = 1e9, best = fallback_m;
+  double best_cos = -2.0, best = fallback_m;
   for (const auto& p : nearest->points->positions) {
-    const double e = foveation::EccentricityDeg(gaze, p);
-    if (e < best_deg) best_deg = e, best = (p - gaze.origin_m).norm();
+    const double c = CosEccentricity(gaze, direction, p);
+    if (c > best_cos) best_cos = c, best = (p - gaze.origin_m).norm();
   }
   return best;
 }
@@ -161,6 +175,39 @@ std::shared_ptr<const EncodedBlock> BlockEncodeCache::Insert(
   }
   stats_.entries = lru_.size();
   return value;
+}
+
+StatusOr<std::shared_ptr<const EncodedBlock>> BlockEncodeCache::FindOrEncode(
+    const Key& key, const std::function<Status(EncodedBlock*)>& encode, bool* encoded_here) {
+  *encoded_here = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      if (auto it = index_.find(key); it != index_.end()) {
+        ++stats_.hits;
+        lru_.splice(lru_.begin(), lru_, it->second);
+        return it->second->second;
+      }
+      if (in_flight_.count(key) == 0) break;
+      // Another caller is encoding it; if that fails (or its entry is evicted at once), the
+      // loop finds neither and this caller encodes.
+      encoded_cv_.wait(lock);
+    }
+    ++stats_.misses;
+    in_flight_.insert(key);
+  }
+  auto fresh = std::make_shared<EncodedBlock>();
+  const Status s = encode(fresh.get());
+  std::shared_ptr<const EncodedBlock> stored;
+  if (s.ok()) stored = Insert(key, std::move(fresh));
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    in_flight_.erase(key);
+  }
+  encoded_cv_.notify_all();
+  if (!s.ok()) return s;
+  *encoded_here = true;
+  return stored;
 }
 
 BlockCacheStats BlockEncodeCache::stats() const {

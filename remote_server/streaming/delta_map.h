@@ -15,11 +15,14 @@
 //    shared by every client, bounded in bytes (least recently used evicted).
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <list>
 #include <memory>
 #include <mutex>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "codec/region_codec.h"
@@ -133,6 +136,12 @@ class BlockEncodeCache {
   // Stores `value` unless another thread stored this key first; returns what is stored.
   std::shared_ptr<const EncodedBlock> Insert(const Key& key,
                                              std::shared_ptr<const EncodedBlock> value);
+  // The cached encoding of `key`, or, on a miss, `encode`'s, stored. Encodes once: a caller that
+  // misses a key another thread is encoding waits for that encoding instead of repeating it
+  // (with many clients the same changed block is missed by all of them in the same frame).
+  // `*encoded_here` tells whether this call encoded.
+  StatusOr<std::shared_ptr<const EncodedBlock>> FindOrEncode(
+      const Key& key, const std::function<Status(EncodedBlock*)>& encode, bool* encoded_here);
   BlockCacheStats stats() const;
 
  private:
@@ -147,6 +156,8 @@ class BlockEncodeCache {
   mutable std::mutex mutex_;
   Lru lru_;  // most recent first
   std::unordered_map<Key, Lru::iterator, KeyHash> index_;
+  std::unordered_set<Key, KeyHash> in_flight_;  // being encoded by some caller
+  std::condition_variable encoded_cv_;
   BlockCacheStats stats_;
 };
 

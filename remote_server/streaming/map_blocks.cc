@@ -2,17 +2,40 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace fr {
 
-BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m) {
-  BlockKey k;
+namespace {
+
+// A point's cell on the grid of kCoverageCellsPerAxis (16) cells per block edge; its block is
+// the cell index divided by 16 (rounded down: an arithmetic shift), its cell in the block the
+// remainder (the low four bits). One multiply and floor per axis: BlockTracker::Update bins every
+// point of every frame with it (a division per axis cost 10 % of the server's CPU with one
+// raw-mode client, perf).
+static_assert(kCoverageCellsPerAxis == 16, "GridCellOf's shifts assume 16 cells per axis");
+using GridCell = std::array<std::int32_t, 3>;
+
+inline GridCell GridCellOf(const Eigen::Vector3f& p, float cells_per_m) {
+  GridCell g;
   for (int a = 0; a < 3; ++a) {
-    const double c = std::floor(p[a] / block_size_m);
-    k[a] = static_cast<std::int32_t>(std::clamp(c, -1e9, 1e9));
+    // ±2^30 cells: beyond any scene (a 0.25 m block: ±16,000 km) and safe to shift.
+    g[a] = static_cast<std::int32_t>(std::clamp(std::floor(p[a] * cells_per_m), -1.0e9f, 1.0e9f));
   }
-  return k;
+  return g;
+}
+
+inline BlockKey BlockOfCell(const GridCell& g) { return {g[0] >> 4, g[1] >> 4, g[2] >> 4}; }
+
+inline std::size_t CellInBlock(const GridCell& g) {
+  return static_cast<std::size_t>(((g[0] & 15) << 8) | ((g[1] & 15) << 4) | (g[2] & 15));
+}
+
+}  // namespace
+
+BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m) {
+  return BlockOfCell(GridCellOf(p, static_cast<float>(kCoverageCellsPerAxis / block_size_m)));
 }
 
 std::size_t BlockSnapshot::points() const {
@@ -40,63 +63,109 @@ Status BlockTrackerOptions::Validate() const {
 BlockTracker::BlockTracker(const BlockTrackerOptions& options) : options_(options) {}
 
 std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map) {
-  // Bin the points by block (the map holds up to a few million: one pass, index lists).
-  std::unordered_map<BlockKey, std::vector<std::uint32_t>, BlockKeyHash> bins;
-  bins.reserve(references_.size() + 16);
+  // Bin the points by block in two linear passes: a slot per point, then each slot's sums. Points
+  // arrive in image or map order, so consecutive points mostly share a block and the hash map
+  // (one entry per block, a few hundred) is consulted only when the key changes. This replaced
+  // a map of per-block index vectors that cost ~17 % of the server's CPU with 8 raw-mode clients
+  // (perf, scripts/many-clients.sh; docs/delta_streaming.md).
+  struct Bin {
+    BlockKey key{};
+    std::size_t count = 0;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), colour = Eigen::Vector3d::Zero();
+    std::size_t measured() const { return cells != nullptr ? cells->count() : count; }
+    std::unique_ptr<BlockCells> cells;  // kCoverage: the occupied cells
+  };
+  const bool coverage = options_.measure == BlockChangeMeasure::kCoverage;
+  const float cells_per_m = static_cast<float>(kCoverageCellsPerAxis / options_.block_size_m);
+  constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
+  std::vector<Bin> bins;
+  std::unordered_map<BlockKey, std::uint32_t, BlockKeyHash> slot_of;
+  slot_of.reserve(references_.size() + 16);
+  slot_per_point_.assign(map.size(), kNoSlot);
+  BlockKey last_key{};
+  std::uint32_t last_slot = kNoSlot;
   for (std::uint32_t i = 0; i < map.size(); ++i) {
-    if (!map.positions[i].allFinite()) continue;
-    bins[BlockKeyOf(map.positions[i], options_.block_size_m)].push_back(i);
+    const Eigen::Vector3f& p = map.positions[i];
+    if (!p.allFinite()) continue;
+    const GridCell g = GridCellOf(p, cells_per_m);
+    const BlockKey key = BlockOfCell(g);
+    if (last_slot == kNoSlot || key != last_key) {
+      auto [it, inserted] = slot_of.try_emplace(key, static_cast<std::uint32_t>(bins.size()));
+      if (inserted) {
+        Bin& b = bins.emplace_back();
+        b.key = key;
+        if (coverage) b.cells = std::make_unique<BlockCells>();
+      }
+      last_key = key;
+      last_slot = it->second;
+    }
+    slot_per_point_[i] = last_slot;
+    Bin& b = bins[last_slot];
+    ++b.count;
+    b.sum += p.cast<double>();
+    const Rgb8& c = map.colours_rgb[i];
+    b.colour += Eigen::Vector3d(c[0], c[1], c[2]);
+    if (coverage) {
+      b.cells->set(CellInBlock(g));
+    }
+  }
+  // Which bins start a new version, and their point clouds (sized before the scatter pass).
+  std::vector<std::shared_ptr<PointCloud>> fresh(bins.size());
+  std::vector<Reference*> ref_of(bins.size());  // element addresses of a hash map are stable
+  const bool normals = map.has_normals(), radii = map.has_radii();
+  for (std::size_t s = 0; s < bins.size(); ++s) {
+    const Bin& bin = bins[s];
+    const double n = static_cast<double>(bin.count);
+    const Eigen::Vector3d mean = bin.sum / n, colour = bin.colour / n;
+    Reference& ref = references_[bin.key];
+    ref_of[s] = &ref;
+    const double allowed =
+        std::max<double>(options_.change_fraction * ref.measured, options_.min_changed_points);
+    const double difference =
+        std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.measured));
+    const bool changed = ref.version == 0 || difference > allowed ||
+                         (mean - ref.mean).norm() > options_.move_threshold_m ||
+                         (colour - ref.colour).cwiseAbs().maxCoeff() > options_.colour_threshold;
+    if (!changed) continue;
+    auto points = std::make_shared<PointCloud>();
+    points->reserve(bin.count);
+    fresh[s] = points;
+    ref.version += 1;
+    ref.measured = bin.measured();
+    ref.mean = mean;
+    ref.colour = colour;
+    MapBlock& b = ref.block;
+    b.key = bin.key;
+    b.version = ref.version;
+    b.centroid = mean.cast<float>();
+    b.lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+    b.hi = -b.lo;  // the scatter pass below bounds the points
+  }
+  for (std::uint32_t i = 0; i < map.size(); ++i) {
+    const std::uint32_t s = slot_per_point_[i];
+    if (s == kNoSlot || fresh[s] == nullptr) continue;
+    PointCloud& to = *fresh[s];
+    MapBlock& b = ref_of[s]->block;
+    b.lo = b.lo.cwiseMin(map.positions[i]);
+    b.hi = b.hi.cwiseMax(map.positions[i]);
+    to.positions.push_back(map.positions[i]);
+    to.colours_rgb.push_back(map.colours_rgb[i]);
+    if (normals) to.normals.push_back(map.normals[i]);
+    if (radii) to.radii_m.push_back(map.radii_m[i]);
   }
   auto snapshot = std::make_shared<BlockSnapshot>();
   snapshot->sequence = ++sequence_;
   snapshot->block_size_m = options_.block_size_m;
   snapshot->blocks.reserve(bins.size());
-  for (auto& [key, indices] : bins) {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero(), colour = Eigen::Vector3d::Zero();
-    for (std::uint32_t i : indices) {
-      mean += map.positions[i].cast<double>();
-      const Rgb8& c = map.colours_rgb[i];
-      colour += Eigen::Vector3d(c[0], c[1], c[2]);
-    }
-    const double n = static_cast<double>(indices.size());
-    mean /= n;
-    colour /= n;
-    Reference& ref = references_[key];
-    const double allowed =
-        std::max<double>(options_.change_fraction * ref.count, options_.min_changed_points);
-    const bool changed = ref.version == 0 ||
-                         std::abs(n - static_cast<double>(ref.count)) > allowed ||
-                         (mean - ref.mean).norm() > options_.move_threshold_m ||
-                         (colour - ref.colour).cwiseAbs().maxCoeff() > options_.colour_threshold;
-    if (changed) {
-      auto points = std::make_shared<PointCloud>();
-      points->reserve(indices.size());
-      const bool normals = map.has_normals(), radii = map.has_radii();
-      MapBlock& b = ref.block;
-      b.key = key;
-      b.lo = b.hi = map.positions[indices.front()];
-      for (std::uint32_t i : indices) {
-        points->positions.push_back(map.positions[i]);
-        points->colours_rgb.push_back(map.colours_rgb[i]);
-        if (normals) points->normals.push_back(map.normals[i]);
-        if (radii) points->radii_m.push_back(map.radii_m[i]);
-        b.lo = b.lo.cwiseMin(map.positions[i]);
-        b.hi = b.hi.cwiseMax(map.positions[i]);
-      }
-      ref.version += 1;
-      ref.count = indices.size();
-      ref.mean = mean;
-      ref.colour = colour;
-      b.version = ref.version;
-      b.centroid = mean.cast<float>();
-      b.points = std::move(points);
-    }
+  for (std::size_t s = 0; s < bins.size(); ++s) {
+    Reference& ref = *ref_of[s];
+    if (fresh[s] != nullptr) ref.block.points = std::move(fresh[s]);
     snapshot->blocks.push_back(ref.block);
   }
   // Blocks that emptied are gone; a block that reappears later starts a new version.
   for (auto it = references_.begin(); it != references_.end();) {
-    if (bins.count(it->first) == 0) {
-      it->second.count = 0;
+    if (slot_of.count(it->first) == 0) {
+      it->second.measured = 0;
       it->second.block.points.reset();
       // Keep the version counter so that a reappearing block never reuses a version.
       if (it->second.version == 0) {

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <bitset>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -51,6 +52,18 @@ struct BlockSnapshot {
   const MapBlock* Find(const BlockKey& key) const;
 };
 
+// What the point-count test of a block's version counts. kPoints: its points (map mode: fusion
+// adds surfels where the surface is seen closer or longer, and the fovea streams them all).
+// kCoverage: the cells of a 16³ grid over the block that hold a point — the surface's extent,
+// blind to the sampling density, which in raw mode changes with every step of the camera
+// (distance, angle) while the surface does not (docs/delta_streaming.md, raw mode). The number
+// of cells, not the set: which border cells hold a sample flips from frame to frame as the
+// samples shift (comparing the sets re-sent more than the region stream on ICL-NUIM).
+enum class BlockChangeMeasure { kPoints, kCoverage };
+inline constexpr int kCoverageCellsPerAxis = 16;
+using BlockCells =
+    std::bitset<kCoverageCellsPerAxis * kCoverageCellsPerAxis * kCoverageCellsPerAxis>;
+
 struct BlockTrackerOptions {
   // 0.25 m: the fewest bytes on ICL-NUIM, 7-Scenes and the synthetic room of 0.25 / 0.5 / 1 m
   // (a change re-sends less; docs/delta_streaming.md, the block-size sweep).
@@ -58,6 +71,8 @@ struct BlockTrackerOptions {
   // A block's version bumps when, against the points of its current version, the point count
   // changed by more than max(change_fraction · n, min_changed_points), the mean position moved
   // more than move_threshold_m, or a mean colour channel changed more than colour_threshold.
+  // (With kCoverage, "point count" reads "occupied cell count".)
+  BlockChangeMeasure measure = BlockChangeMeasure::kPoints;
   double change_fraction = 0.05;
   std::size_t min_changed_points = 8;
   double move_threshold_m = 0.005;
@@ -75,7 +90,7 @@ class BlockTracker {
  private:
   struct Reference {
     std::uint32_t version = 0;
-    std::size_t count = 0;
+    std::size_t measured = 0;  // points or occupied cells (options_.measure)
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Vector3d colour = Eigen::Vector3d::Zero();
     MapBlock block;
@@ -83,6 +98,7 @@ class BlockTracker {
   BlockTrackerOptions options_;
   std::unordered_map<BlockKey, Reference, BlockKeyHash> references_;
   std::uint64_t sequence_ = 0;
+  std::vector<std::uint32_t> slot_per_point_;  // scratch: each point's bin
 };
 
 BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m);

@@ -12,8 +12,14 @@ SceneProducer::SceneProducer(std::unique_ptr<RgbdSource> source,
     : source_(std::move(source)), options_(options), projector_(source_->info().intrinsics) {
   if (options_.scene == SceneMode::kMap)
     fusion_ = std::make_unique<recon::SurfelFusion>(options_.fusion);
-  if (options_.scene == SceneMode::kMap && options_.map_blocks)
-    block_tracker_ = std::make_unique<BlockTracker>(options_.blocks);
+  if (options_.map_blocks) {
+    // Raw frames resample the same surface at a new density with every camera step: what
+    // changes a raw block is its coverage; a map block's surfel count is its detail.
+    BlockTrackerOptions blocks = options_.blocks;
+    blocks.measure = options_.scene == SceneMode::kRaw ? BlockChangeMeasure::kCoverage
+                                                       : BlockChangeMeasure::kPoints;
+    block_tracker_ = std::make_unique<BlockTracker>(blocks);
+  }
 }
 
 SceneProducer::~SceneProducer() { Stop(); }
@@ -140,6 +146,7 @@ void SceneProducer::Loop() {
       }
     } else {
       projector_.Project(*frame, options_.projection, &scene->cloud);
+      if (block_tracker_ != nullptr) scene->blocks = block_tracker_->Update(scene->cloud);
     }
     scene->conversion_ms = static_cast<float>(convert_timer.ElapsedMs());
     scene->frame_id = next_id++;

@@ -38,7 +38,8 @@ struct SceneFrame {
   bool tracking_lost = false;  // map mode: this frame was not fused
   // Raw mode with an object pipeline: each point's instance (null without an object layer).
   std::shared_ptr<const objects::SceneObjects> objects;
-  // Map mode with delta streaming: the map in versioned blocks (null otherwise).
+  // Block streaming (map mode's delta map, raw mode's shared blocks): the scene in versioned
+  // blocks (null otherwise).
   std::shared_ptr<const BlockSnapshot> blocks;
 };
 
@@ -51,7 +52,8 @@ struct SceneProducerOptions {
   SceneMode scene = SceneMode::kRaw;
   recon::SurfelFusionOptions fusion;  // map mode
   bool map_stable_only = true;        // map mode: stream only stable surfels
-  // Map mode: also cut the map into versioned blocks for delta streaming (SceneFrame::blocks).
+  // Also cut the scene into versioned blocks (SceneFrame::blocks): map mode's delta map, and in
+  // raw mode (without objects) the shared blocks every client selects levels from.
   bool map_blocks = false;
   BlockTrackerOptions blocks;
 };

@@ -223,6 +223,58 @@ TEST(StreamingTest, DeltaMapStreamMatchesTheFullMapInsideTheFovea) {
   EXPECT_LT(visible, std::max(1, n_in / 30)) << "pixels that differ visibly in the fovea";
 }
 
+// Raw mode's shared blocks (remote_server --raw-stream blocks) against the thesis' per-client
+// regions, F2 on a looped static frame from a fixed head: the same inside the fovea, and once
+// the client holds the frame's blocks nothing more is sent while the regions are re-sent.
+TEST(StreamingTest, RawBlockStreamMatchesTheRegionStreamInsideTheFovea) {
+  cv::Mat images[2];
+  std::optional<ClientReport> reports[2];
+  for (int blocks = 0; blocks < 2; ++blocks) {
+    SceneProducerOptions p = TestServer::Looped(30.0);
+    p.map_blocks = blocks == 1;
+    TestServer server("synthetic:room-static?width=320&height=240&frames=1", p);
+    ClientAppOptions o = SmallClient(server.port(), "F2");
+    o.frames = 20;
+    o.save_frames_dir = testing::MakeScratchDir(blocks ? "raw-blocks" : "raw-regions");
+    o.save_every = 1;
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status();
+    images[blocks] = cv::imread(o.save_frames_dir + "/frame_000019.png");
+    ASSERT_FALSE(images[blocks].empty());
+    reports[blocks] = std::move(report).value();
+  }
+  EXPECT_FALSE(reports[0]->summary.map_delta);
+  ASSERT_TRUE(reports[1]->summary.map_delta);
+  EXPECT_EQ(reports[1]->summary.map_resyncs, 0u);
+  double block_bytes = 0, region_bytes = 0;
+  for (int i = 10; i < 20; ++i) {
+    block_bytes += reports[1]->frames[i].payload_bytes;
+    region_bytes += reports[0]->frames[i].payload_bytes;
+  }
+  EXPECT_GT(region_bytes, 0.0);
+  EXPECT_LT(block_bytes, 0.05 * region_bytes);
+  const int h = images[0].rows, w = images[0].cols;
+  const double r_fovea = std::tan(5 * M_PI / 180) / std::tan(55 * M_PI / 180) * h / 2;
+  double inside = 0;
+  int n_in = 0, covered = 0, visible = 0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      if (std::hypot(u - (w - 1) / 2.0, v - (h - 1) / 2.0) >= 0.8 * r_fovea) continue;
+      const cv::Vec3b a = images[0].at<cv::Vec3b>(v, u), b = images[1].at<cv::Vec3b>(v, u);
+      const double d =
+          (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3.0;
+      inside += d;
+      visible += d > 25.0;
+      ++n_in;
+      covered += IsCovered(a);
+    }
+  }
+  EXPECT_GT(n_in, 50);
+  EXPECT_GT(covered, n_in / 2) << "the region stream should cover the fovea";
+  EXPECT_LT(inside / std::max(n_in, 1), 3.0) << "foveal difference raw blocks vs regions";
+  EXPECT_LT(visible, std::max(1, n_in / 30)) << "pixels that differ visibly in the fovea";
+}
+
 // Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
 // region's points of each frame received after `skip` frames.
 struct FoveaProbe {

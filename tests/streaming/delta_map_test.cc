@@ -3,9 +3,13 @@
 // the byte budget, and the client's block map (gaps, resyncs).
 #include "remote_server/streaming/delta_map.h"
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <set>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -18,15 +22,16 @@ namespace fr {
 namespace {
 
 // A floor (z = 0.13) and a wall (y = 3.07), 4 m wide, a point every 2 cm, with colour ramps;
-// off the 0.5 m block boundaries, as a real surface mostly is.
+// off the 0.5 m block boundaries, as a real surface mostly is. Samples sit at the centres of a
+// `spacing` grid, so that any spacing that divides 0.5 m gives every block the same mean.
 PointCloud Room(float spacing = 0.02f) {
   PointCloud c;
-  for (float x = -1.99f; x < 2.0f; x += spacing) {
-    for (float y = 0.01f; y < 3.0f; y += spacing) {
+  for (float x = -2.0f + spacing / 2; x < 2.0f; x += spacing) {
+    for (float y = spacing / 2; y < 3.0f; y += spacing) {
       c.positions.emplace_back(x, y, 0.13f);
       c.colours_rgb.push_back({120, static_cast<std::uint8_t>(40 * y), 100});
     }
-    for (float z = 0.01f; z < 2.0f; z += spacing) {
+    for (float z = spacing / 2; z < 2.0f; z += spacing) {
       c.positions.emplace_back(x, 3.07f, z);
       c.colours_rgb.push_back({200, 90, static_cast<std::uint8_t>(60 * z)});
     }
@@ -383,6 +388,110 @@ TEST(BlockEncodeCacheTest, EvictsTheLeastRecentlyUsedWithinItsBound) {
   EXPECT_EQ(cache.Find({{0, 0, 0}, 0, 2, 1}), nullptr);  // the oldest went first
   EXPECT_NE(cache.Find({{4, 0, 0}, 0, 2, 1}), nullptr);
   EXPECT_EQ(cache.Find({{4, 0, 0}, 1, 2, 1}), nullptr);  // another level is another entry
+}
+
+TEST(BlockTrackerTest, BlockKeysRoundDownOnEitherSideOfZero) {
+  EXPECT_EQ(BlockKeyOf({0.0f, 0.2499f, 0.25f}, 0.25), (BlockKey{0, 0, 1}));
+  EXPECT_EQ(BlockKeyOf({-0.01f, -0.25f, -0.2501f}, 0.25), (BlockKey{-1, -1, -2}));
+  EXPECT_EQ(BlockKeyOf({10.0f, -10.0f, 1.0f}, 0.5), (BlockKey{20, -20, 2}));
+}
+
+// Raw mode's measure: the same surface at another sampling density (a camera step closer or
+// farther) is no change; more surface is. The map's measure counts the points themselves.
+TEST(BlockTrackerTest, CoverageIgnoresTheSamplingDensityAndSeesNewSurface) {
+  for (const BlockChangeMeasure measure :
+       {BlockChangeMeasure::kCoverage, BlockChangeMeasure::kPoints}) {
+    SCOPED_TRACE(measure == BlockChangeMeasure::kCoverage ? "coverage" : "points");
+    BlockTrackerOptions options;
+    options.block_size_m = 0.5;
+    options.measure = measure;
+    BlockTracker tracker(options);
+    const auto sparse = tracker.Update(Room(0.02f));
+    const auto dense = tracker.Update(Room(0.01f));  // 4x the points on the same surface
+    ASSERT_EQ(sparse->blocks.size(), dense->blocks.size());
+    std::size_t bumped = 0;
+    for (std::size_t i = 0; i < dense->blocks.size(); ++i)
+      bumped += dense->blocks[i].version != sparse->blocks[i].version;
+    if (measure == BlockChangeMeasure::kCoverage) {
+      EXPECT_EQ(bumped, 0u);
+    } else {
+      EXPECT_EQ(bumped, dense->blocks.size());
+    }
+    // A box on the floor adds surface to the blocks it stands in, under either measure.
+    PointCloud with_box = Room(0.01f);
+    for (float x = 0.55f; x < 0.95f; x += 0.01f) {
+      for (float z = 0.14f; z < 0.45f; z += 0.01f) {
+        with_box.positions.emplace_back(x, 1.3f, z);
+        with_box.colours_rgb.push_back({10, 10, 10});
+      }
+    }
+    const auto boxed = tracker.Update(with_box);
+    const MapBlock* before = dense->Find(BlockKeyOf({0.7f, 1.3f, 0.2f}, 0.5));
+    const MapBlock* after = boxed->Find(BlockKeyOf({0.7f, 1.3f, 0.2f}, 0.5));
+    ASSERT_NE(before, nullptr);
+    ASSERT_NE(after, nullptr);
+    EXPECT_GT(after->version, before->version);
+    const MapBlock* untouched = boxed->Find(BlockKeyOf({-1.7f, 0.2f, 0.13f}, 0.5));
+    ASSERT_NE(untouched, nullptr);
+    EXPECT_EQ(untouched->version, dense->Find(untouched->key)->version);
+  }
+}
+
+TEST(BlockEncodeCacheTest, ManyClientsMissingOneBlockEncodeItOnce) {
+  BlockEncodeCache cache(std::size_t{1} << 20);
+  const BlockEncodeCache::Key key{{1, 2, 3}, 2, 2, 7};
+  std::atomic<int> encodes{0};
+  std::vector<std::shared_ptr<const EncodedBlock>> got(6);
+  std::vector<int> encoded_here(6, 0);
+  std::vector<std::thread> clients;
+  for (std::size_t c = 0; c < got.size(); ++c) {
+    clients.emplace_back([&, c] {
+      bool here = false;
+      auto r = cache.FindOrEncode(
+          key,
+          [&](EncodedBlock* out) {
+            ++encodes;
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));  // others arrive meanwhile
+            out->payload.assign(100, 0xAB);
+            return Status::Ok();
+          },
+          &here);
+      ASSERT_TRUE(r.ok()) << r.status().ToString();
+      got[c] = *r;
+      encoded_here[c] = here;
+    });
+  }
+  for (auto& t : clients) t.join();
+  EXPECT_EQ(encodes.load(), 1);
+  EXPECT_EQ(std::count(encoded_here.begin(), encoded_here.end(), 1), 1);
+  for (const auto& g : got) {
+    ASSERT_NE(g, nullptr);
+    EXPECT_EQ(g.get(), got[0].get());
+  }
+  EXPECT_EQ(cache.stats().misses, 1u);
+  EXPECT_EQ(cache.stats().hits, got.size() - 1);
+}
+
+TEST(BlockEncodeCacheTest, AFailedEncodingIsReportedAndNotCached) {
+  BlockEncodeCache cache(std::size_t{1} << 20);
+  const BlockEncodeCache::Key key{{0, 0, 0}, 0, 2, 1};
+  bool here = false;
+  auto failed = cache.FindOrEncode(
+      key, [](EncodedBlock*) { return InternalError("codec refused"); }, &here);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.status().message().find("codec refused"), std::string::npos);
+  EXPECT_FALSE(here);
+  EXPECT_EQ(cache.Find(key), nullptr);
+  auto ok = cache.FindOrEncode(
+      key,
+      [](EncodedBlock* out) {
+        out->payload = {1, 2, 3};
+        return Status::Ok();
+      },
+      &here);
+  ASSERT_TRUE(ok.ok());
+  EXPECT_TRUE(here);
+  EXPECT_EQ((*ok)->payload.size(), 3u);
 }
 
 }  // namespace
