@@ -26,6 +26,13 @@ inline GridCell GridCellOf(const Eigen::Vector3f& p, float cells_per_m) {
   return g;
 }
 
+// The running mean of a raw block's frame-to-frame differences forgets at this rate (about ten
+// frames), and a change must exceed this multiple of it: for Gaussian noise of deviation σ the
+// mean absolute difference of two frames is 2σ/√π ≈ 1.13σ, so 3 of it is 3.4σ — the difference
+// of a frame and its version (√2·σ) passes it about 1.6 % of the time.
+constexpr double kJitterRate = 0.1;
+constexpr double kJitterMultiple = 3.0;
+
 inline BlockKey BlockOfCell(const GridCell& g) { return {g[0] >> 4, g[1] >> 4, g[2] >> 4}; }
 
 inline std::size_t CellInBlock(const GridCell& g) {
@@ -119,12 +126,30 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
     const Eigen::Vector3d mean = bin.sum / n, colour = bin.colour / n;
     Reference& ref = references_[bin.key];
     ref_of[s] = &ref;
-    const double allowed =
+    double allowed =
         std::max<double>(options_.change_fraction * ref.measured, options_.min_changed_points);
+    double move_allowed = options_.move_threshold_m;
+    if (coverage) {
+      // A noisy sensor moves a block's cell count and mean from frame to frame while its
+      // surface stays: only a change beyond kJitterMultiple times that jitter (a running mean
+      // of the frame-to-frame differences) is the surface's.
+      if (ref.seen) {
+        const double d_measured =
+            std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.last_measured));
+        const double d_mean = (mean - ref.last_mean).norm();
+        ref.jitter_measured += kJitterRate * (d_measured - ref.jitter_measured);
+        ref.jitter_mean_m += kJitterRate * (d_mean - ref.jitter_mean_m);
+      }
+      ref.seen = true;
+      ref.last_measured = bin.measured();
+      ref.last_mean = mean;
+      allowed = std::max(allowed, kJitterMultiple * ref.jitter_measured);
+      move_allowed = std::max(move_allowed, kJitterMultiple * ref.jitter_mean_m);
+    }
     const double difference =
         std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.measured));
     const bool changed = ref.version == 0 || difference > allowed ||
-                         (mean - ref.mean).norm() > options_.move_threshold_m ||
+                         (mean - ref.mean).norm() > move_allowed ||
                          (colour - ref.colour).cwiseAbs().maxCoeff() > options_.colour_threshold;
     if (!changed) continue;
     auto points = std::make_shared<PointCloud>();
@@ -166,6 +191,7 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
   for (auto it = references_.begin(); it != references_.end();) {
     if (slot_of.count(it->first) == 0) {
       it->second.measured = 0;
+      it->second.seen = false;  // its jitter is learnt afresh when it returns
       it->second.block.points.reset();
       // Keep the version counter so that a reappearing block never reuses a version.
       if (it->second.version == 0) {
