@@ -74,6 +74,10 @@ int main(int argc, char** argv) {
   app.add_option("--block-change", producer_options.blocks.change_fraction,
                  "delta map: a block is sent again when its surfel count changed by this share "
                  "(default 0.05)");
+  int raw_coarsen_margin = 1;
+  app.add_option("--block-coarsen", raw_coarsen_margin,
+                 "raw blocks: re-send a block held more than this many levels finer than the gaze "
+                 "needs, at the level it needs (default 1; -1 never)");
   app.add_option("--map-frame-bytes", options.delta_map.max_frame_bytes,
                  "delta map: payload bytes per frame at most (default 1 MiB)");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
@@ -149,6 +153,10 @@ int main(int argc, char** argv) {
   producer_options.map_blocks = producer_options.scene == fr::SceneMode::kMap
                                     ? map_stream == "delta"
                                     : raw_stream == "blocks";
+  // Raw blocks change often anyway; coarsening keeps what a client renders near what its gaze
+  // needs (docs/delta_streaming.md §5). Map mode keeps the finest level received (§3).
+  if (producer_options.scene == fr::SceneMode::kRaw)
+    options.delta_map.coarsen_margin_levels = raw_coarsen_margin;
   if (auto s = producer_options.blocks.Validate(); !s.ok())
     return Fail(s.WithContext("--block-size"));
   if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));

@@ -44,7 +44,8 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     required_[i] =
         RequiredBlockLevel(condition, sampler_, view, d0, request.gaze.uncertainty_deg, options_);
   }
-  state_.Plan(snapshot, required_, eccentricity_, &removals_, &updates_);
+  state_.Plan(snapshot, required_, eccentricity_, &removals_, &updates_,
+              options_.coarsen_margin_levels);
   const float plan_ms = static_cast<float>(plan_timer.ElapsedMs());
 
   stats_ = {};

@@ -29,6 +29,8 @@ Status DeltaMapOptions::Validate() const {
                                 std::to_string(proto::kMaxBlockLevel) + "]");
   if (!(level0_quantisation_voxel_m > 0.0))
     return InvalidArgumentError("delta map: level-0 quantisation voxel must be > 0");
+  if (coarsen_margin_levels < -1)
+    return InvalidArgumentError("delta map: coarsen margin must be >= 0 levels, or -1 (never)");
   if (max_frame_bytes < 1024) return InvalidArgumentError("delta map: frame budget under 1 KiB");
   if (max_blocks_per_frame < 1 || max_blocks_per_frame + 1 > proto::kMaxRegions)
     return InvalidArgumentError("delta map: blocks per frame must be in [1, " +
@@ -115,7 +117,8 @@ int RequiredBlockLevel(const foveation::Condition& c, const foveation::FoveatedS
 
 void DeltaMapState::Plan(const BlockSnapshot& snapshot, const std::vector<int>& required,
                          const std::vector<double>& eccentricity_deg,
-                         std::vector<BlockKey>* removals, std::vector<Update>* updates) const {
+                         std::vector<BlockKey>* removals, std::vector<Update>* updates,
+                         int coarsen_margin) const {
   removals->clear();
   updates->clear();
   for (const auto& [key, held] : held_) {
@@ -125,7 +128,9 @@ void DeltaMapState::Plan(const BlockSnapshot& snapshot, const std::vector<int>& 
   for (std::size_t i = 0; i < snapshot.blocks.size(); ++i) {
     const MapBlock& b = snapshot.blocks[i];
     const HeldBlock* h = Held(b.key);
-    if (h == nullptr || h->version != b.version || h->level > required[i]) {
+    const bool too_fine = coarsen_margin >= 0 && h != nullptr &&
+                          required[i] - static_cast<int>(h->level) > coarsen_margin;
+    if (h == nullptr || h->version != b.version || h->level > required[i] || too_fine) {
       updates->push_back({&b, required[i], eccentricity_deg[i]});
     }
   }

@@ -44,6 +44,11 @@ struct DeltaMapOptions {
   std::size_t max_frame_bytes = std::size_t{1} << 20;
   std::size_t max_blocks_per_frame = 1024;
   std::size_t cache_bytes = std::size_t{256} << 20;
+  // A held block finer than its required level by more than this many levels is sent again at
+  // the required level, so that what a client renders stays near what its gaze needs (each
+  // level is 4× the points of the next on a surface); -1: never (the client keeps the finest
+  // level it received). The margin is hysteresis: a block on a band edge does not flip.
+  int coarsen_margin_levels = -1;
   Status Validate() const;
 };
 
@@ -87,10 +92,11 @@ class DeltaMapState {
     double eccentricity_deg = 0.0;  // priority: smallest first
   };
   // Held blocks the snapshot no longer has, and the blocks to send with their levels, fovea
-  // first. `required[i]` is the level snapshot.blocks[i] needs.
+  // first. `required[i]` is the level snapshot.blocks[i] needs; with `coarsen_margin` >= 0 a
+  // block held finer than that by more than the margin is sent again too (at its level).
   void Plan(const BlockSnapshot& snapshot, const std::vector<int>& required,
             const std::vector<double>& eccentricity_deg, std::vector<BlockKey>* removals,
-            std::vector<Update>* updates) const;
+            std::vector<Update>* updates, int coarsen_margin = -1) const;
   void CommitUpdate(const BlockKey& key, int level, std::uint32_t version);
   void CommitRemoval(const BlockKey& key);
   // The client emptied its map (a resync): everything is sent again, and the sequence restarts

@@ -186,6 +186,20 @@ TEST(DeltaMapStateTest, AGazeMoveRefinesExactlyTheBlocksThatBecameFiner) {
   for (const auto& u : updates) state.CommitUpdate(u.block->key, u.level, u.block->version);
   state.Plan(*snap, req_a, ecc_a, &removals, &updates);
   EXPECT_TRUE(updates.empty());
+  // With a coarsening margin of one level, the blocks held more than one level finer than the
+  // first gaze needs are sent again at the level it needs.
+  std::map<BlockKey, int> coarser;
+  for (std::size_t i = 0; i < snap->blocks.size(); ++i) {
+    if (req_a[i] - std::min(req_a[i], req_b[i]) > 1) coarser[snap->blocks[i].key] = req_a[i];
+  }
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates, 1);
+  std::map<BlockKey, int> resent;
+  for (const auto& u : updates) resent[u.block->key] = u.level;
+  EXPECT_FALSE(coarser.empty());
+  EXPECT_EQ(resent, coarser);
+  for (const auto& u : updates) state.CommitUpdate(u.block->key, u.level, u.block->version);
+  state.Plan(*snap, req_a, ecc_a, &removals, &updates, 1);
+  EXPECT_TRUE(updates.empty());
   // A block that disappears from the map is removed.
   state.CommitUpdate({99, 99, 99}, 3, 1);
   state.Plan(*snap, req_a, ecc_a, &removals, &updates);
