@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Many viewers of one server: N concurrent user_client processes (--no-render, distinct scanpath
-# seeds) against remote_server in raw mode (shared blocks, the default), for N in the list; per N
+# seeds) against remote_server in raw mode (per-client regions by default), for N in the list; per N
 # the median over clients of their frame rate and e2e median, and their dropped frames
 # (docs/delta_streaming.md §5).
 #   scripts/many-clients.sh [source] [condition] [frames] [N...]
 #   (defaults: ICL-NUIM living room 1 if present else synthetic, F2, 300, 1 2 4 8)
-#   SERVER_ARGS adds server options: "--raw-stream regions" (one pipeline per client, the thesis'
-#   path), "--mode map --pose gt" (map mode; with --map-stream full the whole map every frame).
+#   SERVER_ARGS adds server options: "--raw-stream blocks" (shared blocks, encoded once for every
+#   client), "--mode map --pose gt" (map mode; with --map-stream full the whole map every frame).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
