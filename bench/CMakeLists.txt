@@ -1,5 +1,6 @@
 # fr_bench: the thesis' experiment tables over the real server and client code.
 fr_add_library(bench_lib SOURCES statistics.cc experiment.cc report.cc soak.cc gaze_eval.cc render_eval.cc
+  many_clients.cc
   PUBLIC_DEPS fr::remote_server fr::user_client fr::gaze fr::foveation fr::link_emulator nlohmann_json::nlohmann_json)
 fr_add_executable(fr_bench SOURCES fr_bench_main.cc DEPS fr::bench_lib CLI11::CLI11)
 fr_add_executable(fr_soak SOURCES soak_main.cc DEPS fr::bench_lib CLI11::CLI11)

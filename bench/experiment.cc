@@ -17,7 +17,6 @@
 #include "user_client/decoder_pool.h"
 
 namespace fr::bench {
-namespace {
 
 std::string MachineDescription() {
   std::ifstream cpu("/proc/cpuinfo");
@@ -30,6 +29,8 @@ std::string MachineDescription() {
   }
   return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
 }
+
+namespace {
 
 // Progress line with ETA on stderr.
 class Progress {

@@ -81,6 +81,9 @@ struct ExperimentResult {
 
 StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& options);
 
+// "<CPU model>, <N> cores", for the tables.
+std::string MachineDescription();
+
 // N seeded HMD poses at 0.6–1.4x the first camera's distance from the scene centre, within
 // ±25° azimuth and ±10° elevation of its viewing direction, looking at the centre.
 std::vector<Eigen::Isometry3f> HmdPositions(const Eigen::Isometry3f& first_camera,

@@ -6,12 +6,56 @@
 //   fr_bench --source icl:../shared/datasets/icl_nuim_livingroom1
 //            --conditions REF,SEMA,GEOM,MERG,FOV,SEMA_FOV,GEOM_FOV,MERG_FOV
 //            --detector-model ../shared/models/yolo-fastest-1.1-xl   (thesis Tables 4.1–4.8)
+//   fr_bench --clients 1,2,4,8,16 --conditions F2 --frames 300 --raw-stream blocks,regions
+//            (many viewers of one server, docs/delta_streaming.md §5)
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include <CLI/CLI.hpp>
 
+#include "bench/many_clients.h"
 #include "bench/report.h"
+
+namespace {
+
+std::vector<std::string> SplitCommas(const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// fr_bench --clients: the many-clients tables instead of the condition tables.
+int RunManyClients(fr::bench::ManyClientsOptions m, const std::string& out) {
+  auto result = fr::bench::RunManyClients(m);
+  if (!result.ok()) {
+    std::fprintf(stderr, "fr_bench: %s\n", result.status().ToString().c_str());
+    return 1;
+  }
+  const std::string md = fr::bench::ManyClientsMarkdown(*result);
+  std::printf("%s", md.c_str());
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) {
+    std::fprintf(stderr, "fr_bench: --out %s: %s\n", out.c_str(), ec.message().c_str());
+    return 1;
+  }
+  std::ofstream(out + "/many_clients.md") << md;
+  std::ofstream json(out + "/many_clients.json");
+  json << fr::bench::ManyClientsJson(*result);
+  if (!json) {
+    std::fprintf(stderr, "fr_bench: %s/many_clients.json: cannot write\n", out.c_str());
+    return 1;
+  }
+  std::printf("tables and JSON written to %s\n", out.c_str());
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"fr_bench: latency, bandwidth, points, density and PSNR tables per condition"};
@@ -50,11 +94,41 @@ int main(int argc, char** argv) {
   app.add_option("--detector-model", o.detector_model,
                  "object-level conditions: COCO detector (Darknet directory or .onnx); none = "
                  "geometric segments only (SEMA then streams nothing)");
+  std::string clients, raw_streams = "blocks,regions";
+  app.add_option("--clients", clients,
+                 "many viewers: comma-separated client counts (e.g. 1,2,4,8,16); runs that many "
+                 "concurrent no-render clients with distinct scanpath seeds per count instead of "
+                 "the condition tables (raw mode, the first of --conditions, --frames per client)");
+  app.add_option("--raw-stream", raw_streams,
+                 "with --clients: blocks, regions or both (comma-separated; remote_server "
+                 "--raw-stream)");
   CLI11_PARSE(app, argc, argv);
-  std::stringstream ss(conditions);
-  o.conditions.clear();
-  for (std::string c; std::getline(ss, c, ',');) {
-    if (!c.empty()) o.conditions.push_back(c);
+  o.conditions = SplitCommas(conditions);
+  if (!clients.empty()) {
+    fr::bench::ManyClientsOptions m;
+    m.source = o.source;
+    if (o.conditions.size() != 1) {
+      std::fprintf(stderr, "fr_bench: --clients takes one condition (--conditions F2)\n");
+      return 1;
+    }
+    m.condition = o.conditions.front();
+    m.client_counts.clear();
+    for (const std::string& n : SplitCommas(clients)) {
+      try {
+        std::size_t used = 0;
+        m.client_counts.push_back(std::stoi(n, &used));
+        if (used != n.size()) throw std::invalid_argument(n);
+      } catch (const std::exception&) {
+        std::fprintf(stderr, "fr_bench: --clients: '%s' is not a client count\n", n.c_str());
+        return 1;
+      }
+    }
+    m.raw_streams = SplitCommas(raw_streams);
+    if (app.count("--frames") > 0) m.frames = o.frames;
+    if (quick) m.frames = 12;
+    m.rate_hz = o.rate_hz;
+    m.seed = o.seed;
+    return RunManyClients(m, out);
   }
   if (quick) {
     o.positions = 1;

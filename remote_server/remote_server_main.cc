@@ -63,12 +63,12 @@ int main(int argc, char** argv) {
                  "map mode: delta (each client holds a block map; only changed or refined blocks "
                  "are sent, docs/delta_streaming.md) | full (the foveated map every frame)")
       ->check(CLI::IsMember({"delta", "full"}));
-  std::string raw_stream = "regions";
+  std::string raw_stream = "blocks";
   app.add_option("--raw-stream", raw_stream,
-                 "raw mode: regions (each client's own foveated regions, the thesis' pipeline; "
-                 "default) | blocks (each frame in versioned blocks on a shared level ladder, "
-                 "encoded once for every client; only blocks that changed are sent: for many "
-                 "viewers, docs/delta_streaming.md section 5)")
+                 "raw mode: blocks (default: each frame in versioned blocks on a shared level "
+                 "ladder, encoded once for every client; only blocks that changed or that the gaze "
+                 "needs finer are sent, docs/delta_streaming.md section 5) | regions (each "
+                 "client's own foveated regions every frame, the thesis' pipeline)")
       ->check(CLI::IsMember({"blocks", "regions"}));
   app.add_option("--block-size", producer_options.blocks.block_size_m,
                  "delta map: block edge in metres (default 0.25)");

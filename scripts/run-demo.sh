@@ -40,8 +40,10 @@ out = sys.argv[1]
 f2, ref = (json.load(open(f"{out}/{c}.json")) for c in ("F2", "FREF"))
 print("\n== summary (medians; this machine, one run)")
 print(f"{'':24}{'F2':>12}{'FREF':>12}")
-for label, key in (("end to end (ms)", "e2e_ms"), ("points / frame", "points_per_frame")):
-    print(f"{label:24}{f2[key]['median']:12.1f}{ref[key]['median']:12.1f}")
+for label, key in (("end to end (ms)", "e2e_ms"), ("points sent / frame", "points_per_frame"),
+                   ("points shown", "map_points")):
+    if key in f2 and key in ref:  # points shown: the client's block map (raw blocks, the default)
+        print(f"{label:24}{f2[key]['median']:12.1f}{ref[key]['median']:12.1f}")
 print(f"{'received (MB/s)':24}{f2['rx_bytes_per_s']/1e6:12.3f}{ref['rx_bytes_per_s']/1e6:12.3f}")
 print(f"{'bytes / frame (kB)':24}{f2['bytes_per_frame']['median']/1e3:12.1f}{ref['bytes_per_frame']['median']/1e3:12.1f}")
 print(f"{'frames rendered':24}{f2['frames_rendered']:12d}{ref['frames_rendered']:12d}")

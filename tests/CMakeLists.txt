@@ -76,7 +76,7 @@ target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE
 add_dependencies(tls_test user_client)
 fr_add_test(bench_test
   SOURCES bench/statistics_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
-          bench/render_eval_test.cc
+          bench/render_eval_test.cc bench/many_clients_test.cc
   DEPS fr::bench_lib)
 target_compile_definitions(bench_test PRIVATE FR_GAZE_EVAL_BINARY="$<TARGET_FILE:fr_gaze_eval>")
 add_dependencies(bench_test fr_gaze_eval)

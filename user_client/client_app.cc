@@ -47,40 +47,32 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   }
   FrameAssembler assembler(o.assembly_deadline_ms, o.assembler);
   ClientSession session(o.session, &assembler);
-  const std::int64_t start_us = SteadyNowMicros();
-  FR_RETURN_IF_ERROR(session.Connect());
-  const Eigen::Isometry3f head = o.head_pose ? *o.head_pose : InitialHead(session.welcome());
-
-  // The renderer first (window mode feeds the mouse gaze source), then the gaze source.
+  // The renderer before connecting: creating it takes a while (an off-screen context at
+  // 1440x1600 about half a second), and frames arriving meanwhile would overflow the assembler's
+  // bound, which costs a delta map stream its first frame and a resync. Then the gaze source
+  // (window mode feeds the mouse gaze source).
   std::unique_ptr<gl::RenderContext> context;
   // Window keys, handled in the loop (GLFW calls back from PollEvents, on this thread).
   std::vector<std::pair<int, bool>> pending_keys;
   std::unique_ptr<gl::PointRenderer> renderer;
   std::unique_ptr<GazeSource> gaze;
   MouseGazeSource* mouse = nullptr;
-  const float aspect = static_cast<float>(o.width) / (o.view.stereo ? 2 : 1) / o.height;
-  if (o.gaze == "mouse") {
-    auto m = std::make_unique<MouseGazeSource>(head, o.view.vertical_fov_deg, aspect);
-    mouse = m.get();
-    gaze = std::move(m);
-  } else {
-    FR_ASSIGN_OR_RETURN(gaze, MakeGazeSource(o.gaze, head));
-  }
   if (o.render) {
     if (o.offscreen) {
       FR_ASSIGN_OR_RETURN(context, gl::CreateOffscreenContext(o.width, o.height));
     } else {
       gl::WindowInput input;
-      if (mouse != nullptr) {
-        input.on_cursor = [mouse](float x, float y) { mouse->SetCursor(x, y); };
-        input.on_look = [mouse](float dx, float dy) {
+      if (o.gaze == "mouse") {
+        // `mouse` is set once connected, before the first PollEvents.
+        input.on_cursor = [&mouse](float x, float y) { mouse->SetCursor(x, y); };
+        input.on_look = [&mouse](float dx, float dy) {
           Eigen::Isometry3f h = mouse->head();
           h.linear() = h.linear() *
                        Eigen::AngleAxisf(dx * 0.003f, Eigen::Vector3f::UnitY()).toRotationMatrix() *
                        Eigen::AngleAxisf(-dy * 0.003f, Eigen::Vector3f::UnitX()).toRotationMatrix();
           mouse->SetHead(h);
         };
-        input.on_key = [mouse](int key) {
+        input.on_key = [&mouse](int key) {
           Eigen::Isometry3f h = mouse->head();
           const float step = 0.02f;
           Eigen::Vector3f d = Eigen::Vector3f::Zero();
@@ -99,6 +91,17 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
           context, gl::CreateWindowContext(o.width, o.height, "user_client", std::move(input)));
     }
     FR_ASSIGN_OR_RETURN(renderer, gl::PointRenderer::Create(context.get()));
+  }
+  const std::int64_t start_us = SteadyNowMicros();
+  FR_RETURN_IF_ERROR(session.Connect());
+  const Eigen::Isometry3f head = o.head_pose ? *o.head_pose : InitialHead(session.welcome());
+  const float aspect = static_cast<float>(o.width) / (o.view.stereo ? 2 : 1) / o.height;
+  if (o.gaze == "mouse") {
+    auto m = std::make_unique<MouseGazeSource>(head, o.view.vertical_fov_deg, aspect);
+    mouse = m.get();
+    gaze = std::move(m);
+  } else {
+    FR_ASSIGN_OR_RETURN(gaze, MakeGazeSource(o.gaze, head));
   }
   session.StartGaze(gaze.get());
 
@@ -123,8 +126,61 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   std::int64_t last_progress_us = SteadyNowMicros();
   int rendered = 0;
   double g2p_average_ms = -1.0;
+  // Decodes a frame, checks it, records what it holds and applies it to the block map.
+  auto ingest = [&](const AssembledFrame& assembled_frame, DecodedFrame* decoded,
+                    FrameRecord* record) -> Status {
+    DecodedFrame& frame = *decoded;
+    FrameRecord& rec = *record;
+    decoder.Decode(assembled_frame, &frame);
+    if (o.on_decoded) o.on_decoded(frame);
+    // A payload that does not decode is a broken or hostile server: end the session.
+    if (const auto bad = std::find_if(frame.regions.begin(), frame.regions.end(),
+                                      [](const DecodedRegion& r) { return !r.status.ok(); });
+        bad != frame.regions.end()) {
+      return MalformedError("frame " + std::to_string(frame.frame_id) + ": " +
+                            bad->status.message());
+    }
+    rec.frame_id = frame.frame_id;
+    rec.complete = frame.complete;
+    rec.regions_received = static_cast<int>(frame.regions.size());
+    rec.region_count = frame.region_count;
+    rec.failed_regions = frame.failed_regions();
+    rec.points_per_region.assign(frame.region_count, 0);
+    for (const auto& r : frame.regions) {
+      if (r.index < frame.region_count) rec.points_per_region[r.index] = r.cloud.size();
+    }
+    // Object-level streams label their chunks; plain ones leave every label at zero.
+    const bool labelled =
+        std::any_of(frame.regions.begin(), frame.regions.end(),
+                    [](const auto& r) { return r.object.id != 0 || r.object.kind != 0; });
+    for (const auto& r : frame.regions) {
+      if (!labelled) break;
+      auto it = std::find_if(rec.objects.begin(), rec.objects.end(),
+                             [&](const ObjectPoints& o) { return o.id == r.object.id; });
+      if (it == rec.objects.end()) {
+        rec.objects.push_back({r.object.id, r.object.kind, r.object.class_name, 0});
+        it = rec.objects.end() - 1;
+      }
+      it->points += r.cloud.size();
+    }
+    rec.points = frame.points();
+    rec.payload_bytes = frame.payload_bytes();
+    rec.decoding_ms = frame.decode_ms;
+    // Delta map frames change the persistent block map, which is what is shown.
+    const ClientBlockMap::Result map_result = block_map.Apply(&frame);
+    rec.map_frame = map_result != ClientBlockMap::Result::kNotAMapFrame;
+    if (map_result == ClientBlockMap::Result::kNeedsResync)
+      session.RequestMapResync(block_map.last_sequence());
+    if (rec.map_frame) {
+      rec.points_per_region.clear();  // one "region" per block: not a per-region statistic
+      rec.map_blocks = block_map.blocks();
+      rec.map_points = block_map.points();
+    }
+    return Status::Ok();
+  };
   cv::Mat image;
   bool save_image = false;
+  std::uint64_t map_frames_caught_up = 0;
   while (true) {
     if (o.frames > 0 && rendered >= o.frames) {
       report.stopped_by_client = true;
@@ -164,52 +220,31 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       }
     }
     DecodedFrame frame;
-    decoder.Decode(*assembled, &frame);
-    if (o.on_decoded) o.on_decoded(frame);
-    // A payload that does not decode is a broken or hostile server: end the session.
-    if (const auto bad = std::find_if(frame.regions.begin(), frame.regions.end(),
-                                      [](const DecodedRegion& r) { return !r.status.ok(); });
-        bad != frame.regions.end()) {
-      report.close_reason =
-          "frame " + std::to_string(frame.frame_id) + ": " + bad->status.message();
+    FrameRecord rec;
+    if (Status st = ingest(*assembled, &frame, &rec); !st.ok()) {
+      report.close_reason = st.message();
       break;
     }
-    FrameRecord rec;
-    rec.frame_id = frame.frame_id;
-    rec.complete = frame.complete;
-    rec.regions_received = static_cast<int>(frame.regions.size());
-    rec.region_count = frame.region_count;
-    rec.failed_regions = frame.failed_regions();
-    rec.points_per_region.assign(frame.region_count, 0);
-    for (const auto& r : frame.regions) {
-      if (r.index < frame.region_count) rec.points_per_region[r.index] = r.cloud.size();
-    }
-    // Object-level streams label their chunks; plain ones leave every label at zero.
-    const bool labelled =
-        std::any_of(frame.regions.begin(), frame.regions.end(),
-                    [](const auto& r) { return r.object.id != 0 || r.object.kind != 0; });
-    for (const auto& r : frame.regions) {
-      if (!labelled) break;
-      auto it = std::find_if(rec.objects.begin(), rec.objects.end(),
-                             [&](const ObjectPoints& o) { return o.id == r.object.id; });
-      if (it == rec.objects.end()) {
-        rec.objects.push_back({r.object.id, r.object.kind, r.object.class_name, 0});
-        it = rec.objects.end() - 1;
+    // Catch-up: delta map frames are never dropped, so a client that renders slower than the
+    // source would queue them and show an ever older map. It applies every map frame already
+    // waiting and renders only the newest (the skipped ones count as caught up, not rendered).
+    bool failed = false;
+    while (renderer && rec.map_frame) {
+      auto next = assembler.Pop(SteadyNowMicros());
+      if (!next) break;
+      DecodedFrame newer;
+      FrameRecord newer_rec;
+      if (Status st = ingest(*next, &newer, &newer_rec); !st.ok()) {
+        report.close_reason = st.message();
+        failed = true;
+        break;
       }
-      it->points += r.cloud.size();
+      ++map_frames_caught_up;
+      newer_rec.decoding_ms += rec.decoding_ms;  // the skipped frames' decoding was paid too
+      frame = std::move(newer);
+      rec = std::move(newer_rec);
     }
-    rec.points = frame.points();
-    rec.payload_bytes = frame.payload_bytes();
-    // Delta map frames change the persistent block map, which is what is shown.
-    const ClientBlockMap::Result map_result = block_map.Apply(&frame);
-    rec.map_frame = map_result != ClientBlockMap::Result::kNotAMapFrame;
-    if (map_result == ClientBlockMap::Result::kNeedsResync)
-      session.RequestMapResync(block_map.last_sequence());
-    if (rec.map_frame) {
-      rec.points_per_region.clear();  // one "region" per block: not a per-region statistic
-      rec.map_blocks = block_map.blocks();
-      rec.map_points = block_map.points();
-    }
+    if (failed) break;
     rec.log_read_ms = frame.server.log_read_ms;
     rec.conversion_server_ms = frame.server.conversion_ms;
     rec.partition_ms = frame.server.partition_ms;
@@ -217,7 +252,6 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.encoding_ms = frame.server.encoding_ms;
     const std::int64_t offset = session.clock_offset_us();
     rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
-    rec.decoding_ms = frame.decode_ms;
     if (renderer) {
       StageTimer convert;
       std::vector<gl::RenderRegion> regions;
@@ -332,6 +366,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   s.tx_bytes_per_s = s.tx_bytes / std::max(s.wall_s, 1e-6);
   s.clock_offset_ms = session.clock_offset_us() / 1000.0;
   s.map_resyncs = block_map.resyncs();
+  s.map_frames_caught_up = map_frames_caught_up;
   s.best_rtt_ms = session.best_rtt_ms();
   if (!o.stats_json.empty()) {
     std::ofstream out(o.stats_json);

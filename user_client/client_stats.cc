@@ -154,6 +154,7 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
     j["map_points"] = pct(s.map_points);
     j["map_blocks"] = pct(s.map_blocks);
     j["map_resyncs"] = s.map_resyncs;
+    j["map_frames_caught_up"] = s.map_frames_caught_up;
   }
   if (!s.objects.empty()) {
     static const char* kKinds[] = {"background", "semantic", "geometric", "structure"};
@@ -249,9 +250,12 @@ std::string SummaryTable(const ClientSummary& s) {
     os << line;
   }
   if (s.map_delta) {
-    std::snprintf(
-        line, sizeof(line), "delta map: %.0f blocks, %.0f points held (median), %llu resyncs\n",
-        s.map_blocks.median, s.map_points.median, static_cast<unsigned long long>(s.map_resyncs));
+    std::snprintf(line, sizeof(line),
+                  "delta map: %.0f blocks, %.0f points held (median), %llu resyncs, %llu frames "
+                  "caught up (applied, not rendered)\n",
+                  s.map_blocks.median, s.map_points.median,
+                  static_cast<unsigned long long>(s.map_resyncs),
+                  static_cast<unsigned long long>(s.map_frames_caught_up));
     os << line;
   }
   if (!s.objects.empty()) {

@@ -92,6 +92,8 @@ struct ClientSummary {
   bool map_delta = false;
   Percentiles map_points, map_blocks;
   std::uint64_t map_resyncs = 0;
+  // Map frames applied but not rendered because a newer one was already waiting (catch-up).
+  std::uint64_t map_frames_caught_up = 0;
 };
 
 ClientSummary Summarise(const std::vector<FrameRecord>& frames);

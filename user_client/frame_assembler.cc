@@ -5,6 +5,15 @@
 #include "core/clock.h"
 
 namespace fr {
+namespace {
+
+// What a waiting chunk costs: its payload and its own record, so that a server sending many
+// empty chunks is bounded too.
+std::size_t ChargedBytes(const proto::RegionChunk& c) {
+  return c.payload.size() + sizeof(proto::RegionChunk);
+}
+
+}  // namespace
 
 Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
   {
@@ -20,7 +29,7 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
                             std::to_string(limits_.max_frame_id_jump) + " frames ahead)");
     }
     newest_seen_ = std::max(newest_seen_, chunk.frame_id);
-    const std::size_t bytes = chunk.payload.size();
+    const std::size_t bytes = ChargedBytes(chunk);
     if (bytes > limits_.max_pending_bytes) {
       return ResourceExhaustedError("RegionChunk of frame " + std::to_string(chunk.frame_id) +
                                     " holds " + std::to_string(bytes) + " bytes, over the " +
@@ -70,7 +79,7 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
 
 void FrameAssembler::EvictOldestLocked() {
   auto oldest = pending_.begin();
-  for (const auto& c : oldest->second.chunks) pending_bytes_ -= c.payload.size();
+  for (const auto& c : oldest->second.chunks) pending_bytes_ -= ChargedBytes(c);
   pending_.erase(oldest);
   ++stats_.evicted_frames;
 }
@@ -106,9 +115,9 @@ std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
   // Older frames are superseded. Every id between the last frame handed on and this one is a
   // dropped frame: superseded here, replaced on the server, or skipped by its pipeline.
   for (auto it = pending_.begin(); it != ready; ++it) {
-    for (const auto& c : it->second.chunks) pending_bytes_ -= c.payload.size();
+    for (const auto& c : it->second.chunks) pending_bytes_ -= ChargedBytes(c);
   }
-  for (const auto& c : out.chunks) pending_bytes_ -= c.payload.size();
+  for (const auto& c : out.chunks) pending_bytes_ -= ChargedBytes(c);
   pending_.erase(pending_.begin(), ready);
   pending_.erase(ready);
   if (last_emitted_ > 0) stats_.frames_dropped += out.frame_id - last_emitted_ - 1;

@@ -9,10 +9,10 @@
 // network thread adds, the render thread pops. No I/O.
 //
 // The server is not trusted: at most `max_pending_frames` frames wait (the oldest is dropped
-// for a newer one), their chunks hold at most `max_pending_bytes` (older frames are dropped to
-// make room; one frame larger than that is an error), and a frame id more than
-// `max_frame_id_jump` past the newest seen is an error — such a chunk would otherwise make
-// every later frame look old.
+// for a newer one), their chunks hold at most `max_pending_bytes` (payload and per-chunk record;
+// older frames are dropped to make room; one frame larger than that is an error), and a frame id
+// more than `max_frame_id_jump` past the newest seen is an error — such a chunk would otherwise
+// make every later frame look old.
 #pragma once
 
 #include <condition_variable>
@@ -46,7 +46,10 @@ struct AssemblerStats {
 };
 
 struct AssemblerLimits {
-  std::size_t max_pending_frames = 8;
+  // About a second at 30 Hz: a client busy with its first frame (decoding the whole block map,
+  // the first draw) must not lose the delta frames that follow it (measured: 7 frames arrive
+  // meanwhile at 1440x1600 on llvmpipe; each lost one costs a resync).
+  std::size_t max_pending_frames = 32;
   std::size_t max_pending_bytes = std::size_t{512} << 20;
   std::uint64_t max_frame_id_jump = 1'000'000;  // 9 hours of frames at 30 Hz
 };

@@ -279,6 +279,32 @@ TEST(StreamingTest, RawBlockStreamMatchesTheRegionStreamInsideTheFovea) {
   EXPECT_LT(visible, std::max(1, n_in / 30)) << "pixels that differ visibly in the fovea";
 }
 
+// A rendering client slower than the source (here 10 frames/s against a 30 Hz scene with a
+// moving ball): delta frames are never dropped, so the client applies every map frame already
+// waiting and renders only the newest. Without that catch-up it renders each in turn and shows
+// a frame that waited behind the ones before it.
+TEST(StreamingTest, ASlowRenderingClientCatchesUpOnRawBlocks) {
+  SceneProducerOptions p = TestServer::Looped(30.0);
+  p.map_blocks = true;
+  TestServer server(kSmallScene, p);
+  ClientAppOptions o = SmallClient(server.port(), "F2");
+  o.frames = 15;
+  o.on_rendered = [](int, ClientSession&) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  };
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  const ClientSummary& s = report->summary;
+  ASSERT_TRUE(s.map_delta);
+  ASSERT_EQ(s.frames_rendered, 15u);
+  EXPECT_GE(s.map_frames_caught_up, 10u) << "about two of every three frames are skipped";
+  EXPECT_LE(s.map_resyncs, 1u);
+  // What is shown is the newest frame that arrived during the last render interval (measured
+  // here: ~50 ms median), not one queued behind two or three others, each waiting a render
+  // interval (without catch-up: ~260 ms median).
+  EXPECT_LT(s.e2e_ms.median, 180.0);
+}
+
 // Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
 // region's points of each frame received after `skip` frames.
 struct FoveaProbe {
