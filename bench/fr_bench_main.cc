@@ -94,14 +94,16 @@ int main(int argc, char** argv) {
   app.add_option("--detector-model", o.detector_model,
                  "object-level conditions: COCO detector (Darknet directory or .onnx); none = "
                  "geometric segments only (SEMA then streams nothing)");
-  std::string clients, raw_streams = "blocks,regions";
+  std::string clients, raw_streams = "blocks,regions", map_streams = "delta,full";
   app.add_option("--clients", clients,
                  "many viewers: comma-separated client counts (e.g. 1,2,4,8,16); runs that many "
                  "concurrent no-render clients with distinct scanpath seeds per count instead of "
-                 "the condition tables (raw mode, the first of --conditions, --frames per client)");
+                 "the condition tables (--mode, one condition, --frames per client)");
   app.add_option("--raw-stream", raw_streams,
-                 "with --clients: blocks, regions or both (comma-separated; remote_server "
-                 "--raw-stream)");
+                 "with --clients in raw mode: blocks, regions or both (comma-separated; "
+                 "remote_server --raw-stream)");
+  app.add_option("--map-stream", map_streams,
+                 "with --clients in map mode: delta, full or both (remote_server --map-stream)");
   CLI11_PARSE(app, argc, argv);
   o.conditions = SplitCommas(conditions);
   if (!clients.empty()) {
@@ -123,7 +125,8 @@ int main(int argc, char** argv) {
         return 1;
       }
     }
-    m.raw_streams = SplitCommas(raw_streams);
+    m.mode = o.mode;
+    m.streams = SplitCommas(o.mode == "map" ? map_streams : raw_streams);
     if (app.count("--frames") > 0) m.frames = o.frames;
     if (quick) m.frames = 12;
     m.rate_hz = o.rate_hz;

@@ -21,18 +21,27 @@ double FramesPerSecond(const ClientSummary& s) {
   return s.wall_s > 0 ? s.frames_rendered / s.wall_s : 0.0;
 }
 
-StatusOr<ManyClientsRun> RunOnce(const ManyClientsOptions& o, const std::string& raw_stream,
+bool IsSharedStream(const std::string& stream) { return stream == "blocks" || stream == "delta"; }
+
+StatusOr<ManyClientsRun> RunOnce(const ManyClientsOptions& o, const std::string& stream,
                                  int clients) {
   FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
   SceneProducerOptions producer_options;
   producer_options.playback.rate_hz = o.rate_hz;
   producer_options.playback.loop = true;  // the clients stop after their frames
-  producer_options.map_blocks = raw_stream == "blocks";
-  SceneProducer producer(std::move(source), producer_options);
+  producer_options.map_blocks = IsSharedStream(stream);
   StreamServerOptions server_options;
+  if (o.mode == "map") {
+    // Ground-truth poses where the source has them (the map then grows without tracking cost).
+    producer_options.scene = SceneMode::kMap;
+    producer_options.fusion.pose =
+        source->info().has_ground_truth ? recon::PoseMode::kGroundTruth : recon::PoseMode::kTrack;
+  } else {
+    // As remote_server sets it for raw blocks (docs/delta_streaming.md §5).
+    server_options.delta_map.coarsen_margin_levels = 1;
+  }
+  SceneProducer producer(std::move(source), producer_options);
   server_options.max_clients = std::max(server_options.max_clients, clients);
-  // As remote_server sets it for raw blocks (docs/delta_streaming.md §5).
-  server_options.delta_map.coarsen_margin_levels = 1;
   StreamServer server(&producer, server_options);
   producer.Start();
   for (int i = 0; i < 500 && producer.frames_published() == 0 && !producer.finished(); ++i) {
@@ -57,7 +66,7 @@ StatusOr<ManyClientsRun> RunOnce(const ManyClientsOptions& o, const std::string&
   }
   for (auto& t : threads) t.join();
   ManyClientsRun run;
-  run.raw_stream = raw_stream;
+  run.stream = stream;
   run.clients = clients;
   run.block_cache = server.block_cache()->stats();
   server.Stop();
@@ -101,6 +110,11 @@ double MaxE2eOverClients(const ManyClientsRun& run) {
 
 }  // namespace
 
+std::vector<std::string> DefaultStreams(const std::string& mode) {
+  if (mode == "map") return {"delta", "full"};
+  return {"blocks", "regions"};
+}
+
 Status ManyClientsOptions::Validate() const {
   if (client_counts.empty()) return InvalidArgumentError("--clients: no client count");
   for (int n : client_counts) {
@@ -109,10 +123,16 @@ Status ManyClientsOptions::Validate() const {
                                   std::to_string(kMaxClients));
     }
   }
-  if (raw_streams.empty()) return InvalidArgumentError("--raw-stream: none given");
-  for (const auto& s : raw_streams) {
-    if (s != "blocks" && s != "regions")
-      return InvalidArgumentError("--raw-stream: '" + s + "' is neither blocks nor regions");
+  if (mode != "raw" && mode != "map")
+    return InvalidArgumentError("--mode: '" + mode + "' is neither raw nor map");
+  const std::vector<std::string> known = DefaultStreams(mode);
+  const char* flag = mode == "raw" ? "--raw-stream" : "--map-stream";
+  if (streams.empty()) return InvalidArgumentError(std::string(flag) + ": none given");
+  for (const auto& s : streams) {
+    if (std::find(known.begin(), known.end(), s) == known.end()) {
+      return InvalidArgumentError(std::string(flag) + ": '" + s + "' is neither " + known[0] +
+                                  " nor " + known[1]);
+    }
   }
   if (frames < 1) return InvalidArgumentError("--frames must be at least 1");
   if (rate_hz < 0) return InvalidArgumentError("--rate must not be negative");
@@ -124,11 +144,11 @@ StatusOr<ManyClientsResult> RunManyClients(const ManyClientsOptions& options) {
   ManyClientsResult result;
   result.options = options;
   result.machine = MachineDescription();
-  for (const std::string& stream : options.raw_streams) {
+  for (const std::string& stream : options.streams) {
     for (int n : options.client_counts) {
       if (options.progress) {
-        std::fprintf(stderr, "fr_bench: %d client%s, raw stream %s\n", n, n == 1 ? "" : "s",
-                     stream.c_str());
+        std::fprintf(stderr, "fr_bench: %d client%s, %s stream %s\n", n, n == 1 ? "" : "s",
+                     options.mode.c_str(), stream.c_str());
       }
       FR_ASSIGN_OR_RETURN(ManyClientsRun run, RunOnce(options, stream, n));
       result.runs.push_back(std::move(run));
@@ -139,19 +159,20 @@ StatusOr<ManyClientsResult> RunManyClients(const ManyClientsOptions& options) {
 
 std::string ManyClientsMarkdown(const ManyClientsResult& result) {
   const ManyClientsOptions& o = result.options;
-  std::string md = "## Many clients: " + o.condition + " on " + o.source + ", " +
-                   std::to_string(o.frames) +
+  std::string md = "## Many clients: " + o.condition + " on " + o.source + " (" + o.mode +
+                   " mode), " + std::to_string(o.frames) +
                    " frames per client, no rendering\n\nMachine: " + result.machine +
                    " (server and clients in one process).\n";
   char line[512];
-  for (const std::string& stream : o.raw_streams) {
-    md += "\n### --raw-stream " + stream + "\n\n";
+  const std::string flag = o.mode == "raw" ? "--raw-stream " : "--map-stream ";
+  for (const std::string& stream : o.streams) {
+    md += "\n### " + flag + stream + "\n\n";
     md +=
         "| clients | frames/s per client (median, min) | e2e median ms (median over clients, "
         "max) | e2e p95 ms (median) | dropped per client (median) | kB per frame (median) | "
         "encodings made / shared |\n|---|---|---|---|---|---|---|\n";
     for (const ManyClientsRun& run : result.runs) {
-      if (run.raw_stream != stream) continue;
+      if (run.stream != stream) continue;
       if (run.summaries.empty()) {
         std::snprintf(line, sizeof(line), "| %d (0 finished) | | | | | | |\n", run.clients);
         md += line;
@@ -179,7 +200,7 @@ std::string ManyClientsMarkdown(const ManyClientsResult& result) {
     }
   }
   for (const ManyClientsRun& run : result.runs) {
-    for (const auto& f : run.failures) md += "\n* " + run.raw_stream + ", " + f;
+    for (const auto& f : run.failures) md += "\n* " + run.stream + ", " + f;
   }
   return md + "\n";
 }
@@ -189,7 +210,7 @@ std::string ManyClientsJson(const ManyClientsResult& result) {
   for (const ManyClientsRun& run : result.runs) {
     nlohmann::json clients = nlohmann::json::array();
     for (const auto& s : run.summaries) clients.push_back(SummaryToJson(s, nullptr));
-    runs.push_back({{"raw_stream", run.raw_stream},
+    runs.push_back({{"stream", run.stream},
                     {"clients", run.clients},
                     {"finished", run.summaries.size()},
                     {"failures", run.failures},
