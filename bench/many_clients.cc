@@ -185,10 +185,10 @@ std::string ManyClientsMarkdown(const ManyClientsResult& result) {
           OverClients(run, [](const ClientSummary& s) { return double(s.frames_dropped); });
       const Describe bytes =
           OverClients(run, [](const ClientSummary& s) { return s.bytes_per_frame.median; });
-      const std::string encodings = stream == "blocks"
+      const std::string encodings = IsSharedStream(stream)
                                         ? std::to_string(run.block_cache.misses) + " / " +
                                               std::to_string(run.block_cache.hits)
-                                        : "-";  // each client encodes its own regions
+                                        : "-";  // each client encodes its own frames
       std::snprintf(line, sizeof(line),
                     "| %d%s | %.1f, %.1f | %.1f, %.1f | %.1f | %.0f | %.1f | %s |\n", run.clients,
                     run.failures.empty()

@@ -16,6 +16,7 @@ fr_add_library(remote_server
     reconstruction/surfel_map.cc
     reconstruction/trajectory_metrics.cc
     sources/back_projection.cc
+    sources/lens_distortion.cc
     sources/depth_noise.cc
     sources/internal/dataset_io.cc
     sources/klg_log.cc

@@ -38,7 +38,7 @@ fr_add_test(openni2_test
 fr_add_test(sources_test
   SOURCES sources/source_uri_test.cc sources/dataset_readers_test.cc sources/klg_log_test.cc
           sources/synthetic_scene_test.cc sources/bad_input_test.cc sources/tum_association_test.cc
-          sources/folder_layouts_test.cc sources/depth_noise_test.cc
+          sources/folder_layouts_test.cc sources/depth_noise_test.cc sources/lens_distortion_test.cc
   DEPS fr::remote_server)
 fr_add_test(foveation_test
   SOURCES foveation/acuity_condition_test.cc foveation/gaze_cone_partitioner_test.cc

@@ -23,23 +23,27 @@ SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor*
       map_(options.map, pool_),
       tracker_(options.tracker, pool_) {}
 
-StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
+StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
   FusionFrameResult r;
-  r.source_index = frame.index;
-  if (frame.depth_m.empty() || frame.depth_m.type() != CV_32FC1) {
-    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+  r.source_index = input.index;
+  if (input.depth_m.empty() || input.depth_m.type() != CV_32FC1) {
+    return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 ": no CV_32FC1 depth image");
   }
-  if (!frame.rgb.empty() &&
-      (frame.rgb.type() != CV_8UC3 || frame.rgb.size() != frame.depth_m.size())) {
-    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+  if (!input.rgb.empty() &&
+      (input.rgb.type() != CV_8UC3 || input.rgb.size() != input.depth_m.size())) {
+    return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 ": colour image does not match depth");
   }
-  const bool has_gt = frame.T_world_camera.has_value();
+  const bool has_gt = input.T_world_camera.has_value();
   if (options_.pose == PoseMode::kGroundTruth && !has_gt) {
-    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+    return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 " has no ground-truth pose (pose mode 'gt')");
   }
+  // Every later step — the pyramid's back-projection, the tracker's and the map's projections
+  // — uses the pinhole model, so a distorted camera's images are resampled onto the pinhole grid
+  // first (the raw cloud's BackProjector undistorts per ray: the same model).
+  const RgbdFrame frame = undistorter_.Apply(input);
   StageTimer timer;
   CameraIntrinsics k = frame.intrinsics;
   k.width = frame.width();

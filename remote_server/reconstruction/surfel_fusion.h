@@ -20,6 +20,7 @@
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 #include "remote_server/reconstruction/opencv_odometry.h"
 #include "remote_server/reconstruction/surfel_map.h"
+#include "remote_server/sources/lens_distortion.h"
 #include "remote_server/sources/rgbd_frame.h"
 
 namespace fr::recon {
@@ -73,6 +74,7 @@ class SurfelFusion {
   FrameToModelTracker tracker_;
   ModelPrediction prediction_;
   std::unique_ptr<OpenCvOdometry> odometry_;
+  LensUndistorter undistorter_;
   Eigen::Isometry3f pose_ = Eigen::Isometry3f::Identity();
   Eigen::Isometry3f velocity_ = Eigen::Isometry3f::Identity();  // last frame-to-frame motion
   std::int32_t time_ = 0;

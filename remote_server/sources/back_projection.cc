@@ -1,6 +1,10 @@
 #include "remote_server/sources/back_projection.h"
 
 #include <cassert>
+#include <cmath>
+#include <limits>
+
+#include "remote_server/sources/lens_distortion.h"
 
 namespace fr {
 
@@ -10,22 +14,14 @@ BackProjector::BackProjector(const CameraIntrinsics& k) : intrinsics_(k) {
   ray_y_.resize(n);
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
-      double x = (u - k.cx) / k.fx, y = (v - k.cy) / k.fy;
+      Eigen::Vector2d x((u - k.cx) / k.fx, (v - k.cy) / k.fy);
       if (k.HasDistortion()) {
-        // Invert the Brown–Conrady model by fixed-point iteration (converges for the mild
-        // distortion of RGB-D cameras).
-        const double xd = x, yd = y;
-        for (int it = 0; it < 20; ++it) {
-          const double r2 = x * x + y * y;
-          const double radial = 1 + k.k1 * r2 + k.k2 * r2 * r2;
-          const double dx = 2 * k.p1 * x * y + k.p2 * (r2 + 2 * x * x);
-          const double dy = k.p1 * (r2 + 2 * y * y) + 2 * k.p2 * x * y;
-          x = (xd - dx) / radial;
-          y = (yd - dy) / radial;
-        }
+        // A pixel that no ray of the lens model reaches gives no point (NaN ray).
+        x = UndistortNormalised(k, x).value_or(
+            Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
       }
-      ray_x_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(x);
-      ray_y_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(y);
+      ray_x_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(x.x());
+      ray_y_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(x.y());
     }
   }
 }
@@ -52,6 +48,7 @@ void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions&
     for (int u = 0; u < frame.width(); u += stride) {
       const float d = depth[u];
       if (!(d > options.min_depth_m) || d > options.max_depth_m) continue;
+      if (std::isnan(ray_x_[row + u])) continue;
       const Eigen::Vector3f p_cam(ray_x_[row + u] * d, ray_y_[row + u] * d, d);
       out->positions.push_back(to_world ? Eigen::Vector3f(R * p_cam + t) : p_cam);
       out->colours_rgb.push_back({rgb[u][0], rgb[u][1], rgb[u][2]});

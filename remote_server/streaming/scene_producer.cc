@@ -87,6 +87,9 @@ void SceneProducer::Loop() {
     scene->log_read_ms = static_cast<float>(player.last_read_ms());
     StageTimer convert_timer;
     if (options_.scene == SceneMode::kMap) {
+      // Map mode works on the pinhole grid (recon::SurfelFusion); undistorting here once lets
+      // the object layer segment and fuse the same pixels.
+      *frame = undistorter_.Apply(*frame);
       auto fused = fusion_->Process(*frame);
       if (!fused.ok()) {
         ++skipped_;

@@ -21,6 +21,7 @@
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/reconstruction/surfel_fusion.h"
 #include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/lens_distortion.h"
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_player.h"
 #include "remote_server/streaming/map_blocks.h"
@@ -95,6 +96,7 @@ class SceneProducer {
   std::unique_ptr<RgbdSource> source_;
   SceneProducerOptions options_;
   BackProjector projector_;
+  LensUndistorter undistorter_;  // map mode
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> finished_{false};

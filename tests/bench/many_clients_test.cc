@@ -54,6 +54,8 @@ TEST(ManyClientsTest, MapModeRunsBothMapStreams) {
     ASSERT_EQ(run.summaries.size(), 2u) << run.stream;
     for (const ClientSummary& s : run.summaries)
       EXPECT_EQ(s.map_delta, run.stream == "delta") << run.stream;
+    // Only the delta stream encodes through the shared cache.
+    EXPECT_EQ(run.block_cache.misses > 0, run.stream == "delta") << run.stream;
   }
   EXPECT_NE(ManyClientsMarkdown(*result).find("### --map-stream full"), std::string::npos);
 }
