@@ -3,11 +3,13 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <thread>
 
 #include "codec/region_codec.h"
 #include "core/clock.h"
+#include "core/progress_line.h"
 #include "net/link_emulator.h"
 #include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/source_factory.h"
@@ -32,24 +34,20 @@ std::string MachineDescription() {
 
 namespace {
 
-// Progress line with ETA on stderr.
+// fr_bench's progress: a ProgressLine over the runs, or nothing.
 class Progress {
  public:
-  Progress(int total, bool enabled) : total_(total), enabled_(enabled) {}
+  Progress(int total, bool enabled) {
+    if (enabled) line_.emplace("fr_bench", total);
+  }
   void Step(const std::string& what) {
     ++done_;
-    if (!enabled_) return;
-    const double elapsed = timer_.ElapsedMs() / 1000.0;
-    const double eta = done_ > 0 ? elapsed / done_ * (total_ - done_) : 0.0;
-    std::fprintf(stderr, "\rfr_bench: %d/%d %-40s elapsed %5.0f s, ETA %5.0f s", done_, total_,
-                 what.c_str(), elapsed, eta);
-    if (done_ == total_) std::fprintf(stderr, "\n");
+    if (line_) line_->Update(done_, what);
   }
 
  private:
-  int total_, done_ = 0;
-  bool enabled_;
-  StageTimer timer_;
+  std::optional<ProgressLine> line_;
+  int done_ = 0;
 };
 
 // The quality factor the stream of (condition, position) used for source frame `index` (the

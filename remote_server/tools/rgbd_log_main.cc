@@ -9,21 +9,21 @@
 //   rgbd_log objects <uri> [--detector-model M] [--every N] [--json F] [--save-dir D]
 //                                         object layer: what is detected and segmented, and how
 //                                         fast
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
-
-#include <algorithm>
-#include <filesystem>
-#include <map>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/ply_io.h"
+#include "core/progress_line.h"
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/reconstruction/reconstruction_run.h"
 #include "remote_server/sources/back_projection.h"
@@ -298,10 +298,10 @@ int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli&
   o.first = cli.playback.first_frame;
   o.count = cli.playback.frame_count > 0 ? cli.playback.frame_count : 0;
   o.compare_opencv = compare_opencv;
-  o.progress = [](std::int64_t done, std::int64_t total) {
-    std::fprintf(stderr, "\rrgbd_log fuse: %lld/%lld", static_cast<long long>(done),
-                 static_cast<long long>(total));
-    if (done == total) std::fprintf(stderr, "\n");
+  std::optional<fr::ProgressLine> progress;
+  o.progress = [&progress](std::int64_t done, std::int64_t total) {
+    if (!progress) progress.emplace("rgbd_log fuse", total);
+    progress->Update(done, "frames");
   };
   fr::recon::SurfelFusion fusion(o.fusion);
   auto run = fr::recon::RunReconstruction(source->get(), &fusion, o);
