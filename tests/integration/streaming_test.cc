@@ -287,6 +287,11 @@ TEST(StreamingTest, ASlowRenderingClientCatchesUpOnRawBlocks) {
   SceneProducerOptions p = TestServer::Looped(30.0);
   p.map_blocks = true;
   TestServer server(kSmallScene, p);
+  // First a client that keeps up: the pipeline's own latency on this machine.
+  ClientAppOptions fast = SmallClient(server.port(), "F2");
+  fast.frames = 15;
+  auto baseline = RunClient(fast);
+  ASSERT_TRUE(baseline.ok()) << baseline.status();
   ClientAppOptions o = SmallClient(server.port(), "F2");
   o.frames = 15;
   o.on_rendered = [](int, ClientSession&) {
@@ -299,10 +304,11 @@ TEST(StreamingTest, ASlowRenderingClientCatchesUpOnRawBlocks) {
   ASSERT_EQ(s.frames_rendered, 15u);
   EXPECT_GE(s.map_frames_caught_up, 10u) << "about two of every three frames are skipped";
   EXPECT_LE(s.map_resyncs, 1u);
-  // What is shown is the newest frame that arrived during the last render interval (measured
-  // here: ~50 ms median), not one queued behind two or three others, each waiting a render
-  // interval (without catch-up: ~260 ms median).
-  EXPECT_LT(s.e2e_ms.median, 180.0);
+  // What is shown is the newest frame that arrived during the last render interval: older than
+  // the fast client's by part of that interval (measured: ~20 ms), not by the two or three
+  // intervals a frame queued behind others waits without catch-up (~230 ms).
+  EXPECT_LT(s.e2e_ms.median, baseline->summary.e2e_ms.median + 150.0)
+      << "fast client's e2e median " << baseline->summary.e2e_ms.median << " ms";
 }
 
 // Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
