@@ -77,6 +77,11 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
   return Status::Ok();
 }
 
+std::int64_t FrameAssembler::DeadlineUs(const AssembledFrame& f) const {
+  if (f.map) return f.last_rx_us + static_cast<std::int64_t>(limits_.map_frame_idle_ms * 1000.0);
+  return f.first_rx_us + static_cast<std::int64_t>(deadline_us_);
+}
+
 void FrameAssembler::EvictOldestLocked() {
   auto oldest = pending_.begin();
   for (const auto& c : oldest->second.chunks) pending_bytes_ -= ChargedBytes(c);
@@ -91,13 +96,12 @@ std::size_t FrameAssembler::pending_bytes() const {
 
 std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
   // The newest complete frame wins; otherwise the oldest frame past its deadline. A map frame
-  // ends the search: it is handed on (complete, or partial past its deadline) or waited for,
-  // after any region frame before it.
+  // ends the search: it is handed on (complete, or partial once its chunks stopped coming) or
+  // waited for, after any region frame before it.
   auto ready = pending_.end();
   for (auto it = pending_.begin(); it != pending_.end(); ++it) {
     if (it->second.map) {
-      if (ready == pending_.end() &&
-          (it->second.complete || now_us - it->second.first_rx_us >= deadline_us_)) {
+      if (ready == pending_.end() && (it->second.complete || now_us >= DeadlineUs(it->second))) {
         ready = it;
       }
       break;
@@ -106,9 +110,7 @@ std::optional<AssembledFrame> FrameAssembler::PopLocked(std::int64_t now_us) {
   }
   if (ready == pending_.end()) {
     auto oldest = pending_.begin();
-    if (oldest != pending_.end() && now_us - oldest->second.first_rx_us >= deadline_us_) {
-      ready = oldest;
-    }
+    if (oldest != pending_.end() && now_us >= DeadlineUs(oldest->second)) ready = oldest;
   }
   if (ready == pending_.end()) return std::nullopt;
   AssembledFrame out = std::move(ready->second);
@@ -146,8 +148,7 @@ std::optional<AssembledFrame> FrameAssembler::WaitPop(double timeout_ms) {
     if (interrupted_ || now >= deadline) return std::nullopt;
     std::int64_t wake = deadline;
     if (!pending_.empty()) {
-      wake = std::min<std::int64_t>(
-          wake, pending_.begin()->second.first_rx_us + static_cast<std::int64_t>(deadline_us_));
+      wake = std::min(wake, DeadlineUs(pending_.begin()->second));
     }
     cv_.wait_for(lock, std::chrono::microseconds(std::max<std::int64_t>(wake - now, 100)));
   }

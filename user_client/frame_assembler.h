@@ -5,8 +5,10 @@
 // one still waiting (they are dropped), and chunks of frames older than the last one handed on
 // are discarded, so an older frame is never rendered after a newer one. Delta map frames are
 // the exception: each changes what the client holds, so none is superseded; they are handed on
-// in order (a newer frame waits for an older map frame until that one's deadline). Thread-safe: the
-// network thread adds, the render thread pops. No I/O.
+// in order (a newer frame waits for an older map frame), and one is handed on partial only when
+// no chunk of it arrived for `map_frame_idle_ms`: its chunks are sent back to back, and a partial
+// one costs a resync of the whole map, so a large frame on a slow link must not be cut at the
+// region frames' deadline. Thread-safe: the network thread adds, the render thread pops. No I/O.
 //
 // The server is not trusted: at most `max_pending_frames` frames wait (the oldest is dropped
 // for a newer one), their chunks hold at most `max_pending_bytes` (payload and per-chunk record;
@@ -32,7 +34,7 @@ struct AssembledFrame {
   std::vector<proto::RegionChunk> chunks;  // in region order; only those that arrived
   bool complete = false;
   // A delta map frame (its chunks change the client's block map): never superseded by a newer
-  // frame, handed on in order, partial only past its deadline.
+  // frame, handed on in order, partial only when its chunks stopped coming.
   bool map = false;
   std::int64_t first_rx_us = 0, last_rx_us = 0;  // client clock
 };
@@ -52,6 +54,8 @@ struct AssemblerLimits {
   std::size_t max_pending_frames = 32;
   std::size_t max_pending_bytes = std::size_t{512} << 20;
   std::uint64_t max_frame_id_jump = 1'000'000;  // 9 hours of frames at 30 Hz
+  // How long a delta map frame waits for its next chunk before it is handed on partial.
+  double map_frame_idle_ms = 1000.0;
 };
 
 class FrameAssembler {
@@ -75,6 +79,8 @@ class FrameAssembler {
  private:
   std::optional<AssembledFrame> PopLocked(std::int64_t now_us);
   void EvictOldestLocked();
+  // When a waiting frame is handed on even if incomplete.
+  std::int64_t DeadlineUs(const AssembledFrame& f) const;
 
   double deadline_us_;
   AssemblerLimits limits_;

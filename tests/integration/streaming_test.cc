@@ -190,6 +190,7 @@ TEST(StreamingTest, DeltaMapStreamMatchesTheFullMapInsideTheFovea) {
   ASSERT_TRUE(delta.map_delta);
   EXPECT_EQ(delta.map_resyncs, 0u);
   EXPECT_EQ(delta.frames_partial, 0u);
+  EXPECT_EQ(delta.late_chunks, 0u) << "a map frame was handed on before all of it arrived";
   // The last fifteen frames: the map is built and the head still, so little is sent.
   double delta_bytes = 0, full_bytes = 0;
   for (int i = 45; i < 60; ++i) {

@@ -356,9 +356,11 @@ TEST(ClientBlockMapTest, AppliesChangesAndAsksForAResyncAfterAGap) {
 }
 
 // Map frames change what the client holds: a newer frame never supersedes one, and a newer
-// complete frame waits for an older partial map frame until that one's deadline.
+// complete frame waits for an older partial map frame until that one's chunks stop coming.
 TEST(FrameAssemblerTest, DeltaMapFramesAreHandedOnInOrderAndNeverSuperseded) {
-  FrameAssembler assembler(50.0);
+  AssemblerLimits limits;
+  limits.map_frame_idle_ms = 200.0;
+  FrameAssembler assembler(50.0, limits);
   auto chunk = [](std::uint64_t frame, std::uint16_t index, std::uint16_t count, bool map) {
     proto::RegionChunk c;
     c.frame_id = frame, c.region_index = index, c.region_count = count;
@@ -373,20 +375,45 @@ TEST(FrameAssemblerTest, DeltaMapFramesAreHandedOnInOrderAndNeverSuperseded) {
     ASSERT_TRUE(popped.has_value());
     EXPECT_EQ(popped->frame_id, f);
   }
-  // Frame 4 has one of two chunks; frame 5 is complete: 5 waits for 4's deadline.
+  // Frame 4 has one of two chunks; frame 5 is complete: 5 waits for 4, past the region frames'
+  // deadline, until no chunk of 4 came for the idle time.
   ASSERT_TRUE(assembler.Add(chunk(4, 0, 2, true), t).ok());
   ASSERT_TRUE(assembler.Add(chunk(5, 0, 1, true), t).ok());
-  EXPECT_FALSE(assembler.Pop(t + 10'000).has_value());
-  auto partial = assembler.Pop(t + 60'000);
+  EXPECT_FALSE(assembler.Pop(t + 60'000).has_value());
+  EXPECT_FALSE(assembler.Pop(t + 190'000).has_value());
+  auto partial = assembler.Pop(t + 210'000);
   ASSERT_TRUE(partial.has_value());
   EXPECT_EQ(partial->frame_id, 4u);
   EXPECT_FALSE(partial->complete);
-  EXPECT_EQ(assembler.Pop(t + 60'000)->frame_id, 5u);
+  EXPECT_EQ(assembler.Pop(t + 210'000)->frame_id, 5u);
   // Region frames are still superseded by newer ones.
   ASSERT_TRUE(assembler.Add(chunk(6, 0, 1, false), t).ok());
   ASSERT_TRUE(assembler.Add(chunk(7, 0, 1, false), t).ok());
   EXPECT_EQ(assembler.Pop(t)->frame_id, 7u);
   EXPECT_EQ(assembler.stats().frames_dropped, 1u);
+}
+
+// A large map frame on a slow link arrives over much longer than the region frames' deadline;
+// as long as its chunks keep coming it is handed on whole (a partial one costs a resync).
+TEST(FrameAssemblerTest, AMapFrameWhoseChunksTrickleInIsHandedOnWhole) {
+  AssemblerLimits limits;
+  limits.map_frame_idle_ms = 100.0;
+  FrameAssembler assembler(50.0, limits);
+  const std::uint16_t count = 20;
+  std::int64_t t = 1'000'000;
+  for (std::uint16_t i = 0; i < count; ++i, t += 80'000) {  // 1.6 s for the frame
+    EXPECT_FALSE(assembler.Pop(t).has_value()) << "handed on after chunk " << i;
+    proto::RegionChunk c;
+    c.frame_id = 1, c.region_index = i, c.region_count = count;
+    c.kind = proto::ChunkKind::kBlockUpdate, c.map_sequence = 1;
+    c.payload = {1, 2, 3};
+    ASSERT_TRUE(assembler.Add(std::move(c), t).ok());
+  }
+  auto frame = assembler.Pop(t);
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_TRUE(frame->complete);
+  EXPECT_EQ(frame->chunks.size(), count);
+  EXPECT_EQ(assembler.stats().frames_partial, 0u);
 }
 
 TEST(BlockEncodeCacheTest, EvictsTheLeastRecentlyUsedWithinItsBound) {
