@@ -1,7 +1,9 @@
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 
 #include <cmath>
+#include <cstdio>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 namespace fr::recon {
@@ -28,8 +30,6 @@ struct Accumulator {
     valid += o.valid;
   }
 };
-
-float Huber(float r, float k) { return std::fabs(r) <= k ? 1.0f : k / std::fabs(r); }
 
 float Bilinear(const cv::Mat& img, float x, float y) {
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
@@ -81,6 +81,32 @@ std::vector<ModelLevel> ModelIntensityPyramid(const ModelPrediction& m, int leve
 }
 
 }  // namespace
+
+StatusOr<RobustLoss> RobustLossFromString(const std::string& s) {
+  if (s == "huber") return RobustLoss::kHuber;
+  if (s == "cauchy") return RobustLoss::kCauchy;
+  if (s == "tukey") return RobustLoss::kTukey;
+  return InvalidArgumentError("robust loss '" + s + "': expected 'huber', 'cauchy' or 'tukey'");
+}
+
+float RobustWeight(RobustLoss loss, float r, float sigma) {
+  const float a = std::fabs(r);
+  switch (loss) {
+    case RobustLoss::kHuber:
+      return a <= sigma ? 1.0f : sigma / a;
+    case RobustLoss::kCauchy: {
+      const float x = r / (2.3849f * sigma);
+      return 1.0f / (1.0f + x * x);
+    }
+    case RobustLoss::kTukey: {
+      const float x = r / (4.6851f * sigma);
+      if (std::fabs(x) >= 1.0f) return 0.0f;
+      const float y = 1.0f - x * x;
+      return y * y;
+    }
+  }
+  return 1.0f;
+}
 
 Eigen::Isometry3f Orthonormalized(const Eigen::Isometry3f& T) {
   Eigen::Isometry3f out = T;
@@ -146,7 +172,8 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
                   Eigen::Matrix<float, 6, 1> J;
                   J.head<3>() = n;
                   J.tail<3>() = p.cross(n);
-                  a.Add(J, r, Huber(r, options_.icp_sigma_m) * inv_icp_sigma2);
+                  a.Add(J, r,
+                        RobustWeight(options_.loss, r, options_.icp_sigma_m) * inv_icp_sigma2);
                   a.icp_sq += r * r;
                   ++a.icp_inliers;
                 }
@@ -168,7 +195,7 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             Eigen::Matrix<float, 6, 1> J;
             J.head<3>() = dIdp;
             J.tail<3>() = p.cross(dIdp);
-            a.Add(J, r, Huber(r, options_.rgb_sigma) * rgb_scale);
+            a.Add(J, r, RobustWeight(options_.loss, r, options_.rgb_sigma) * rgb_scale);
           }
         }
       };
@@ -195,6 +222,12 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
       last.valid > 0 ? static_cast<float>(last.icp_inliers) / last.valid : 0.0f;
   result.icp_rmse_m =
       last.icp_inliers > 0 ? static_cast<float>(std::sqrt(last.icp_sq / last.icp_inliers)) : 0.0f;
+  if (last.icp_inliers >= 6) {
+    const Mat6 H = last.H.selfadjointView<Eigen::Upper>();
+    const Eigen::SelfAdjointEigenSolver<Mat6> eigen(H, Eigen::EigenvaluesOnly);
+    const Vec6& ev = eigen.eigenvalues();  // ascending
+    if (ev(5) > 0.0) result.conditioning = static_cast<float>(std::max(ev(0), 0.0) / ev(5));
+  }
   const Eigen::Isometry3f motion = initial.inverse() * result.T_world_camera;
   const float rotation_deg =
       Eigen::AngleAxisf(motion.linear()).angle() * 180.0f / static_cast<float>(M_PI);
@@ -203,6 +236,11 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   } else if (result.inlier_fraction < options_.min_inlier_fraction) {
     result.reason = "only " + std::to_string(static_cast<int>(100 * result.inlier_fraction)) +
                     "% of the frame's pixels match the map";
+  } else if (result.conditioning < options_.min_conditioning) {
+    char ratio[32];
+    std::snprintf(ratio, sizeof ratio, "%.2g", result.conditioning);
+    result.reason = std::string("the alignment is ill-conditioned (eigenvalue ratio ") + ratio +
+                    "): some motion is not observed";
   } else if (motion.translation().norm() > options_.max_translation_m) {
     result.reason = "the estimate jumps " + std::to_string(motion.translation().norm()) + " m";
   } else if (rotation_deg > options_.max_rotation_deg) {

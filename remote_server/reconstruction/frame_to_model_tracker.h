@@ -10,9 +10,10 @@
 // before w_rgb applies, so that "0.1" weighs two dimensionless terms (metres and intensity
 // units otherwise make any fixed weight meaningless).
 //
-// Loss: a frame is "lost" when, at the finest level, too few of its valid pixels find an ICP
-// inlier, or the estimate jumps further than a camera can move between frames; the caller then
-// keeps the previous pose and does not fuse the frame.
+// Health check: a frame is "lost" when, at the finest level, too few of its valid pixels find
+// an ICP inlier, the normal equations are ill-conditioned (some motion is not observed), or the
+// estimate jumps further than a camera can move between frames; the caller then does not fuse
+// it and falls back to its motion model.
 #pragma once
 
 #include <string>
@@ -21,10 +22,21 @@
 #include <Eigen/Geometry>
 
 #include "core/parallel_executor.h"
+#include "core/status.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/surfel_map.h"
 
 namespace fr::recon {
+
+// The M-estimator that weighs each residual r of scale sigma (IRLS weight w(r)):
+//   huber:  w = 1 if |r| <= sigma, else sigma / |r|      (influence bounded, never zero)
+//   cauchy: w = 1 / (1 + (r / c)^2),   c = 2.3849 sigma  (redescending: influence -> 0)
+//   tukey:  w = (1 - (r / c)^2)^2 for |r| < c, else 0, c = 4.6851 sigma
+// (c: the constants of 95 % efficiency under Gaussian noise.) A redescending loss lets points
+// that belong to nothing in the map (a moving object, a surface not yet fused) stop pulling.
+enum class RobustLoss { kHuber, kCauchy, kTukey };
+StatusOr<RobustLoss> RobustLossFromString(const std::string& s);  // "huber" | "cauchy" | "tukey"
+float RobustWeight(RobustLoss loss, float r, float sigma);
 
 struct TrackerOptions {
   // Per pyramid level, finest first. Two each: from the constant-velocity guess Gauss–Newton has
@@ -33,12 +45,16 @@ struct TrackerOptions {
   std::vector<int> iterations = {2, 2, 2};
   float rgb_weight = 0.1f;
   bool use_rgb = true;
+  RobustLoss loss = RobustLoss::kHuber;
   float icp_sigma_m = 0.01f;
   float rgb_sigma = 0.05f;
   float max_distance_m = 0.1f;  // ICP association gate
   float max_normal_deg = 30.0f;
   float min_gradient = 0.01f;  // photometric term only where the model image has texture
   float min_inlier_fraction = 0.25f;
+  // Healthy frames measured 1.3e-3 at the least (docs/reconstruction.md, health check); a flat
+  // untextured wall is many orders below.
+  float min_conditioning = 1e-5f;
   float max_translation_m = 0.30f;  // per frame
   float max_rotation_deg = 30.0f;
   double convergence_step = 1e-6;  // stop a level when the increment's norm falls below
@@ -50,6 +66,10 @@ struct TrackResult {
   std::string reason;  // why the frame is lost
   float inlier_fraction = 0.0f;
   float icp_rmse_m = 0.0f;
+  // Conditioning of the finest level's normal equations: the smallest eigenvalue of the
+  // (translation-in-metres, rotation-in-radians) Gauss-Newton matrix over its largest. Near zero,
+  // some motion is not observed (a flat untextured wall slides); the estimate is then not trusted.
+  float conditioning = 0.0f;
   int iterations = 0;
 };
 

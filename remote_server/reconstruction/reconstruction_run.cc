@@ -42,6 +42,7 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
     }
     auto r = fusion->Process(*frame);
     if (!r.ok()) return r.status();
+    if (r->predicted_all) ++run.predicted_all;
     if (r->lost) {
       ++run.lost;
       std::fprintf(stderr, "reconstruction: tracking lost at frame %lld: %s\n",

@@ -34,7 +34,8 @@ struct ReconstructionRun {
   std::vector<Eigen::Isometry3d> truth;     // same length when every frame has a pose
   std::optional<TrajectoryError> error;     // when the source has poses
   std::int64_t lost = 0, bad_frames = 0;
-  double fps = 0;  // tracking + fusion only (not reading)
+  std::int64_t predicted_all = 0;  // frames tracked against every surfel (too little stable map)
+  double fps = 0;                  // tracking + fusion only (not reading)
   StageMedians median;
   std::size_t surfels = 0, stable_surfels = 0, memory_bytes = 0;
   // OpenCV's RgbdICPOdometry on the same frames (when requested).

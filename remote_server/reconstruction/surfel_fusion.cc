@@ -1,5 +1,7 @@
 #include "remote_server/reconstruction/surfel_fusion.h"
 
+#include <opencv2/core.hpp>
+
 #include "core/clock.h"
 
 namespace fr::recon {
@@ -103,21 +105,42 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
     // the synthetic room (tests/reconstruction: tracking from identity).
     const Eigen::Isometry3f guess = Orthonormalized(pose_ * velocity_);
     StageTimer predict_timer;
-    map_.Predict(guess, k, /*stable_only=*/false, options_.prediction_splat_px, &prediction_);
+    bool stable_only = options_.predict_stable_only;
+    map_.Predict(guess, k, stable_only, options_.prediction_splat_px, &prediction_);
+    if (stable_only) {
+      cv::Mat z;
+      cv::extractChannel(pyramid.levels[0].vertex, z, 2);
+      const int with_depth = cv::countNonZero(z > 0.0f);
+      const int predicted = cv::countNonZero(prediction_.index >= 0);
+      if (predicted < options_.min_stable_coverage * with_depth) {
+        stable_only = false;
+        map_.Predict(guess, k, stable_only, options_.prediction_splat_px, &prediction_);
+      }
+    }
+    r.predicted_all = !stable_only;
     r.predict_ms = predict_timer.ElapsedMs();
     StageTimer track_timer;
     const TrackResult t = tracker_.Track(pyramid, prediction_, guess, guess);
     r.track_ms = track_timer.ElapsedMs();
     r.inlier_fraction = t.inlier_fraction;
     if (!t.ok) {
+      // Fall back to the motion model: the frame is not fused, the camera is assumed to keep
+      // its last motion for a few frames (a sensor drop-out, a blurred frame) and to have
+      // stopped after that, so the next frame is predicted where the camera most likely is.
       r.lost = true;
       r.lost_reason = t.reason;
+      ++consecutive_lost_;
+      if (consecutive_lost_ > options_.max_extrapolated_frames) {
+        velocity_ = Eigen::Isometry3f::Identity();
+      } else {
+        pose_ = guess;
+      }
       r.T_world_camera = pose_;
-      velocity_ = Eigen::Isometry3f::Identity();
       ++lost_;
       ++time_;
       return r;
     }
+    consecutive_lost_ = 0;
     pose = t.T_world_camera;
   }
   pose = Orthonormalized(pose);

@@ -41,15 +41,28 @@ struct SurfelFusionOptions {
   SurfelMapOptions map;
   TrackerOptions tracker;
   int prediction_splat_px = 2;  // half-width of the surfel splats in the tracking prediction
+  // The tracker aligns the frame with the stable map (confidence >= stable_confidence, as
+  // ElasticFusion predicts with its confidence threshold): surfels seen only a few times — a
+  // moving object's trail, noise, a surface just discovered — are not yet the model, and
+  // aligning with them drags the pose along with them (docs/reconstruction.md: the flying ball).
+  // While the stable prediction covers less than `min_stable_coverage` of the pixels the frame
+  // has depth for (the first frames; a surface explored faster than it becomes stable), every
+  // surfel is predicted instead.
+  bool predict_stable_only = true;
+  float min_stable_coverage = 0.5f;
+  // A frame the tracker rejects is not fused; its pose is the motion model's (the last motion
+  // continued) for up to this many consecutive rejected frames, then held.
+  int max_extrapolated_frames = 5;
   bool anchor_at_first_ground_truth = true;
 };
 
 struct FusionFrameResult {
   std::int64_t source_index = 0;
   Eigen::Isometry3f T_world_camera = Eigen::Isometry3f::Identity();
-  bool lost = false;  // tracking failed: pose kept, frame not fused
+  bool lost = false;  // tracking failed: the motion model's pose, frame not fused
   std::string lost_reason;
   float inlier_fraction = 0.0f;
+  bool predicted_all = false;  // the stable map covered too little: every surfel was predicted
   FuseStats fuse;
   double pyramid_ms = 0.0, predict_ms = 0.0, track_ms = 0.0, fuse_ms = 0.0;
   double total_ms() const { return pyramid_ms + predict_ms + track_ms + fuse_ms; }
@@ -79,6 +92,7 @@ class SurfelFusion {
   Eigen::Isometry3f velocity_ = Eigen::Isometry3f::Identity();  // last frame-to-frame motion
   std::int32_t time_ = 0;
   std::int64_t fused_ = 0, lost_ = 0;
+  int consecutive_lost_ = 0;
 };
 
 }  // namespace fr::recon

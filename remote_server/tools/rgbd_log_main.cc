@@ -283,7 +283,8 @@ nlohmann::json ErrorJson(const fr::recon::TrajectoryError& e) {
 
 int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli& cli,
             const std::string& pose, bool all, bool compare_opencv, const std::string& json_out,
-            const std::string& trajectory_out, float rgb_weight, const std::string& tracker) {
+            const std::string& trajectory_out, float rgb_weight, const std::string& tracker,
+            const std::string& loss, const std::string& prediction) {
   auto source = fr::OpenSource(uri, cli.source);
   if (!source.ok()) return Fail(source.status());
   fr::recon::ReconstructionRunOptions o;
@@ -295,6 +296,14 @@ int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli&
   o.fusion.tracker_backend = *backend;
   o.fusion.tracker.rgb_weight = rgb_weight;
   o.fusion.tracker.use_rgb = rgb_weight > 0.0f;
+  auto robust = fr::recon::RobustLossFromString(loss);
+  if (!robust.ok()) return Fail(robust.status().WithContext("--loss"));
+  o.fusion.tracker.loss = *robust;
+  if (prediction != "stable" && prediction != "all") {
+    return Fail(
+        fr::InvalidArgumentError("--prediction '" + prediction + "': expected 'stable' or 'all'"));
+  }
+  o.fusion.predict_stable_only = prediction == "stable";
   o.first = cli.playback.first_frame;
   o.count = cli.playback.frame_count > 0 ? cli.playback.frame_count : 0;
   o.compare_opencv = compare_opencv;
@@ -311,6 +320,10 @@ int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli&
   std::printf("%s: %zu frames, %lld lost, %lld unreadable; pose %s, tracker %s\n", uri.c_str(),
               run->frames.size(), static_cast<long long>(run->lost),
               static_cast<long long>(run->bad_frames), pose.c_str(), tracker.c_str());
+  if (run->predicted_all > 0) {
+    std::printf("tracked against every surfel (too little stable map): %lld frames\n",
+                static_cast<long long>(run->predicted_all));
+  }
   std::printf("map: %zu surfels (%zu stable), %.1f MB (%.0f bytes/surfel); wrote %zu to %s\n",
               run->surfels, run->stable_surfels, run->memory_bytes / 1e6,
               static_cast<double>(sizeof(fr::recon::Surfel)), map.size(), out.c_str());
@@ -354,6 +367,7 @@ int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli&
                         {"pose", pose},
                         {"frames", run->frames.size()},
                         {"lost", run->lost},
+                        {"predicted_all", run->predicted_all},
                         {"bad_frames", run->bad_frames},
                         {"fps", run->fps},
                         {"median_ms",
@@ -421,6 +435,11 @@ int main(int argc, char** argv) {
                    "model (frame-to-model ICP + RGB, default) | opencv (RgbdICPOdometry)");
   float rgb_weight = fr::recon::TrackerOptions().rgb_weight;
   fuse->add_option("--rgb-weight", rgb_weight, "weight of the photometric term (0 = ICP only)");
+  std::string loss = "huber";
+  fuse->add_option("--loss", loss, "the model tracker's robust loss: huber | cauchy | tukey");
+  std::string prediction = "stable";
+  fuse->add_option("--prediction", prediction,
+                   "what the model tracker aligns with: stable (surfels, default) | all");
   fuse->add_flag("--compare-opencv", compare_opencv, "also run OpenCV's RgbdICPOdometry");
   fuse->add_option("--json", json_out, "write the figures as JSON");
   fuse->add_option("--trajectory", trajectory_out, "write the estimated poses (TUM format)");
@@ -446,6 +465,6 @@ int main(int argc, char** argv) {
   if (*objects) return RunObjects(uri, cli, model, every, json_out, save_dir);
   if (*fuse)
     return RunFuse(uri, out, cli, pose, all, compare_opencv, json_out, trajectory_out, rgb_weight,
-                   tracker);
+                   tracker, loss, prediction);
   return RunCloud(uri, frame_index, out, cli);
 }

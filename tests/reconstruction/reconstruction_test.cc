@@ -230,6 +230,26 @@ TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
   EXPECT_LT(run->error->ate_rmse_m, 0.005) << "ATE " << run->error->ate_rmse_m;
 }
 
+// The synthetic room with its flying ball and a Kinect-class sensor's noise: the ball's trail of
+// surfels, seen a few times each, is not yet the model, so the tracker aligns with the stable map
+// only. Measured (320x240, 120 frames): 0.69 cm ATE; predicting every surfel, the ball drags the
+// pose to 9.4 cm (19 cm at worst).
+TEST(SurfelFusionTest, AMovingObjectDoesNotDragTheTracker) {
+  auto source = OpenSource("synthetic:room?width=320&height=240&noise=kinect&frames=120");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  ReconstructionRunOptions ro;
+  ASSERT_TRUE(ro.fusion.predict_stable_only);
+  SurfelFusion fusion(ro.fusion);
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  EXPECT_EQ(run->lost, 0);
+  EXPECT_LT(run->error->ate_rmse_m, 0.02) << "ATE " << run->error->ate_rmse_m;
+  // The first frames have no stable map yet: they are tracked against every surfel.
+  EXPECT_GT(run->predicted_all, 0);
+  EXPECT_LT(run->predicted_all, 40);
+}
+
 TEST(SurfelFusionTest, OpenCvBackendAlsoTracksTheSyntheticTrajectory) {
   auto source = OpenSource("synthetic:room-static?frames=60");
   ASSERT_TRUE(source.ok());
@@ -283,7 +303,65 @@ TEST(FrameToModelTrackerTest, RecoversTheNextPoseFromAPerturbedStart) {
     EXPECT_LT(Eigen::AngleAxisf(r.T_world_camera.linear().transpose() * T1.linear()).angle(),
               1e-3f);
     EXPECT_GT(r.inlier_fraction, 0.9f);
+    EXPECT_GT(r.conditioning, 1e-4f);  // healthy frames: >= 1.3e-3 on every sequence measured
   }
+}
+
+// A flat untextured wall fixes only the motion along its normal and the two tilts: the slide
+// along it and the turn about its normal are not observed, so the estimate is not trusted.
+TEST(FrameToModelTrackerTest, AFlatUntexturedWallIsRejectedAsIllConditioned) {
+  const Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const RgbdFrame f = PlaneFrame(T, Eigen::Vector4d(0, 0, 1, -2));  // z = 2 m, uniform grey
+  const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
+  SurfelMap map;
+  map.Fuse(p.levels[0], f.rgb, T.cast<float>(), 0);
+  ModelPrediction prediction;
+  map.Predict(T.cast<float>(), p.levels[0].intrinsics, false, 2, &prediction);
+  FrameToModelTracker tracker;
+  const TrackResult r = tracker.Track(p, prediction, T.cast<float>(), T.cast<float>());
+  EXPECT_GT(r.inlier_fraction, 0.9f);  // every pixel matches: only the conditioning tells
+  EXPECT_LT(r.conditioning, 1e-5f);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("ill-conditioned"), std::string::npos) << r.reason;
+}
+
+// A sensor drop-out (three frames without depth) mid-sequence: those frames are not fused, their
+// poses continue the last motion, and tracking picks up again after them.
+TEST(SurfelFusionTest, ADepthDropOutFallsBackToTheMotionModel) {
+  auto source = OpenSource("synthetic:room-static?width=320&height=240&frames=50");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  SurfelFusion fusion;
+  double worst_dropout_m = 0, worst_after_m = 0;
+  std::int64_t lost = 0;
+  // Errors relative to the last frame before the drop-out (the absolute error at 320x240 is a
+  // few millimetres already there).
+  Eigen::Isometry3d before_estimate, before_truth;
+  for (std::int64_t i = 0; i < 50; ++i) {
+    auto frame = (*source)->ReadFrame(i);
+    ASSERT_TRUE(frame.ok());
+    const bool dropout = i >= 30 && i < 33;
+    if (dropout) frame->depth_m.setTo(cv::Scalar(0.0f));
+    const std::size_t surfels = fusion.map().size();
+    auto r = fusion.Process(*frame);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    const Eigen::Isometry3d estimate = r->T_world_camera.cast<double>();
+    if (i == 29) before_estimate = estimate, before_truth = *frame->T_world_camera;
+    const double error_m = ((before_estimate.inverse() * estimate).translation() -
+                            (before_truth.inverse() * *frame->T_world_camera).translation())
+                               .norm();
+    if (dropout) {
+      EXPECT_TRUE(r->lost) << "frame " << i;
+      EXPECT_EQ(fusion.map().size(), surfels) << "a lost frame was fused";
+      worst_dropout_m = std::max(worst_dropout_m, error_m);
+    } else if (i >= 33) {
+      worst_after_m = std::max(worst_after_m, error_m);
+    }
+    lost += r->lost;
+  }
+  EXPECT_EQ(lost, 3);
+  // Measured 0.4 mm for both; holding the pose instead is 2.3 cm off by the third frame.
+  EXPECT_LT(worst_dropout_m, 0.003) << "motion model during the drop-out";
+  EXPECT_LT(worst_after_m, 0.003) << "after the drop-out";
 }
 
 TEST(SurfelFusionTest, ALostFrameKeepsThePoseAndLeavesTheMapAlone) {
