@@ -17,6 +17,10 @@ add_executable(foveation_bench foveation_bench.cc)
 target_link_libraries(foveation_bench PRIVATE fr_build_flags fr::foveation fr::codec fr::remote_server
                                               benchmark::benchmark)
 target_compile_definitions(foveation_bench PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
+add_executable(reconstruction_bench reconstruction_bench.cc)
+target_link_libraries(reconstruction_bench PRIVATE fr_build_flags fr::remote_server
+                                                   benchmark::benchmark)
+target_compile_definitions(reconstruction_bench PRIVATE FR_DATASETS_DIR="${FR_DATASETS_DIR}")
 if(PCL_FOUND)
   target_compile_definitions(foveation_bench PRIVATE FR_HAVE_PCL=1)
   target_include_directories(foveation_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

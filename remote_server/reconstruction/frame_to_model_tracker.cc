@@ -17,10 +17,17 @@ struct Accumulator {
   Vec6 g = Vec6::Zero();
   double icp_sq = 0.0;
   std::size_t icp_inliers = 0, valid = 0;
+  // H += w J Jᵀ (upper triangle) and g += w r J, written out: Eigen's rankUpdate on a fixed 6×6
+  // went through its general product kernel, 4.7 % of rgbd_log fuse in perf on 7-Scenes
+  // (reconstruction_bench BM_Track, docs/reconstruction.md).
   void Add(const Eigen::Matrix<float, 6, 1>& J, float r, float weight) {
-    const Vec6 Jd = J.cast<double>();
-    H.selfadjointView<Eigen::Upper>().rankUpdate(Jd, weight);
-    g += Jd * (static_cast<double>(weight) * r);
+    double wj[6];
+    for (int i = 0; i < 6; ++i) wj[i] = static_cast<double>(weight) * J[i];
+    for (int j = 0; j < 6; ++j) {
+      const double jj = J[j];
+      for (int i = 0; i <= j; ++i) H(i, j) += wj[i] * jj;
+      g[j] += wj[j] * r;
+    }
   }
   void Merge(const Accumulator& o) {
     H += o.H;
@@ -30,6 +37,14 @@ struct Accumulator {
     valid += o.valid;
   }
 };
+
+// R·v written out (the Eigen 3×3 product was an out-of-line call in the pixel loop: 2.9 % of
+// rgbd_log fuse in perf on 7-Scenes).
+inline Eigen::Vector3f Rotate(const Eigen::Matrix3f& R, const cv::Vec3f& v) {
+  return {R(0, 0) * v[0] + R(0, 1) * v[1] + R(0, 2) * v[2],
+          R(1, 0) * v[0] + R(1, 1) * v[1] + R(1, 2) * v[2],
+          R(2, 0) * v[0] + R(2, 1) * v[1] + R(2, 2) * v[2]};
+}
 
 float Bilinear(const cv::Mat& img, float x, float y) {
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
@@ -155,18 +170,18 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
           for (int u = 0; u < f.vertex.cols; ++u) {
             if (vert[u][2] <= 0.0f) continue;
             ++a.valid;
-            const Eigen::Vector3f p = R * Eigen::Vector3f(vert[u][0], vert[u][1], vert[u][2]) + t;
+            const Eigen::Vector3f p = Rotate(R, vert[u]) + t;
             if (p.z() <= 0.0f) continue;
             const float iz = 1.0f / p.z();
             // ICP: projective association in the full-resolution model maps.
-            const int mu = static_cast<int>(std::lround(mfx * p.x() * iz + mcx));
-            const int mv = static_cast<int>(std::lround(mfy * p.y() * iz + mcy));
+            const int mu = cvRound(mfx * p.x() * iz + mcx);
+            const int mv = cvRound(mfy * p.y() * iz + mcy);
             if (mu >= 0 && mv >= 0 && mu < mk.width && mv < mk.height && norm[u][2] != 0.0f) {
               const cv::Vec3f& qv = model.vertex.at<cv::Vec3f>(mv, mu);
               const cv::Vec3f& qn = model.normal.at<cv::Vec3f>(mv, mu);
               if (qv[2] > 0.0f) {
                 const Eigen::Vector3f q(qv[0], qv[1], qv[2]), n(qn[0], qn[1], qn[2]);
-                const Eigen::Vector3f np = R * Eigen::Vector3f(norm[u][0], norm[u][1], norm[u][2]);
+                const Eigen::Vector3f np = Rotate(R, norm[u]);
                 if ((p - q).norm() < gate && np.dot(n) > cos_normal) {
                   const float r = n.dot(p - q);
                   Eigen::Matrix<float, 6, 1> J;

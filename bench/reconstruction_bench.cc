@@ -1,0 +1,103 @@
+// Google Benchmark: the stages of frame-to-model tracking on a real 640x480 frame pair —
+// prediction of the stable map, the tracker's Gauss-Newton, and fusion — so that a change to one
+// kernel is measured on its own (rgbd_log fuse reports the same stages over a whole sequence).
+//
+//   build/bench/reconstruction_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only]
+//
+// Data: frames 0..20 of ../shared/datasets/7scenes_redkitchen (FR_DATASETS_DIR) fused at their
+// ground-truth poses, frame 21 tracked; the synthetic room when the dataset is absent.
+#include <cstdio>
+#include <filesystem>
+
+#include <benchmark/benchmark.h>
+
+#include "core/parallel_executor.h"
+#include "remote_server/reconstruction/frame_pyramid.h"
+#include "remote_server/reconstruction/frame_to_model_tracker.h"
+#include "remote_server/reconstruction/surfel_map.h"
+#include "remote_server/sources/source_factory.h"
+
+namespace fr::recon {
+namespace {
+
+constexpr int kMapFrames = 20;
+
+struct Scene {
+  ParallelExecutor pool;
+  SurfelMap map{SurfelMapOptions{}, &pool};
+  FramePyramid next;
+  RgbdFrame next_frame;
+  Eigen::Isometry3f T_last = Eigen::Isometry3f::Identity();
+  CameraIntrinsics k;
+};
+
+Scene& TheScene() {
+  static Scene* scene = [] {
+    auto* s = new Scene;
+    const std::string dir = std::string(FR_DATASETS_DIR) + "/7scenes_redkitchen";
+    const std::string uri = std::filesystem::is_directory(dir) ? "7scenes:" + dir : "synthetic";
+    auto source = OpenSource(uri);
+    if (!source.ok()) std::abort();
+    for (int i = 0; i <= kMapFrames; ++i) {
+      auto frame = (*source)->ReadFrame(i);
+      if (!frame.ok() || !frame->T_world_camera) std::abort();
+      s->k = frame->intrinsics;
+      s->k.width = frame->width();
+      s->k.height = frame->height();
+      const FramePyramid p = BuildFramePyramid(frame->depth_m, frame->rgb, s->k);
+      if (i < kMapFrames) {
+        s->T_last = frame->T_world_camera->cast<float>();
+        s->map.Fuse(p.levels[0], frame->rgb, s->T_last, i);
+      } else {
+        s->next = p;
+        s->next_frame = std::move(*frame);
+      }
+    }
+    std::fprintf(stderr, "reconstruction_bench: %zu surfels (%zu stable) from %s\n", s->map.size(),
+                 s->map.stable_count(), uri.c_str());
+    return s;
+  }();
+  return *scene;
+}
+
+void BM_PredictStable(benchmark::State& state) {
+  Scene& s = TheScene();
+  ModelPrediction prediction;
+  for (auto _ : state) {
+    s.map.Predict(s.T_last, s.k, state.range(0) == 1, 2, &prediction);
+    benchmark::DoNotOptimize(prediction.index.data);
+  }
+}
+BENCHMARK(BM_PredictStable)
+    ->ArgName("stable_only")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+void BM_Track(benchmark::State& state) {
+  Scene& s = TheScene();
+  ModelPrediction prediction;
+  s.map.Predict(s.T_last, s.k, false, 2, &prediction);
+  FrameToModelTracker tracker({}, &s.pool);
+  for (auto _ : state) {
+    const TrackResult r = tracker.Track(s.next, prediction, s.T_last, s.T_last);
+    benchmark::DoNotOptimize(r.T_world_camera);
+    if (!r.ok) state.SkipWithError(r.reason.c_str());
+  }
+}
+BENCHMARK(BM_Track)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Pyramid(benchmark::State& state) {
+  Scene& s = TheScene();
+  for (auto _ : state) {
+    const FramePyramid p = BuildFramePyramid(s.next_frame.depth_m, s.next_frame.rgb, s.k);
+    benchmark::DoNotOptimize(p.levels.data());
+  }
+}
+BENCHMARK(BM_Pyramid)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace fr::recon
+
+BENCHMARK_MAIN();
