@@ -16,6 +16,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -284,7 +285,8 @@ nlohmann::json ErrorJson(const fr::recon::TrajectoryError& e) {
 int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli& cli,
             const std::string& pose, bool all, bool compare_opencv, const std::string& json_out,
             const std::string& trajectory_out, float rgb_weight, const std::string& tracker,
-            const std::string& loss, const std::string& prediction) {
+            const std::string& loss, const std::string& prediction,
+            const std::vector<int>& iterations, double convergence_step) {
   auto source = fr::OpenSource(uri, cli.source);
   if (!source.ok()) return Fail(source.status());
   fr::recon::ReconstructionRunOptions o;
@@ -304,6 +306,18 @@ int RunFuse(const std::string& uri, const std::string& out, const fr::SourceCli&
         fr::InvalidArgumentError("--prediction '" + prediction + "': expected 'stable' or 'all'"));
   }
   o.fusion.predict_stable_only = prediction == "stable";
+  if (!iterations.empty()) {
+    if (iterations.size() > 3 ||
+        std::any_of(iterations.begin(), iterations.end(), [](int n) { return n < 1 || n > 100; })) {
+      return Fail(fr::InvalidArgumentError(
+          "--iterations: one to three counts in [1, 100], finest level first"));
+    }
+    o.fusion.tracker.iterations = iterations;
+  }
+  if (!(convergence_step >= 0.0)) {
+    return Fail(fr::InvalidArgumentError("--convergence-step: must be >= 0"));
+  }
+  o.fusion.tracker.convergence_step = convergence_step;
   o.first = cli.playback.first_frame;
   o.count = cli.playback.frame_count > 0 ? cli.playback.frame_count : 0;
   o.compare_opencv = compare_opencv;
@@ -440,6 +454,13 @@ int main(int argc, char** argv) {
   std::string prediction = "stable";
   fuse->add_option("--prediction", prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
+  std::vector<int> iterations;
+  fuse->add_option("--iterations", iterations,
+                   "the model tracker's Gauss-Newton iterations per level, finest first (2,2,2)")
+      ->delimiter(',');
+  double convergence_step = fr::recon::TrackerOptions().convergence_step;
+  fuse->add_option("--convergence-step", convergence_step,
+                   "stop a level when the step's norm falls below this (default 1e-6)");
   fuse->add_flag("--compare-opencv", compare_opencv, "also run OpenCV's RgbdICPOdometry");
   fuse->add_option("--json", json_out, "write the figures as JSON");
   fuse->add_option("--trajectory", trajectory_out, "write the estimated poses (TUM format)");
@@ -465,6 +486,6 @@ int main(int argc, char** argv) {
   if (*objects) return RunObjects(uri, cli, model, every, json_out, save_dir);
   if (*fuse)
     return RunFuse(uri, out, cli, pose, all, compare_opencv, json_out, trajectory_out, rgb_weight,
-                   tracker, loss, prediction);
+                   tracker, loss, prediction, iterations, convergence_step);
   return RunCloud(uri, frame_index, out, cli);
 }
