@@ -46,6 +46,8 @@ pkg_check_modules(OPENNI2 IMPORTED_TARGET libopenni2)
 find_package(draco REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(OpenSSL 1.1 REQUIRED)
+find_package(fmt 9 REQUIRED)
+find_package(spdlog 1.10 REQUIRED)
 # PCL only for the octree comparison codec and the VoxelGrid benchmark baseline.
 find_package(PCL 1.12 QUIET COMPONENTS common io octree filters)
 
@@ -69,8 +71,9 @@ endif()
 # --- install: binaries, libraries, headers and a CMake package config ---
 include(CMakePackageConfigHelpers)
 install(EXPORT frTargets NAMESPACE fr:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fr)
+set(FR_INCLUDE_ROOT ${CMAKE_INSTALL_INCLUDEDIR}/fr)
 configure_package_config_file(cmake/frConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/frConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fr)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fr PATH_VARS FR_INCLUDE_ROOT)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/frConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/frConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/frConfigVersion.cmake

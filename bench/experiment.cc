@@ -10,6 +10,7 @@
 #include "codec/region_codec.h"
 #include "core/clock.h"
 #include "core/progress_line.h"
+#include "core/units.h"
 #include "net/link_emulator.h"
 #include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/source_factory.h"
@@ -71,14 +72,11 @@ double StreamedQuality(const ExperimentResult& result, const std::string& condit
 }  // namespace
 
 Status ExperimentOptions::Validate() const {
-  FR_RETURN_IF_ERROR(SceneModeFromString(mode).status().WithContext("--mode"));
   if (positions < 1 || positions > 100)
     return InvalidArgumentError("--positions must be in 1..100");
   if (frames < 2) return InvalidArgumentError("--frames must be >= 2");
   if (conditions.empty()) return InvalidArgumentError("--conditions is empty");
   for (const auto& c : conditions) FR_RETURN_IF_ERROR(foveation::ParseCondition(c).status());
-  FR_RETURN_IF_ERROR(proto::StreamModeFromString(streams).status());
-  FR_RETURN_IF_ERROR(codec::CodecIdFromString(codec).status());
   if (!link.empty()) FR_RETURN_IF_ERROR(net::LinkSpec::Parse(link).status());
   if (target_latency_ms < 0 || target_latency_ms > 10000) {
     return InvalidArgumentError("--target-latency-ms must be in 0..10000");
@@ -111,8 +109,7 @@ std::vector<Eigen::Isometry3f> HmdPositions(const Eigen::Isometry3f& first_camer
     const float a = i == 0 ? 0.0f : yaw(rng), e = i == 0 ? 0.0f : pitch(rng);
     const Eigen::Vector3f right = first_camera.linear().col(0);
     const Eigen::Vector3f dir =
-        (Eigen::AngleAxisf(a * static_cast<float>(M_PI) / 180.0f, down) *
-         Eigen::AngleAxisf(e * static_cast<float>(M_PI) / 180.0f, right) * back)
+        (Eigen::AngleAxisf(DegToRad(a), down) * Eigen::AngleAxisf(DegToRad(e), right) * back)
             .normalized();
     Eigen::Isometry3f T = Eigen::Isometry3f::Identity();
     T.translation() = centre + dir * distance * s;
@@ -131,7 +128,7 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
   ExperimentResult result;
   result.options = o;
   result.machine = MachineDescription();
-  FR_ASSIGN_OR_RETURN(const codec::CodecId codec_id, codec::CodecIdFromString(o.codec));
+  const codec::CodecId codec_id = o.codec;
 
   // Scene centre and first pose from frame 0.
   FR_ASSIGN_OR_RETURN(auto probe_source, OpenSource(o.source));
@@ -173,7 +170,7 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       producer_options.playback.loop = true;  // shorter sources repeat until `frames` were played
       // Map mode: the map grows from the first frame for every condition and position (the
       // thesis streamed ElasticFusion's growing map); ground-truth poses where the source has them.
-      producer_options.scene = *SceneModeFromString(o.mode);
+      producer_options.scene = o.mode;
       // The whole-map stream (--map-stream full): its quality samples compare each frame's
       // foveated map with the reference. The delta stream is measured by
       // scripts/delta-map-benchmarks.sh (docs/delta_streaming.md).
@@ -208,7 +205,7 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
       client.trust_octree = codec_id == codec::CodecId::kPclOctree;  // our own server
       client.session.hello.client_name = "fr_bench";
       client.session.hello.condition = condition;
-      client.session.hello.stream_mode = *proto::StreamModeFromString(o.streams);
+      client.session.hello.stream_mode = o.streams;
       client.gaze = gaze;
       client.head_pose = result.head_poses[p];
       client.render = o.render;

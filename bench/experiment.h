@@ -15,8 +15,11 @@
 
 #include <Eigen/Geometry>
 
+#include "codec/region_codec.h"
 #include "core/status.h"
 #include "foveation/metrics.h"
+#include "proto/messages.h"
+#include "remote_server/streaming/scene_producer.h"
 #include "user_client/client_stats.h"
 
 namespace fr::bench {
@@ -26,15 +29,15 @@ struct ExperimentOptions {
   std::vector<std::string> conditions = {"F0", "F1", "F2", "F3", "FREF"};
   int positions = 5;
   int frames = 400;  // per position and condition (thesis: 400 raw)
-  std::string mode = "raw";
-  std::string streams = "single";
+  SceneMode mode = SceneMode::kRaw;
+  proto::StreamMode streams = proto::StreamMode::kSingle;
   std::uint32_t seed = 1;
   std::string gaze_csv;  // empty: synthetic scanpath seeded per position
   bool render = true;    // off-screen rendering at the HMD resolution
   int width = 1440, height = 1600;
   int quality_samples = 4;  // frames per position for the quality metrics
   double rate_hz = 0.0;     // source rate (0 = nominal)
-  std::string codec = "draco";
+  codec::CodecId codec = codec::CodecId::kDraco;
   // Object-level conditions (REF, SEMA, ... MERG_FOV): the detector the server's object layer
   // uses (a Darknet directory or .onnx; empty = geometric segments only).
   std::string detector_model;

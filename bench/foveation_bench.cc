@@ -18,6 +18,7 @@
 
 #include "codec/region_codec.h"
 #include "core/parallel_executor.h"
+#include "core/visual_field.h"
 #include "foveation/foveated_sampler.h"
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/sources/back_projection.h"
@@ -95,7 +96,8 @@ void BM_PartitionF2(benchmark::State& state) {
   const Frame& f = TheFrame();
   foveation::GazeConePartitioner partitioner(state.range(0) > 1 ? &Pool() : nullptr);
   std::vector<std::uint8_t> labels;
-  const std::vector<double> bounds = {5, 8, 18, 30};
+  const std::vector<double> bounds = {kFoveaBoundDeg, kParafoveaBoundDeg, kPerifoveaBoundDeg,
+                                      kNearPeripheralBoundDeg};
   for (auto _ : state) {
     partitioner.Partition(f.cloud, f.gaze, bounds, {}, &labels);
     benchmark::DoNotOptimize(labels.data());
@@ -183,10 +185,12 @@ void BM_PclVoxelGridFarLeaf(benchmark::State& state) {
 BENCHMARK(BM_PclVoxelGridFarLeaf)->Unit(benchmark::kMillisecond)->UseRealTime();
 #endif
 
+// Arg: Draco's speed (0 best compression .. 10 fastest); 7 is Draco's default, 10 the project's.
 void BM_DracoEncodeFref(benchmark::State& state) {
   const Frame& f = TheFrame();
   codec::CodecOptions o;
   o.foveated_quantisation = false;  // 11 bits over the whole cloud
+  o.draco_speed = static_cast<int>(state.range(0));
   auto codec = codec::MakeCodec(codec::CodecId::kDraco, o);
   std::vector<std::uint8_t> bytes;
   for (auto _ : state) {
@@ -195,7 +199,7 @@ void BM_DracoEncodeFref(benchmark::State& state) {
   }
   state.counters["bytes"] = static_cast<double>(bytes.size());
 }
-BENCHMARK(BM_DracoEncodeFref)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DracoEncodeFref)->Arg(7)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_DracoDecodeFref(benchmark::State& state) {
   const Frame& f = TheFrame();

@@ -17,6 +17,8 @@
 
 #include "bench/many_clients.h"
 #include "bench/report.h"
+#include "core/files.h"
+#include "core/log_cli.h"
 
 namespace {
 
@@ -38,10 +40,8 @@ int RunManyClients(fr::bench::ManyClientsOptions m, const std::string& out) {
   }
   const std::string md = fr::bench::ManyClientsMarkdown(*result);
   std::printf("%s", md.c_str());
-  std::error_code ec;
-  std::filesystem::create_directories(out, ec);
-  if (ec) {
-    std::fprintf(stderr, "fr_bench: --out %s: %s\n", out.c_str(), ec.message().c_str());
+  if (const fr::Status s = fr::MakeDirectories(out, "--out"); !s.ok()) {
+    std::fprintf(stderr, "fr_bench: %s\n", s.ToString().c_str());
     return 1;
   }
   std::ofstream(out + "/many_clients.md") << md;
@@ -66,11 +66,12 @@ int main(int argc, char** argv) {
   app.add_option("--conditions", conditions, "comma-separated conditions");
   app.add_option("--positions", o.positions, "randomised HMD positions (thesis: 5)");
   app.add_option("--frames", o.frames, "frames per position and condition (thesis: 400 raw)");
-  app.add_option("--mode", o.mode, "raw (each frame's cloud) | map (the growing surfel map)");
-  app.add_option("--streams", o.streams, "single | parallel");
+  std::string mode = "raw", streams = "single", codec = "draco";
+  app.add_option("--mode", mode, "raw (each frame's cloud) | map (the growing surfel map)");
+  app.add_option("--streams", streams, "single | parallel");
   app.add_option("--seed", o.seed, "seed of positions and scanpaths");
   app.add_option("--gaze", o.gaze_csv, "gaze CSV instead of the synthetic scanpath");
-  app.add_option("--codec", o.codec, "draco | raw | octree");
+  app.add_option("--codec", codec, "draco | raw | octree");
   app.add_option("--rate", o.rate_hz, "source rate in Hz (0 = nominal)");
   app.add_option("--quality-samples", o.quality_samples,
                  "frames per position for the PSNR metrics");
@@ -104,8 +105,23 @@ int main(int argc, char** argv) {
                  "remote_server --raw-stream)");
   app.add_option("--map-stream", map_streams,
                  "with --clients in map mode: delta, full or both (remote_server --map-stream)");
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
   o.conditions = SplitCommas(conditions);
+  const auto scene_mode = fr::SceneModeFromString(mode);
+  const auto stream_mode = fr::proto::StreamModeFromString(streams);
+  const auto codec_id = fr::codec::CodecIdFromString(codec);
+  for (const fr::Status& s :
+       {scene_mode.status().WithContext("--mode"), stream_mode.status().WithContext("--streams"),
+        codec_id.status().WithContext("--codec")}) {
+    if (!s.ok()) {
+      std::fprintf(stderr, "fr_bench: %s\n", s.ToString().c_str());
+      return 2;
+    }
+  }
+  o.mode = *scene_mode;
+  o.streams = *stream_mode;
+  o.codec = *codec_id;
   if (!clients.empty()) {
     fr::bench::ManyClientsOptions m;
     m.source = o.source;
@@ -125,8 +141,8 @@ int main(int argc, char** argv) {
         return 1;
       }
     }
-    m.mode = o.mode;
-    m.streams = SplitCommas(o.mode == "map" ? map_streams : raw_streams);
+    m.mode = mode;
+    m.streams = SplitCommas(mode == "map" ? map_streams : raw_streams);
     if (app.count("--frames") > 0) m.frames = o.frames;
     if (quick) m.frames = 12;
     m.rate_hz = o.rate_hz;

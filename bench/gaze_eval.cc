@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <sstream>
 
-#include "bench/statistics.h"
+#include "core/statistics.h"
+#include "core/units.h"
+#include "core/validate.h"
 #include "foveation/acuity.h"
 #include "foveation/gaze_cone_partitioner.h"
 #include "gaze/angles.h"
@@ -17,14 +19,14 @@ ErrorStats Stats(const std::vector<double>& v) {
   ErrorStats s;
   s.n = v.size();
   if (v.empty()) return s;
-  const Describe d = Summarise(v);
+  const Summary d = Summarise(v);
   s.mean = d.mean;
   s.p95 = d.p95;
   return s;
 }
 
 double SolidAngleFactor(double bound_deg, double widened_deg) {
-  const double r = M_PI / 180.0;
+  const double r = DegToRad(1.0);
   return (1.0 - std::cos(widened_deg * r)) / (1.0 - std::cos(bound_deg * r));
 }
 
@@ -54,6 +56,7 @@ std::vector<FrameLatency> Schedule(const GazeEvalOptions& o, double t0, double t
 }  // namespace
 
 StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOptions& o) {
+  FR_RETURN_IF_ERROR(o.Validate());
   if (trace.samples.size() < 2) return InvalidArgumentError("gaze trace: fewer than two samples");
   if (!(o.gaze_rate_hz > 0) || !(o.display_rate_hz > 0))
     return InvalidArgumentError("gaze eval: rates must be positive");
@@ -377,6 +380,16 @@ StatusOr<std::vector<FrameLatency>> FrameLatenciesFromStats(const nlohmann::json
   }
   if (out.empty()) return MalformedError(name + ": no frame with a gaze-to-photon latency");
   return out;
+}
+
+Status GazeEvalOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireNonNegative("latency_s", latency_s));
+  FR_RETURN_IF_ERROR(RequireInRange("display_rate_hz", display_rate_hz, 1.0, 1000.0));
+  FR_RETURN_IF_ERROR(RequireInRange("gaze_rate_hz", gaze_rate_hz, 1.0, 10000.0));
+  FR_RETURN_IF_ERROR(RequireNonNegative("post_saccade_window_s", post_saccade_window_s));
+  if (methods.empty()) return InvalidArgumentError("methods: at least one prediction method");
+  FR_RETURN_IF_ERROR(predictor.Validate());
+  return events.Validate();
 }
 
 }  // namespace fr::bench

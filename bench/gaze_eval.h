@@ -41,6 +41,7 @@ struct GazeEvalOptions {
                                                  gaze::PredictionMethod::kSaccade};
   gaze::PredictorOptions predictor;
   gaze::EventDetectorOptions events;
+  Status Validate() const;
 };
 
 struct FrameGazeEval {

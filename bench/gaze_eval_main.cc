@@ -14,6 +14,8 @@
 #include <CLI/CLI.hpp>
 
 #include "bench/gaze_eval.h"
+#include "core/files.h"
+#include "core/log_cli.h"
 #include "gaze/gaze_source.h"
 
 extern char** environ;
@@ -108,6 +110,7 @@ int main(int argc, char** argv) {
                "world gaze: head pose times eye-in-head direction)");
   app.add_option("--json", json_path, "write the results as JSON");
   app.add_option("--out", out_dir, "write table, per-frame CSV and plot into this directory");
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
 
   o.latency_s = latency_ms * 1e-3;
@@ -148,9 +151,7 @@ int main(int argc, char** argv) {
     if (!s.ok()) return Fail(s);
   }
   if (!out_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(out_dir, ec);
-    if (ec) return Fail(fr::IoError(out_dir + ": " + ec.message()));
+    if (const fr::Status s = fr::MakeDirectories(out_dir, "--out"); !s.ok()) return Fail(s);
     const std::string dir = std::filesystem::absolute(out_dir).string();
     for (const auto& [name, text] : {std::pair<std::string, std::string>{"gaze_table.md", table},
                                      {"gaze_frames.csv", fr::bench::GazeEvalFramesCsv(*result)},

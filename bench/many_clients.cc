@@ -7,7 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/experiment.h"
-#include "bench/statistics.h"
+#include "core/log.h"
+#include "core/statistics.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/stream_server.h"
 #include "user_client/client_app.h"
@@ -86,7 +87,7 @@ StatusOr<ManyClientsRun> RunOnce(const ManyClientsOptions& o, const std::string&
 }
 
 template <typename F>
-Describe OverClients(const ManyClientsRun& run, F value) {
+Summary OverClients(const ManyClientsRun& run, F value) {
   std::vector<double> v;
   for (const auto& s : run.summaries) v.push_back(value(s));
   return Summarise(std::move(v));
@@ -147,8 +148,8 @@ StatusOr<ManyClientsResult> RunManyClients(const ManyClientsOptions& options) {
   for (const std::string& stream : options.streams) {
     for (int n : options.client_counts) {
       if (options.progress) {
-        std::fprintf(stderr, "fr_bench: %d client%s, %s stream %s\n", n, n == 1 ? "" : "s",
-                     options.mode.c_str(), stream.c_str());
+        log::Info("fr_bench: {} client{}, {} stream {}", n, n == 1 ? "" : "s", options.mode,
+                  stream);
       }
       FR_ASSIGN_OR_RETURN(ManyClientsRun run, RunOnce(options, stream, n));
       result.runs.push_back(std::move(run));
@@ -178,12 +179,12 @@ std::string ManyClientsMarkdown(const ManyClientsResult& result) {
         md += line;
         continue;
       }
-      const Describe fps = OverClients(run, FramesPerSecond);
-      const Describe e2e = OverClients(run, [](const ClientSummary& s) { return s.e2e_ms.median; });
-      const Describe p95 = OverClients(run, [](const ClientSummary& s) { return s.e2e_ms.p95; });
-      const Describe dropped =
+      const Summary fps = OverClients(run, FramesPerSecond);
+      const Summary e2e = OverClients(run, [](const ClientSummary& s) { return s.e2e_ms.median; });
+      const Summary p95 = OverClients(run, [](const ClientSummary& s) { return s.e2e_ms.p95; });
+      const Summary dropped =
           OverClients(run, [](const ClientSummary& s) { return double(s.frames_dropped); });
-      const Describe bytes =
+      const Summary bytes =
           OverClients(run, [](const ClientSummary& s) { return s.bytes_per_frame.median; });
       const std::string encodings = IsSharedStream(stream)
                                         ? std::to_string(run.block_cache.misses) + " / " +

@@ -7,6 +7,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/clock.h"
+#include "core/files.h"
+#include "core/units.h"
+#include "core/validate.h"
 #include "foveation/condition.h"
 #include "foveation/foveated_sampler.h"
 #include "remote_server/sources/back_projection.h"
@@ -19,7 +22,7 @@ namespace {
 struct Rendered {
   cv::Mat rgb;
   std::size_t points = 0;
-  Describe draw_ms;
+  Summary draw_ms;
 };
 
 StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* renderer,
@@ -61,6 +64,7 @@ cv::Mat CoveredMask(const cv::Mat& rgb, const std::array<float, 3>& background) 
 }
 
 StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
+  FR_RETURN_IF_ERROR(o.Validate());
   FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
   FR_ASSIGN_OR_RETURN(RgbdFrame frame, source->ReadFrame(o.frame));
   PointCloud cloud;
@@ -73,7 +77,7 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
   gaze.direction = head.linear().col(2).normalized();
   FR_ASSIGN_OR_RETURN(auto context, gl::CreateOffscreenContext(o.width, o.height));
   FR_ASSIGN_OR_RETURN(auto renderer, gl::PointRenderer::Create(context.get()));
-  if (!o.save_dir.empty()) std::filesystem::create_directories(o.save_dir);
+  FR_RETURN_IF_ERROR(MakeDirectories(o.save_dir, "--save"));
   auto save = [&](const std::string& name, const cv::Mat& rgb) {
     if (o.save_dir.empty()) return;
     cv::Mat bgr;
@@ -131,7 +135,7 @@ StatusOr<std::vector<SeamRow>> MeasureSeams(const std::string& condition_name, i
   cv::Mat grey;
   cv::cvtColor(r.rgb, grey, cv::COLOR_RGB2GRAY);
   // Each pixel's eccentricity from the view's optical axis (the gaze).
-  const double f = height / (2.0 * std::tan(view.vertical_fov_deg * M_PI / 360.0));
+  const double f = height / (2.0 * std::tan(DegToRad(view.vertical_fov_deg) / 2.0));
   const double cx = (width - 1) / 2.0, cy = (height - 1) / 2.0;
   std::vector<SeamRow> rows;
   for (double b : condition.bounds_deg) {
@@ -140,7 +144,7 @@ StatusOr<std::vector<SeamRow>> MeasureSeams(const std::string& condition_name, i
     for (int v = 0; v < height; ++v) {
       const auto* row = grey.ptr<std::uint8_t>(v);
       for (int u = 0; u < width; ++u) {
-        const double e = std::atan(std::hypot(u - cx, v - cy) / f) * 180.0 / M_PI;
+        const double e = RadToDeg(std::atan(std::hypot(u - cx, v - cy) / f));
         if (e >= b - ring_deg && e < b) sum_in += row[u], ++n_in;
         if (e > b && e <= b + ring_deg) sum_out += row[u], ++n_out;
       }
@@ -154,6 +158,15 @@ StatusOr<std::vector<SeamRow>> MeasureSeams(const std::string& condition_name, i
     rows.push_back(s);
   }
   return rows;
+}
+
+Status RenderEvalOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireNonNegative("--frame", static_cast<double>(frame)));
+  FR_RETURN_IF_ERROR(RequireInRange("--width", width, 16, 16384));
+  FR_RETURN_IF_ERROR(RequireInRange("--height", height, 16, 16384));
+  FR_RETURN_IF_ERROR(view.Validate());
+  if (conditions.empty()) return InvalidArgumentError("--conditions: at least one");
+  return RequireInRange("timing_repeats", timing_repeats, 1, 10000);
 }
 
 }  // namespace fr::bench

@@ -11,8 +11,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "bench/statistics.h"
 #include "core/point_cloud.h"
+#include "core/statistics.h"
 #include "core/status.h"
 #include "user_client/render/point_renderer.h"
 
@@ -26,6 +26,7 @@ struct RenderEvalOptions {
   std::vector<std::string> conditions = {"F1", "F2", "F3", "continuous"};
   int timing_repeats = 10;
   std::string save_dir;  // when set: every render as PNG
+  Status Validate() const;
 };
 
 struct RenderEvalRow {
@@ -33,12 +34,12 @@ struct RenderEvalRow {
   std::size_t points = 0;
   std::size_t covered_px = 0, hole_px = 0;
   double hole_fraction = 0;  // hole_px / the FREF render's covered pixels
-  Describe draw_ms;          // Draw + the finished frame, over the repeats
+  Summary draw_ms;           // Draw + the finished frame, over the repeats
 };
 
 struct RenderEvalResult {
   std::size_t reference_points = 0, reference_covered_px = 0;
-  Describe reference_draw_ms;
+  Summary reference_draw_ms;
   std::vector<RenderEvalRow> rows;
 };
 

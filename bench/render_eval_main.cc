@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/render_eval.h"
+#include "core/log_cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fr_render_eval: holes, seams and drawing time of the client's renderer"};
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
   app.add_option("--seam-condition", seam_condition, "condition of the seam test (F2)");
   app.add_option("--save", o.save_dir, "write every render as PNG into this directory");
   app.add_option("--json", json_path, "write the results as JSON");
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
   o.conditions.clear();
   std::stringstream cs(conditions);

@@ -1,29 +1,64 @@
 #include "bench/report.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 
-#include "bench/statistics.h"
+#include "core/files.h"
+#include "core/log.h"
+#include "core/statistics.h"
 
 namespace fr::bench {
 namespace {
 
 namespace fs = std::filesystem;
 
-double Finite(double v) { return std::isfinite(v) ? v : 0.0; }
+// A number for the JSON report: JSON has no NaN or infinity, so a non-finite value is written as
+// null — visibly missing, never a plausible 0 (tests/bench/fr_bench_test.cc fails on null).
+nlohmann::json JsonNumber(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
+
+// Runs `gnuplot <script>` in `dir` (no shell: the names are passed as they are), its stderr to
+// /dev/null; the exit code, or an error when gnuplot cannot be started (not installed).
+StatusOr<int> RunGnuplot(const std::string& dir, const std::string& script) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addchdir_np(&actions, dir.c_str());
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  std::string program = "gnuplot", argument = script;
+  char* argv[] = {program.data(), argument.data(), nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return NotFoundError(std::string("gnuplot not started: ") + std::strerror(rc));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR)
+      return InternalError("waitpid on gnuplot: " + std::string(std::strerror(errno)));
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
 
 std::string Fmt(double v, int digits = 1) {
+  if (!std::isfinite(v)) return "-";
   char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, Finite(v));
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
   return buf;
 }
 
-std::string MeanSd(const Describe& d, int digits = 1) {
+std::string MeanSd(const Summary& d, int digits = 1) {
   if (d.n == 0) return "-";  // no sample (e.g. every sampled frame was empty)
   return Fmt(d.mean, digits) + " ± " + Fmt(d.sd, digits);
 }
@@ -49,19 +84,6 @@ struct Table {
       os << "\n";
     }
     return os.str() + "\n";
-  }
-  std::string Csv() const {
-    std::ostringstream os;
-    auto cell = [](const std::string& s) {
-      return s.find(',') != std::string::npos ? "\"" + s + "\"" : s;
-    };
-    for (std::size_t i = 0; i < header.size(); ++i) os << (i ? "," : "") << cell(header[i]);
-    os << "\n";
-    for (const auto& r : rows) {
-      for (std::size_t i = 0; i < r.size(); ++i) os << (i ? "," : "") << cell(r[i]);
-      os << "\n";
-    }
-    return os.str();
   }
 };
 
@@ -137,153 +159,183 @@ std::map<std::string, ConditionData> Collect(const ExperimentResult& r) {
   return data;
 }
 
-nlohmann::json DescribeJson(const Describe& d) {
-  return {{"mean", Finite(d.mean)},
-          {"sd", Finite(d.sd)},
-          {"median", Finite(d.median)},
-          {"p95", Finite(d.p95)},
+nlohmann::json SummaryJson(const Summary& d) {
+  return {{"mean", JsonNumber(d.mean)},
+          {"sd", JsonNumber(d.sd)},
+          {"median", JsonNumber(d.median)},
+          {"p95", JsonNumber(d.p95)},
           {"n", d.n}};
 }
 
-}  // namespace
+// What every table reads: each condition's pooled samples and the reference of the reductions
+// (FREF, or the object-level REF: the same untouched cloud).
+struct ReportData {
+  std::map<std::string, ConditionData> data;
+  std::vector<std::string> conditions;
+  std::string ref_name;
+  const ConditionData* ref = nullptr;
+  std::string link_description;
+};
 
-Report BuildReport(const ExperimentResult& r) {
-  const auto data = Collect(r);
-  const auto& conditions = r.options.conditions;
-  // The reference of the reductions: FREF, or the object-level REF (the same untouched cloud).
-  const std::string ref_name = data.count("FREF") ? "FREF" : data.count("REF") ? "REF" : "";
-  const ConditionData* ref = ref_name.empty() ? nullptr : &data.at(ref_name);
+// Bandwidth and end-to-end latency per condition (thesis Tables 3.4, 3.5).
+Table BandwidthLatencyTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  const std::string& ref_name = in.ref_name;
+  const ConditionData* ref = in.ref;
+  Table t{"bandwidth_latency",
+          "Bandwidth and end-to-end latency per condition (Table 3.4 / 3.5 shape)",
+          {"condition", "MB/s (mean ± sd over positions)",
+           "bandwidth reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
+           "latency ms (mean ± sd)", "median ms", "p95 ms",
+           "latency reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
+           "frames", "partial", "dropped"},
+          {}};
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    const Summary bw = Summarise(d.mbps), lat = Summarise(d.e2e);
+    t.rows.push_back(
+        {c, MeanSd(bw, 3), ref ? Fmt(Reduction(bw.mean, Summarise(ref->mbps).mean)) : "-",
+         MeanSd(lat), Fmt(lat.median), Fmt(lat.p95),
+         ref ? Fmt(Reduction(lat.mean, Summarise(ref->e2e).mean)) : "-", std::to_string(d.frames),
+         std::to_string(d.partial), std::to_string(d.dropped)});
+  }
+  return t;
+}
+
+// Frame rate, latency, gaze age and the rate controller per condition.
+Table LinkTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  // Over a constrained link (fr_bench --link), or any run: what the link did to each
+  // condition — frame rate, latency, gaze age at display, and the rate controller's state.
+  Table t{
+      "link",
+      "Link and latency per condition" + (in.link_description.empty()
+                                              ? std::string(" (loopback)")
+                                              : " over the emulated link: " + in.link_description),
+      {"condition", "frames/s rendered", "e2e median ms", "e2e p95 ms", "gaze-to-photon median ms",
+       "gaze-to-photon p95 ms", "Mbit/s received", "quality median (min)", "rate estimate Mbit/s",
+       "server send queue p95 ms", "frames held (max)", "best RTT ms"},
+      {}};
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    const Summary lat = Summarise(d.e2e), g2p = Summarise(d.gaze_to_photon);
+    const Summary q = Summarise(d.quality);
+    double q_min = 1.0;
+    for (double v : d.quality) q_min = std::min(q_min, v);
+    t.rows.push_back({c, Fmt(Summarise(d.fps).mean), Fmt(lat.median), Fmt(lat.p95), Fmt(g2p.median),
+                      Fmt(g2p.p95), Fmt(Summarise(d.mbps).mean * 8.0, 2),
+                      d.quality.empty() ? "-" : Fmt(q.median, 2) + " (" + Fmt(q_min, 2) + ")",
+                      d.rate_mbps.empty() ? "-" : Fmt(Summarise(d.rate_mbps).median, 1),
+                      Fmt(Summarise(d.send_queue_p95).mean), std::to_string(d.max_frames_held),
+                      Fmt(Summarise(d.rtt).mean, 2)});
+  }
+  return t;
+}
+
+// Stage latencies per condition (thesis Table 3.9).
+Table StageLatencyTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  Table t{"stage_latency",
+          "Stage latencies in ms, mean ± sd over frames (Table 3.9 shape)",
+          {"stage"},
+          {}};
+  for (const auto& c : conditions) t.header.push_back(c);
+  for (const auto& stage : StageNames()) {
+    std::vector<std::string> row = {stage};
+    for (const auto& c : conditions)
+      row.push_back(MeanSd(Summarise(data.at(c).stages.at(stage)), 2));
+    t.rows.push_back(row);
+  }
+  std::vector<std::string> total = {"sum of stages"}, e2e = {"end to end"};
+  for (const auto& c : conditions) {
+    double sum = 0;
+    for (const auto& stage : StageNames()) sum += Summarise(data.at(c).stages.at(stage)).mean;
+    total.push_back(Fmt(sum, 2));
+    e2e.push_back(MeanSd(Summarise(data.at(c).e2e), 2));
+  }
+  t.rows.push_back(total);
+  t.rows.push_back(e2e);
+  return t;
+}
+
+// Points per frame and volumetric density (thesis Tables 3.7, 3.8).
+Table PointsDensityTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  const std::string& ref_name = in.ref_name;
+  const ConditionData* ref = in.ref;
+  Table t{"points_density",
+          "Points per frame and mean volumetric density (Tables 3.7, 3.8 shape)",
+          {"condition", "points / frame (mean ± sd)",
+           "points reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
+           "bytes / frame (mean)", "density pts/m³ (mean)", "density of FREF at same R",
+           "density reduction %"},
+          {}};
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    const Summary pts = Summarise(d.points), dens = Summarise(d.density),
+                  rdens = Summarise(d.ref_density);
+    t.rows.push_back({c, MeanSd(pts, 0),
+                      ref ? Fmt(Reduction(pts.mean, Summarise(ref->points).mean)) : "-",
+                      Fmt(Summarise(d.bytes).mean, 0), Fmt(dens.mean, 0), Fmt(rdens.mean, 0),
+                      Fmt(Reduction(dens.mean, rdens.mean))});
+  }
+  return t;
+}
+
+// Quality against FREF of the same frame and position.
+Table QualityTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  Table t{"quality",
+          "Quality against FREF of the same frame and position (dB, mean ± sd)",
+          {"condition", "VD-PSNR (thesis)", "point-to-point PSNR", "MPEG D1", "MPEG D2", "luma",
+           "foveal D1", "foveal D2", "acuity-weighted D1"},
+          {}};
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    t.rows.push_back({c, MeanSd(Summarise(d.vd_psnr)), MeanSd(Summarise(d.p2p)),
+                      MeanSd(Summarise(d.d1)), MeanSd(Summarise(d.d2)), MeanSd(Summarise(d.luma)),
+                      MeanSd(Summarise(d.foveal_d1)), MeanSd(Summarise(d.foveal_d2)),
+                      MeanSd(Summarise(d.weighted_d1))});
+  }
+  return t;
+}
+
+// Welch's t-tests between every pair of conditions.
+Table TTestTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  Table t{"t_tests",
+          "Welch's t-tests between conditions (per-frame samples; two-sided p)",
+          {"pair", "latency t", "latency df", "latency p", "bytes/frame t", "bytes/frame p"},
+          {}};
+  for (std::size_t i = 0; i < conditions.size(); ++i) {
+    for (std::size_t j = i + 1; j < conditions.size(); ++j) {
+      const ConditionData& a = data.at(conditions[i]);
+      const ConditionData& b = data.at(conditions[j]);
+      const WelchTTestResult lat = WelchTTest(a.e2e, b.e2e), bytes = WelchTTest(a.bytes, b.bytes);
+      auto p = [](const WelchTTestResult& tt) {
+        if (!tt.valid) return std::string("-");
+        char buf[32];
+        std::snprintf(buf, sizeof(buf), "%.3g", tt.p);
+        return std::string(buf);
+      };
+      t.rows.push_back({conditions[i] + " vs " + conditions[j], Fmt(lat.t, 2), Fmt(lat.df, 1),
+                        p(lat), Fmt(bytes.t, 2), p(bytes)});
+    }
+  }
+  return t;
+}
+
+// Object level (thesis Tables 4.1–4.8): each condition set against its reference, pairwise
+// Welch t-tests on per-frame bandwidth and latency, as the thesis' two-way t-test tables.
+std::vector<Table> ObjectTTestTables(const ReportData& in) {
+  const auto& data = in.data;
   std::vector<Table> tables;
-
-  {
-    Table t{"bandwidth_latency",
-            "Bandwidth and end-to-end latency per condition (Table 3.4 / 3.5 shape)",
-            {"condition", "MB/s (mean ± sd over positions)",
-             "bandwidth reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
-             "latency ms (mean ± sd)", "median ms", "p95 ms",
-             "latency reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
-             "frames", "partial", "dropped"},
-            {}};
-    for (const auto& c : conditions) {
-      const ConditionData& d = data.at(c);
-      const Describe bw = Summarise(d.mbps), lat = Summarise(d.e2e);
-      t.rows.push_back(
-          {c, MeanSd(bw, 3), ref ? Fmt(Reduction(bw.mean, Summarise(ref->mbps).mean)) : "-",
-           MeanSd(lat), Fmt(lat.median), Fmt(lat.p95),
-           ref ? Fmt(Reduction(lat.mean, Summarise(ref->e2e).mean)) : "-", std::to_string(d.frames),
-           std::to_string(d.partial), std::to_string(d.dropped)});
-    }
-    tables.push_back(t);
-  }
-  {
-    // Over a constrained link (fr_bench --link), or any run: what the link did to each
-    // condition — frame rate, latency, gaze age at display, and the rate controller's state.
-    Table t{"link",
-            "Link and latency per condition" +
-                (r.link_description.empty() ? std::string(" (loopback)")
-                                            : " over the emulated link: " + r.link_description),
-            {"condition", "frames/s rendered", "e2e median ms", "e2e p95 ms",
-             "gaze-to-photon median ms", "gaze-to-photon p95 ms", "Mbit/s received",
-             "quality median (min)", "rate estimate Mbit/s", "server send queue p95 ms",
-             "frames held (max)", "best RTT ms"},
-            {}};
-    for (const auto& c : conditions) {
-      const ConditionData& d = data.at(c);
-      const Describe lat = Summarise(d.e2e), g2p = Summarise(d.gaze_to_photon);
-      const Describe q = Summarise(d.quality);
-      double q_min = 1.0;
-      for (double v : d.quality) q_min = std::min(q_min, v);
-      t.rows.push_back({c, Fmt(Summarise(d.fps).mean), Fmt(lat.median), Fmt(lat.p95),
-                        Fmt(g2p.median), Fmt(g2p.p95), Fmt(Summarise(d.mbps).mean * 8.0, 2),
-                        d.quality.empty() ? "-" : Fmt(q.median, 2) + " (" + Fmt(q_min, 2) + ")",
-                        d.rate_mbps.empty() ? "-" : Fmt(Summarise(d.rate_mbps).median, 1),
-                        Fmt(Summarise(d.send_queue_p95).mean), std::to_string(d.max_frames_held),
-                        Fmt(Summarise(d.rtt).mean, 2)});
-    }
-    tables.push_back(t);
-  }
-  {
-    Table t{"stage_latency",
-            "Stage latencies in ms, mean ± sd over frames (Table 3.9 shape)",
-            {"stage"},
-            {}};
-    for (const auto& c : conditions) t.header.push_back(c);
-    for (const auto& stage : StageNames()) {
-      std::vector<std::string> row = {stage};
-      for (const auto& c : conditions)
-        row.push_back(MeanSd(Summarise(data.at(c).stages.at(stage)), 2));
-      t.rows.push_back(row);
-    }
-    std::vector<std::string> total = {"sum of stages"}, e2e = {"end to end"};
-    for (const auto& c : conditions) {
-      double sum = 0;
-      for (const auto& stage : StageNames()) sum += Summarise(data.at(c).stages.at(stage)).mean;
-      total.push_back(Fmt(sum, 2));
-      e2e.push_back(MeanSd(Summarise(data.at(c).e2e), 2));
-    }
-    t.rows.push_back(total);
-    t.rows.push_back(e2e);
-    tables.push_back(t);
-  }
-  {
-    Table t{"points_density",
-            "Points per frame and mean volumetric density (Tables 3.7, 3.8 shape)",
-            {"condition", "points / frame (mean ± sd)",
-             "points reduction vs " + (ref_name.empty() ? std::string("FREF") : ref_name) + " %",
-             "bytes / frame (mean)", "density pts/m³ (mean)", "density of FREF at same R",
-             "density reduction %"},
-            {}};
-    for (const auto& c : conditions) {
-      const ConditionData& d = data.at(c);
-      const Describe pts = Summarise(d.points), dens = Summarise(d.density),
-                     rdens = Summarise(d.ref_density);
-      t.rows.push_back({c, MeanSd(pts, 0),
-                        ref ? Fmt(Reduction(pts.mean, Summarise(ref->points).mean)) : "-",
-                        Fmt(Summarise(d.bytes).mean, 0), Fmt(dens.mean, 0), Fmt(rdens.mean, 0),
-                        Fmt(Reduction(dens.mean, rdens.mean))});
-    }
-    tables.push_back(t);
-  }
-  {
-    Table t{"quality",
-            "Quality against FREF of the same frame and position (dB, mean ± sd)",
-            {"condition", "VD-PSNR (thesis)", "point-to-point PSNR", "MPEG D1", "MPEG D2", "luma",
-             "foveal D1", "foveal D2", "acuity-weighted D1"},
-            {}};
-    for (const auto& c : conditions) {
-      const ConditionData& d = data.at(c);
-      t.rows.push_back({c, MeanSd(Summarise(d.vd_psnr)), MeanSd(Summarise(d.p2p)),
-                        MeanSd(Summarise(d.d1)), MeanSd(Summarise(d.d2)), MeanSd(Summarise(d.luma)),
-                        MeanSd(Summarise(d.foveal_d1)), MeanSd(Summarise(d.foveal_d2)),
-                        MeanSd(Summarise(d.weighted_d1))});
-    }
-    tables.push_back(t);
-  }
-  {
-    Table t{"t_tests",
-            "Welch's t-tests between conditions (per-frame samples; two-sided p)",
-            {"pair", "latency t", "latency df", "latency p", "bytes/frame t", "bytes/frame p"},
-            {}};
-    for (std::size_t i = 0; i < conditions.size(); ++i) {
-      for (std::size_t j = i + 1; j < conditions.size(); ++j) {
-        const ConditionData& a = data.at(conditions[i]);
-        const ConditionData& b = data.at(conditions[j]);
-        const TTest lat = WelchTTest(a.e2e, b.e2e), bytes = WelchTTest(a.bytes, b.bytes);
-        auto p = [](const TTest& tt) {
-          if (!tt.valid) return std::string("-");
-          char buf[32];
-          std::snprintf(buf, sizeof(buf), "%.3g", tt.p);
-          return std::string(buf);
-        };
-        t.rows.push_back({conditions[i] + " vs " + conditions[j], Fmt(lat.t, 2), Fmt(lat.df, 1),
-                          p(lat), Fmt(bytes.t, 2), p(bytes)});
-      }
-    }
-    tables.push_back(t);
-  }
-
-  // Object level (thesis Tables 4.1–4.8): each condition set against its reference, pairwise
-  // Welch t-tests on per-frame bandwidth and latency, as the thesis' two-way t-test tables.
   const std::vector<std::vector<std::string>> sets = {{"REF", "SEMA", "GEOM", "MERG"},
                                                       {"FOV", "SEMA_FOV", "GEOM_FOV", "MERG_FOV"}};
   for (std::size_t si = 0; si < sets.size(); ++si) {
@@ -305,7 +357,7 @@ Report BuildReport(const ExperimentResult& r) {
           const auto& a = bw ? data.at(present[i]).frame_mbps : data.at(present[i]).e2e;
           const auto& b = bw ? data.at(present[j]).frame_mbps : data.at(present[j]).e2e;
           const double ma = Summarise(a).mean, mb = Summarise(b).mean;
-          const TTest tt = WelchTTest(a, b);
+          const WelchTTestResult tt = WelchTTest(a, b);
           char p[32];
           std::snprintf(p, sizeof(p), "%.3g", tt.p);
           t.rows.push_back({present[i], present[j], Fmt(ma, bw ? 3 : 2), Fmt(mb, bw ? 3 : 2),
@@ -317,35 +369,39 @@ Report BuildReport(const ExperimentResult& r) {
       tables.push_back(t);
     }
   }
-  {
-    Table t{"objects",
-            "Objects received per frame and the semantic classes seen (frames)",
-            {"condition", "objects / frame (mean ± sd)", "semantic classes (frames received)"},
-            {}};
-    for (const auto& c : conditions) {
-      const ConditionData& d = data.at(c);
-      if (d.objects_frame.empty()) continue;
-      std::string classes;
-      for (const auto& [name, frames] : d.classes) {
-        classes += (classes.empty() ? "" : ", ") + name + " (" + std::to_string(frames) + ")";
-      }
-      t.rows.push_back({c, MeanSd(Summarise(d.objects_frame), 1), classes.empty() ? "-" : classes});
+  return tables;
+}
+
+// Objects received per frame and the semantic classes seen (no rows without object conditions).
+Table ObjectsTable(const ReportData& in) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  Table t{"objects",
+          "Objects received per frame and the semantic classes seen (frames)",
+          {"condition", "objects / frame (mean ± sd)", "semantic classes (frames received)"},
+          {}};
+  for (const auto& c : conditions) {
+    const ConditionData& d = data.at(c);
+    if (d.objects_frame.empty()) continue;
+    std::string classes;
+    for (const auto& [name, frames] : d.classes) {
+      classes += (classes.empty() ? "" : ", ") + name + " (" + std::to_string(frames) + ")";
     }
-    if (!t.rows.empty()) tables.push_back(t);
+    t.rows.push_back({c, MeanSd(Summarise(d.objects_frame), 1), classes.empty() ? "-" : classes});
   }
+  return t;
+}
 
-  Report report;
-  std::ostringstream md;
-  md << "## fr_bench: " << r.options.source << " (" << r.options.mode << ", " << r.options.streams
-     << " streams, " << r.options.positions << " positions x " << r.options.frames
-     << " frames, seed " << r.options.seed << ")\n\nMachine: " << r.machine << "\n\n";
-  for (const auto& t : tables) md << t.Markdown();
-  report.markdown = md.str();
-
-  nlohmann::json& j = report.json;
+// Every condition's figures and every table, for scripts.
+nlohmann::json ReportJson(const ExperimentResult& r, const ReportData& in,
+                          const std::vector<Table>& tables) {
+  const auto& data = in.data;
+  const auto& conditions = in.conditions;
+  const ConditionData* ref = in.ref;
+  nlohmann::json j;
   j["source"] = r.options.source;
-  j["mode"] = r.options.mode;
-  j["streams"] = r.options.streams;
+  j["mode"] = SceneModeToString(r.options.mode);
+  j["streams"] = proto::StreamModeToString(r.options.streams);
   j["positions"] = r.options.positions;
   j["frames"] = r.options.frames;
   j["seed"] = r.options.seed;
@@ -355,52 +411,76 @@ Report BuildReport(const ExperimentResult& r) {
   for (const auto& c : conditions) {
     const ConditionData& d = data.at(c);
     nlohmann::json cj;
-    cj["bandwidth_mb_s"] = DescribeJson(Summarise(d.mbps));
-    cj["e2e_ms"] = DescribeJson(Summarise(d.e2e));
-    cj["gaze_to_photon_ms"] = DescribeJson(Summarise(d.gaze_to_photon));
-    cj["frames_per_s"] = DescribeJson(Summarise(d.fps));
-    cj["server_send_queue_p95_ms"] = DescribeJson(Summarise(d.send_queue_p95));
+    cj["bandwidth_mb_s"] = SummaryJson(Summarise(d.mbps));
+    cj["e2e_ms"] = SummaryJson(Summarise(d.e2e));
+    cj["gaze_to_photon_ms"] = SummaryJson(Summarise(d.gaze_to_photon));
+    cj["frames_per_s"] = SummaryJson(Summarise(d.fps));
+    cj["server_send_queue_p95_ms"] = SummaryJson(Summarise(d.send_queue_p95));
     cj["max_frames_held"] = d.max_frames_held;
     if (!d.quality.empty()) {
-      cj["quality_scale"] = DescribeJson(Summarise(d.quality));
-      cj["rate_estimate_mbps"] = DescribeJson(Summarise(d.rate_mbps));
+      cj["quality_scale"] = SummaryJson(Summarise(d.quality));
+      cj["rate_estimate_mbps"] = SummaryJson(Summarise(d.rate_mbps));
     }
-    cj["points_per_frame"] = DescribeJson(Summarise(d.points));
-    cj["bytes_per_frame"] = DescribeJson(Summarise(d.bytes));
+    cj["points_per_frame"] = SummaryJson(Summarise(d.points));
+    cj["bytes_per_frame"] = SummaryJson(Summarise(d.bytes));
     cj["frames_rendered"] = d.frames;
     cj["frames_partial"] = d.partial;
     cj["frames_dropped"] = d.dropped;
     for (const auto& stage : StageNames())
-      cj["stage_ms"][stage] = DescribeJson(Summarise(d.stages.at(stage)));
-    cj["quality_db"] = {{"vd_psnr", DescribeJson(Summarise(d.vd_psnr))},
-                        {"point_to_point", DescribeJson(Summarise(d.p2p))},
-                        {"d1", DescribeJson(Summarise(d.d1))},
-                        {"d2", DescribeJson(Summarise(d.d2))},
-                        {"luma", DescribeJson(Summarise(d.luma))},
-                        {"foveal_d1", DescribeJson(Summarise(d.foveal_d1))},
-                        {"foveal_d2", DescribeJson(Summarise(d.foveal_d2))},
-                        {"weighted_d1", DescribeJson(Summarise(d.weighted_d1))}};
-    cj["density"] = {{"test", DescribeJson(Summarise(d.density))},
-                     {"reference", DescribeJson(Summarise(d.ref_density))}};
+      cj["stage_ms"][stage] = SummaryJson(Summarise(d.stages.at(stage)));
+    cj["quality_db"] = {{"vd_psnr", SummaryJson(Summarise(d.vd_psnr))},
+                        {"point_to_point", SummaryJson(Summarise(d.p2p))},
+                        {"d1", SummaryJson(Summarise(d.d1))},
+                        {"d2", SummaryJson(Summarise(d.d2))},
+                        {"luma", SummaryJson(Summarise(d.luma))},
+                        {"foveal_d1", SummaryJson(Summarise(d.foveal_d1))},
+                        {"foveal_d2", SummaryJson(Summarise(d.foveal_d2))},
+                        {"weighted_d1", SummaryJson(Summarise(d.weighted_d1))}};
+    cj["density"] = {{"test", SummaryJson(Summarise(d.density))},
+                     {"reference", SummaryJson(Summarise(d.ref_density))}};
     if (ref) {
       cj["reduction_vs_fref_percent"] = {
-          {"bandwidth", Finite(Reduction(Summarise(d.mbps).mean, Summarise(ref->mbps).mean))},
-          {"latency", Finite(Reduction(Summarise(d.e2e).mean, Summarise(ref->e2e).mean))},
-          {"points", Finite(Reduction(Summarise(d.points).mean, Summarise(ref->points).mean))}};
+          {"bandwidth", JsonNumber(Reduction(Summarise(d.mbps).mean, Summarise(ref->mbps).mean))},
+          {"latency", JsonNumber(Reduction(Summarise(d.e2e).mean, Summarise(ref->e2e).mean))},
+          {"points", JsonNumber(Reduction(Summarise(d.points).mean, Summarise(ref->points).mean))}};
     }
     j["conditions"][c] = cj;
   }
   j["tables"] = nlohmann::json::object();
   for (const auto& t : tables)
     j["tables"][t.name] = {{"title", t.title}, {"header", t.header}, {"rows", t.rows}};
+  return j;
+}
+
+}  // namespace
+
+Report BuildReport(const ExperimentResult& r) {
+  ReportData in;
+  in.data = Collect(r);
+  in.conditions = r.options.conditions;
+  in.ref_name = in.data.count("FREF") ? "FREF" : in.data.count("REF") ? "REF" : "";
+  in.ref = in.ref_name.empty() ? nullptr : &in.data.at(in.ref_name);
+  in.link_description = r.link_description;
+  std::vector<Table> tables = {BandwidthLatencyTable(in), LinkTable(in),    StageLatencyTable(in),
+                               PointsDensityTable(in),    QualityTable(in), TTestTable(in)};
+  for (Table& t : ObjectTTestTables(in)) tables.push_back(std::move(t));
+  if (Table t = ObjectsTable(in); !t.rows.empty()) tables.push_back(std::move(t));
+
+  Report report;
+  std::ostringstream md;
+  md << "## fr_bench: " << r.options.source << " (" << SceneModeToString(r.options.mode) << ", "
+     << proto::StreamModeToString(r.options.streams) << " streams, " << r.options.positions
+     << " positions x " << r.options.frames << " frames, seed " << r.options.seed
+     << ")\n\nMachine: " << r.machine << "\n\n";
+  for (const auto& t : tables) md << t.Markdown();
+  report.markdown = md.str();
+  report.json = ReportJson(r, in, tables);
   return report;
 }
 
 Status WriteReport(const ExperimentResult& r, const Report& report, const std::string& dir,
                    bool plots) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) return IoError(dir + ": " + ec.message());
+  FR_RETURN_IF_ERROR(MakeDirectories(dir, "report directory"));
   auto write = [&](const std::string& name, const std::string& text) -> Status {
     std::ofstream out(fs::path(dir) / name);
     out << text;
@@ -409,18 +489,21 @@ Status WriteReport(const ExperimentResult& r, const Report& report, const std::s
   };
   FR_RETURN_IF_ERROR(write("report.md", report.markdown));
   FR_RETURN_IF_ERROR(write("report.json", report.json.dump(2) + "\n"));
-  for (const auto& [name, t] : report.json["tables"].items()) {
-    std::ostringstream csv;
-    const auto& header = t["header"];
-    for (std::size_t i = 0; i < header.size(); ++i)
-      csv << (i ? "," : "") << "\"" << header[i].get<std::string>() << "\"";
-    csv << "\n";
-    for (const auto& row : t["rows"]) {
-      for (std::size_t i = 0; i < row.size(); ++i)
-        csv << (i ? "," : "") << "\"" << row[i].get<std::string>() << "\"";
-      csv << "\n";
+  // One CSV per table (RFC 4180: every cell quoted, quotes doubled).
+  const auto csv_line = [](const nlohmann::json& cells) {
+    std::string line;
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      std::string cell = cells[i].get<std::string>();
+      for (std::size_t q = cell.find('"'); q != std::string::npos; q = cell.find('"', q + 2))
+        cell.insert(q, 1, '"');
+      line += (i ? ",\"" : "\"") + cell + "\"";
     }
-    FR_RETURN_IF_ERROR(write(name + ".csv", csv.str()));
+    return line + "\n";
+  };
+  for (const auto& [name, t] : report.json["tables"].items()) {
+    std::string csv = csv_line(t["header"]);
+    for (const auto& row : t["rows"]) csv += csv_line(row);
+    FR_RETURN_IF_ERROR(write(name + ".csv", csv));
   }
   if (!plots) return Status::Ok();
 
@@ -532,17 +615,15 @@ Status WriteReport(const ExperimentResult& r, const Report& report, const std::s
                                       "set ylabel 'MPEG D1 PSNR vs FREF (dB)'\nset grid\nplot "
                                       "'rate_quality.dat' using 2:3 with points pt 7 ps 2 notitle, "
                                       "'' using 2:3:1 with labels offset 1.5,1 notitle\n"));
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    std::fprintf(stderr, "fr_bench: gnuplot not found; plot scripts left in %s\n", dir.c_str());
-    return Status::Ok();
-  }
   std::vector<std::string> scripts = {"bandwidth.gp", "latency.gp", "stages.gp", "rate_quality.gp"};
   scripts.insert(scripts.end(), timeline_plots.begin(), timeline_plots.end());
   for (const std::string& gp : scripts) {
-    const std::string cmd = "cd '" + dir + "' && gnuplot '" + gp + "' 2> /dev/null";
-    if (std::system(cmd.c_str()) != 0) {
-      std::fprintf(stderr, "fr_bench: gnuplot failed on %s\n", gp.c_str());
+    const StatusOr<int> exit_code = RunGnuplot(dir, gp);
+    if (!exit_code.ok()) {
+      log::Warn("fr_bench: {}; plot scripts left in {}", exit_code.status().message(), dir);
+      return Status::Ok();
     }
+    if (*exit_code != 0) log::Warn("fr_bench: gnuplot failed on {} (exit {})", gp, *exit_code);
   }
   return Status::Ok();
 }

@@ -26,6 +26,7 @@
 #include <thread>
 
 #include "codec/region_codec.h"
+#include "core/files.h"
 #include "proto/messages.h"
 
 extern char** environ;
@@ -198,7 +199,7 @@ Status SoakOptions::Validate() const {
 StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   FR_RETURN_IF_ERROR(o.Validate());
   const auto dir = std::filesystem::temp_directory_path() / ("fr_soak_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
+  FR_RETURN_IF_ERROR(MakeDirectories(dir.string(), "soak scratch directory"));
   const std::string port_file = (dir / "port").string();
   char hello_timeout[32], write_timeout[32];
   std::snprintf(hello_timeout, sizeof(hello_timeout), "%g", o.hello_timeout_s);
@@ -430,7 +431,7 @@ StatusOr<std::vector<HostileServerCase>> RunHostileServers(const SoakOptions& o)
   FR_RETURN_IF_ERROR(o.Validate());
   const auto dir =
       std::filesystem::temp_directory_path() / ("fr_soak_m_" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
+  FR_RETURN_IF_ERROR(MakeDirectories(dir.string(), "soak scratch directory"));
   proto::Welcome welcome;
   welcome.session_id = 1;
   welcome.server_info = "hostile";

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bench/soak.h"
+#include "core/log_cli.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"fr_soak: stream F2 while hostile peers attack the server, and the mirror image"};
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   app.add_option("--client-rss-mb", o.client_rss_bound_mb, "the client's memory bound (mirror)");
   app.add_flag("--no-mirror", no_mirror, "skip the hostile-server half");
   app.add_option("--json", json, "write the results as JSON");
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
   auto soak = fr::bench::RunSoak(o);
   if (!soak.ok()) {

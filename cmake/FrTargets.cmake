@@ -1,6 +1,11 @@
 # Shared compile settings for every project target.
 add_library(fr_build_flags INTERFACE)
-target_compile_options(fr_build_flags INTERFACE -Wall -Wextra)
+# -Wshadow, -Wnon-virtual-dtor, -Wold-style-cast, -Woverloaded-virtual, -Wcast-qual, -Wpedantic:
+# the tree is clean under each (CI builds with FR_WARNINGS_AS_ERRORS=ON). -Wnull-dereference is
+# left out: it fires inside Boost.Asio's scheduler once inlined, where -isystem cannot silence it.
+target_compile_options(fr_build_flags INTERFACE -Wall -Wextra
+  $<$<COMPILE_LANGUAGE:CXX>:-Wshadow -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual
+                            -Wcast-qual -Wpedantic>)
 if(FR_WARNINGS_AS_ERRORS)
   target_compile_options(fr_build_flags INTERFACE -Werror)
 endif()
@@ -29,8 +34,10 @@ if(FR_SANITIZE_THREAD)
 endif()
 install(TARGETS fr_build_flags EXPORT frTargets)
 
-# fr_add_library(<name> <alias> SOURCES ...): a component library `fr_<name>` with alias `fr::<name>`,
-# public headers under the repository root (#include "foveation/acuity.h"), installed and exported.
+# fr_add_library(<name> SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...): a component library
+# `fr_<name>` with alias `fr::<name>`, public headers under the repository root
+# (#include "foveation/acuity.h"), installed under include/fr/ at the same relative path (so an
+# installed header includes its neighbours exactly as in the tree) and exported.
 function(fr_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   add_library(fr_${name} ${ARG_SOURCES})
@@ -41,7 +48,8 @@ function(fr_add_library name)
   target_link_libraries(fr_${name} PUBLIC fr_build_flags ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   install(TARGETS fr_${name} EXPORT frTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fr/${name}
+  file(RELATIVE_PATH header_dir ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fr/${header_dir}
           FILES_MATCHING PATTERN "*.h" PATTERN "internal" EXCLUDE)
 endfunction()
 

@@ -21,6 +21,12 @@ Status CameraIntrinsics::Validate() const {
   return Status::Ok();
 }
 
+bool SameCamera(const CameraIntrinsics& a, const CameraIntrinsics& b) {
+  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
+         a.cx == b.cx && a.cy == b.cy && a.k1 == b.k1 && a.k2 == b.k2 && a.p1 == b.p1 &&
+         a.p2 == b.p2;
+}
+
 std::string CameraIntrinsics::ToString() const {
   std::ostringstream os;
   os << width << "x" << height << " fx=" << fx << " fy=" << fy << " cx=" << cx << " cy=" << cy;

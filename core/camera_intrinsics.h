@@ -22,6 +22,9 @@ struct CameraIntrinsics {
   std::string ToString() const;
 };
 
+// Same image size, pinhole and lens terms (the test for reusing a table built for one camera).
+bool SameCamera(const CameraIntrinsics& a, const CameraIntrinsics& b);
+
 // Named presets. "icl" = ICL-NUIM renders (481.2, 480, 319.5, 239.5); "tum" = the TUM RGB-D
 // ROS default (525, 525, 319.5, 239.5); "fr1", "fr2", "fr3" = the TUM Freiburg calibrations;
 // "7scenes" = Kinect v1 as shipped with 7-Scenes (585, 585, 320, 240).

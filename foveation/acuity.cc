@@ -2,11 +2,11 @@
 
 #include <cmath>
 
+#include "core/units.h"
+
 namespace fr::foveation {
 
-namespace {
-constexpr double kDegToRad = M_PI / 180.0;
-}
+namespace {}
 
 const char* EccentricitySampleToString(EccentricitySample s) {
   switch (s) {
@@ -50,9 +50,15 @@ double RepresentativeEccentricityDeg(double lo_deg, double hi_deg, EccentricityS
   return lo_deg;
 }
 
-double BaseVoxelSizeM(const AcuityModel& acuity, double d0_m) {
-  return d0_m * std::tan(acuity.mar0_deg * kDegToRad);
+double AcuityModel::SpacingM(double distance_m, double eccentricity_deg) const {
+  return distance_m * std::tan(DegToRad(MarDeg(eccentricity_deg)));
 }
+
+SmallAngleSpacing::SmallAngleSpacing(const AcuityModel& acuity)
+    : slope(static_cast<float>(acuity.slope)),
+      mar0_rad(static_cast<float>(DegToRad(acuity.mar0_deg))) {}
+
+double BaseVoxelSizeM(const AcuityModel& acuity, double d0_m) { return acuity.SpacingM(d0_m, 0.0); }
 
 double ChainedVoxelSizeM(const AcuityModel& acuity, double v0_m, double eccentricity_deg) {
   return v0_m * acuity.MarDeg(eccentricity_deg) / acuity.mar0_deg;

@@ -27,7 +27,27 @@ struct AcuityModel {
 
   // MAR(E) = m·E + MAR0, degrees.
   double MarDeg(double eccentricity_deg) const { return slope * eccentricity_deg + mar0_deg; }
+  // The smallest length the eye resolves at `distance_m` and eccentricity E:
+  // s(d, E) = d · tan(MAR(E)) (Eq. 3.17). The one spacing equation of the project: the banded
+  // regions' voxel sizes (BaseVoxelSizeM, ChainedVoxelSizeM) and the continuous mode's
+  // per-point spacing (SmallAngleSpacing) are this function.
+  double SpacingM(double distance_m, double eccentricity_deg) const;
   Status Validate() const;
+};
+
+// s(d, E) of AcuityModel::SpacingM in the form the continuous mode evaluates per point, with E
+// in radians and tan(MAR) replaced by MAR: MAR is at most 6.1° over the whole field (slope 0.034
+// at E = 180°; 4.0° at the default 0.022), where tan(x) = x within 0.4 % (0.16 %). Both forms are
+// in one place so that the small-angle step is visible and tested
+// (AcuityTest.SmallAngleSpacingMatchesTheExactForm).
+struct SmallAngleSpacing {
+  float slope = 0.0f;     // dimensionless: radians of MAR per radian of eccentricity
+  float mar0_rad = 0.0f;  // MAR at the centre, radians
+
+  explicit SmallAngleSpacing(const AcuityModel& acuity);
+  float SpacingM(float distance_m, float eccentricity_rad) const {
+    return distance_m * (slope * eccentricity_rad + mar0_rad);
+  }
 };
 
 // The eccentricity that represents the region [lo_deg, hi_deg] under `sample`.

@@ -1,10 +1,22 @@
 #include "foveation/condition.h"
+#include "core/visual_field.h"
 
 #include <algorithm>
 #include <cctype>
 #include <sstream>
 
 namespace fr::foveation {
+
+int Condition::typical_region_count() const {
+  switch (kind) {
+    case ConditionKind::kBanded:
+      return banded_region_count();
+    case ConditionKind::kContinuous:
+      return kContinuousTypicalRegions;
+    default:
+      return 1;
+  }
+}
 
 void Condition::RegionRangeDeg(int region, double* lo_deg, double* hi_deg) const {
   const int last = static_cast<int>(bounds_deg.size());
@@ -69,11 +81,13 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
   if (upper == "F0") {
     c.kind = ConditionKind::kUniform;
   } else if (upper == "F1") {
-    c.bounds_deg = {5, 8, 18};
+    c.bounds_deg = {kFoveaBoundDeg, kParafoveaBoundDeg, kPerifoveaBoundDeg};
   } else if (upper == "F2") {
-    c.bounds_deg = {5, 8, 18, 30};
+    c.bounds_deg = {kFoveaBoundDeg, kParafoveaBoundDeg, kPerifoveaBoundDeg,
+                    kNearPeripheralBoundDeg};
   } else if (upper == "F3") {
-    c.bounds_deg = {5, 8, 18, 30, 60};
+    c.bounds_deg = {kFoveaBoundDeg, kParafoveaBoundDeg, kPerifoveaBoundDeg, kNearPeripheralBoundDeg,
+                    kMidPeripheralBoundDeg};
   } else if (upper == "FREF") {
     c.kind = ConditionKind::kReference;
   } else if (upper == "REF" || upper == "FOV" || upper == "SEMA" || upper == "GEOM" ||
@@ -85,14 +99,15 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
                 : base == "MERG" ? ObjectSelection::kMerged
                                  : ObjectSelection::kAll;
     if (fov) {
-      c.bounds_deg = {5, 8, 18, 30, 60};  // six regions (§4.5.1.2)
+      c.bounds_deg = {kFoveaBoundDeg, kParafoveaBoundDeg, kPerifoveaBoundDeg,
+                      kNearPeripheralBoundDeg, kMidPeripheralBoundDeg};  // six regions (§4.5.1.2)
     } else {
       c.kind = ConditionKind::kReference;
     }
   } else if (upper == "CONTINUOUS") {
     c.name = "continuous";
     c.kind = ConditionKind::kContinuous;
-    c.bounds_deg = {5};
+    c.bounds_deg = {kFoveaBoundDeg};
   } else {
     std::string spaced = text;
     std::replace(spaced.begin(), spaced.end(), ',', ' ');

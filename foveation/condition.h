@@ -45,6 +45,9 @@ inline constexpr double kVisualFieldLimitDeg = 110.0;
 // Which points an object-level condition streams (kNone: not an object-level condition).
 enum class ObjectSelection { kNone, kAll, kSemantic, kGeometric, kMerged };
 
+// Continuous mode makes 1 + the voxel levels a frame uses: the fovea + 5 on the shared datasets.
+inline constexpr int kContinuousTypicalRegions = 6;
+
 struct Condition {
   std::string name;
   ConditionKind kind = ConditionKind::kBanded;
@@ -56,6 +59,9 @@ struct Condition {
   // Regions this condition produces: bounds + 1 for banded; 1 for F0 and FREF; continuous
   // reports 1 + the number of levels used, decided per frame (see FoveatedSampler).
   int banded_region_count() const { return static_cast<int>(bounds_deg.size()) + 1; }
+  // The regions a frame of this condition typically has: banded = its bands, continuous =
+  // kContinuousTypicalRegions, the others 1. The parallel mode's default number of data streams.
+  int typical_region_count() const;
   // Eccentricity range [lo, hi] of banded region i (the rest region as documented above).
   void RegionRangeDeg(int region, double* lo_deg, double* hi_deg) const;
   Status Validate() const;

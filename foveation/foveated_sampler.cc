@@ -6,12 +6,12 @@
 #include <cstring>
 
 #include "core/clock.h"
+#include "core/visual_field.h"
 #include "foveation/internal/voxel_accumulator.h"
 
 namespace fr::foveation {
 namespace {
 
-constexpr double kDegToRad = M_PI / 180.0;
 constexpr double kMaxVoxelsPerAxis = 2'000'000.0;  // below the accumulator's 2^21 key range
 constexpr std::size_t kParallelMinPoints = 20'000;
 
@@ -84,6 +84,7 @@ StatusOr<VoxelDistance> VoxelDistanceFromString(const std::string& s) {
 
 Status FoveationOptions::Validate() const {
   FR_RETURN_IF_ERROR(acuity.Validate());
+  FR_RETURN_IF_ERROR(partition.Validate());
   if (!(fallback_distance_m > 0.0)) {
     return InvalidArgumentError("fallback_distance_m must be > 0, got " +
                                 std::to_string(fallback_distance_m));
@@ -291,7 +292,7 @@ void FoveatedSampler::RunObject(const PointCloud& cloud, const Gaze& gaze,
 }
 
 double FoveatedSampler::FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze) {
-  static const std::vector<double> kFoveaOnly = {5.0};
+  static const std::vector<double> kFoveaOnly = {kFoveaBoundDeg};
   partitioner_.Partition(cloud, gaze, kFoveaOnly, options_.partition, &scratch_->labels);
   GroupByLabel(cloud, 2);
   bool fallback = false;
@@ -305,7 +306,7 @@ void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const
   StageTimer timer;
   const bool uniform = c.kind == ConditionKind::kUniform;
   // F0 has no partition, but d0 is still taken from the fovea cone (5°, Table 3.1).
-  static const std::vector<double> kFoveaOnly = {5.0};
+  static const std::vector<double> kFoveaOnly = {kFoveaBoundDeg};
   const std::vector<double> bounds =
       uniform ? kFoveaOnly : WidenedBoundsDeg(c.bounds_deg, gaze.uncertainty_deg);
   partitioner_.Partition(cloud, gaze, bounds, options_.partition, &s.labels);
@@ -435,8 +436,7 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
   out->v0_m = BaseVoxelSizeM(options_.acuity, out->d0_m);
   const float inv_v_base = static_cast<float>(1.0 / out->v0_m);
   const int max_level = options_.continuous_max_level;
-  const float slope_rad = static_cast<float>(options_.acuity.slope);  // rad of MAR per rad of E
-  const float mar0_rad = static_cast<float>(options_.acuity.mar0_deg * kDegToRad);
+  const SmallAngleSpacing acuity(options_.acuity);
   // A grid origin common to all levels keeps a coarse voxel (on which the dither decides)
   // exactly the union of eight fine ones.
   const Eigen::Vector3f lo = s.bbox_min[1];
@@ -452,10 +452,8 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
       const float along = v.dot(gaze.direction);
       const float dist2 = v.squaredNorm();
       const float perp = std::sqrt(std::max(0.0f, dist2 - along * along));
-      // MAR(E) in radians (the slope is dimensionless), E up to π behind the eye; for angles
-      // this small tan(MAR) = MAR within 0.2 %.
-      const float mar = slope_rad * FastAtan2NonNegY(perp, along) + mar0_rad;
-      const float spacing = std::sqrt(dist2) * mar;
+      // E up to π behind the eye.
+      const float spacing = acuity.SpacingM(std::sqrt(dist2), FastAtan2NonNegY(perp, along));
       const float f = std::clamp(FastLog2(std::max(spacing * inv_v_base, 1.0f)), 0.0f,
                                  static_cast<float>(max_level));
       int level = static_cast<int>(f);

@@ -4,6 +4,9 @@
 #include <array>
 #include <cmath>
 
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr::foveation {
 
 double EccentricityDeg(const Gaze& gaze, const Eigen::Vector3f& p) {
@@ -11,7 +14,7 @@ double EccentricityDeg(const Gaze& gaze, const Eigen::Vector3f& p) {
   const double n = v.norm();
   if (n == 0.0) return 180.0;
   const double c = std::clamp(v.dot(gaze.direction.cast<double>()) / n, -1.0, 1.0);
-  return std::acos(c) * 180.0 / M_PI;
+  return RadToDeg(std::acos(c));
 }
 
 void GazeConePartitioner::Partition(const PointCloud& cloud, const Gaze& gaze,
@@ -26,7 +29,7 @@ void GazeConePartitioner::Partition(const PointCloud& cloud, const Gaze& gaze,
   // whose 24-bit mantissa resolves angles to ~1e-5 degrees at these magnitudes.
   std::array<float, 33> tan2{};
   for (int i = 0; i < bounds; ++i) {
-    const double t = std::tan(bounds_deg[i] * M_PI / 180.0);
+    const double t = std::tan(DegToRad(bounds_deg[i]));
     tan2[i] = static_cast<float>(t * t);
   }
   const std::uint8_t rest = static_cast<std::uint8_t>(bounds);
@@ -88,6 +91,13 @@ std::vector<double> WidenedBoundsDeg(const std::vector<double>& bounds_deg, doub
     out[i] = std::min(out[i], limit);
   }
   return out;
+}
+
+Status PartitionOptions::Validate() const {
+  if (behind_eye != OutsidePolicy::kRestRegion && behind_eye != OutsidePolicy::kCull) {
+    return InvalidArgumentError("partition.behind_eye: unknown policy");
+  }
+  return Status::Ok();
 }
 
 }  // namespace fr::foveation

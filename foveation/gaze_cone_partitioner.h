@@ -16,6 +16,7 @@
 
 #include "core/parallel_executor.h"
 #include "core/point_cloud.h"
+#include "core/status.h"
 #include "foveation/gaze.h"
 
 namespace fr::foveation {
@@ -28,6 +29,7 @@ struct PartitionOptions {
   OutsidePolicy behind_eye = OutsidePolicy::kRestRegion;
   // Also cull points beyond the last bound instead of keeping them in the rest region.
   bool cull_beyond_last_bound = false;
+  Status Validate() const;
 };
 
 class GazeConePartitioner {

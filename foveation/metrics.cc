@@ -7,6 +7,8 @@
 #include <Eigen/Eigenvalues>
 #include <nanoflann.hpp>
 
+#include "core/units.h"
+#include "core/validate.h"
 #include "foveation/gaze_cone_partitioner.h"
 
 namespace fr::foveation {
@@ -133,7 +135,7 @@ std::size_t PointKdTree::CountWithin(const Eigen::Vector3f& q, float radius_m) c
 std::vector<double> VolumetricDensity(const PointCloud& cloud, double radius_m) {
   std::vector<double> out(cloud.size());
   const PointKdTree tree(cloud.positions);
-  const double volume = 4.0 / 3.0 * M_PI * radius_m * radius_m * radius_m;
+  const double volume = 4.0 / 3.0 * kPi * radius_m * radius_m * radius_m;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     out[i] = tree.CountWithin(cloud.positions[i], static_cast<float>(radius_m)) / volume;
   }
@@ -305,6 +307,18 @@ QualityReport CompareClouds(const PointCloud& reference, const PointCloud& test,
     r.foveal_mpeg = ComputeMpegPsnr(ref_fovea, test_fovea, fovea_mpeg);
   }
   return r;
+}
+
+Status MpegPsnrOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireNonNegative("mpeg.peak_m (0 = the reference's own)", peak_m));
+  return RequireInRange("mpeg.normal_neighbours", normal_neighbours, 3, 256);
+}
+
+Status QualityOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequirePositive("quality.density_radius_m", density_radius_m));
+  FR_RETURN_IF_ERROR(RequireInRange("quality.fovea_deg", fovea_deg, 0.0, 180.0));
+  FR_RETURN_IF_ERROR(acuity.Validate());
+  return mpeg.Validate();
 }
 
 }  // namespace fr::foveation

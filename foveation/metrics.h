@@ -14,6 +14,8 @@
 #include <Eigen/Core>
 
 #include "core/point_cloud.h"
+#include "core/status.h"
+#include "core/visual_field.h"
 #include "foveation/acuity.h"
 #include "foveation/gaze.h"
 
@@ -60,6 +62,7 @@ struct MpegPsnrOptions {
   double peak_m = 0.0;
   // Neighbours for normal estimation (PCA) when a cloud carries no normals. Default 12.
   int normal_neighbours = 12;
+  Status Validate() const;
 };
 
 struct MpegPsnr {
@@ -102,9 +105,10 @@ struct QualityReport {
 
 struct QualityOptions {
   double density_radius_m = 0.01;  // R: the thesis uses the mean voxel size across regions
-  double fovea_deg = 5.0;
+  double fovea_deg = kFoveaBoundDeg;
   AcuityModel acuity;
   MpegPsnrOptions mpeg;
+  Status Validate() const;
 };
 
 QualityReport CompareClouds(const PointCloud& reference, const PointCloud& test, const Gaze& gaze,

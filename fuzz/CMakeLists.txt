@@ -2,11 +2,11 @@
 # seed corpora through the same code; with FR_BUILD_FUZZERS (clang) one libFuzzer executable per
 # target, fuzz_<name>, run as  build-fuzz/fuzz/fuzz_<name> fuzz/corpus/<name>  (scripts/fuzz.sh).
 add_library(fr_fuzz_targets STATIC fuzz_targets.cc)
-target_link_libraries(fr_fuzz_targets PUBLIC fr_build_flags fr::proto fr::codec fr::remote_server
+target_link_libraries(fr_fuzz_targets PUBLIC fr_build_flags fr::proto fr::codec fr::sources fr::streaming
                                              fr::user_client)
 
 add_executable(fr_make_fuzz_corpus make_corpus.cc)
-target_link_libraries(fr_make_fuzz_corpus PRIVATE fr_build_flags fr::proto fr::codec fr::remote_server)
+target_link_libraries(fr_make_fuzz_corpus PRIVATE fr_build_flags fr::proto fr::codec fr::sources)
 
 if(FR_BUILD_FUZZERS)
   set(targets message_parser:MessageParser raw_decode:RawDecode draco_decode:DracoDecode

@@ -9,9 +9,11 @@
 
 #include <Eigen/Geometry>
 
+#include "core/units.h"
+
 namespace fr::gaze {
 
-inline constexpr double kDegPerRad = 180.0 / M_PI;
+inline constexpr double kDegPerRad = RadToDeg(1.0);
 
 // The angle between two unit vectors (atan2 form: accurate for small angles, unlike acos).
 inline double AngleDeg(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {

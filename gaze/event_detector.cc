@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 
+#include "core/validate.h"
 #include "gaze/angles.h"
 
 namespace fr::gaze {
@@ -176,6 +177,18 @@ EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetector
     i = j + 1;
   }
   return out;
+}
+
+Status EventDetectorOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequirePositive("events.saccade_offset_deg_s", saccade_offset_deg_s));
+  if (!(saccade_onset_deg_s > saccade_offset_deg_s)) {
+    return InvalidArgumentError("events: saccade_onset_deg_s must exceed saccade_offset_deg_s");
+  }
+  FR_RETURN_IF_ERROR(RequirePositive("events.baseline_window_s", baseline_window_s));
+  FR_RETURN_IF_ERROR(RequirePositive("events.max_saccade_s", max_saccade_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("events.pursuit_min_deg_s", pursuit_min_deg_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("events.pursuit_min_duration_s", pursuit_min_duration_s));
+  return RequireNonNegative("events.max_gap_s", max_gap_s);
 }
 
 }  // namespace fr::gaze

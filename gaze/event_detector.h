@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/status.h"
 #include "gaze/trace.h"
 
 namespace fr::gaze {
@@ -34,6 +35,7 @@ struct EventDetectorOptions {
   double pursuit_min_duration_s = 0.06;
   // Two valid samples further apart than this bound an invalid stretch (missing samples).
   double max_gap_s = kMaxInterpolatedGapS;
+  Status Validate() const;
 };
 
 struct EyeMovement {

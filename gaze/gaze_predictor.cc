@@ -4,6 +4,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/units.h"
+#include "core/validate.h"
 #include "gaze/angles.h"
 
 namespace fr::gaze {
@@ -185,7 +187,7 @@ GazePrediction GazePredictor::PredictSaccade(double target_t_s) const {
   }
   const double duration = o_.duration_base_s + o_.duration_per_deg_s * amplitude;
   const double u = std::clamp((target_t_s - onset_t_s_) / duration, 0.0, 1.0);
-  const double along = std::max(covered, amplitude * (0.5 - 0.5 * std::cos(M_PI * u)));
+  const double along = std::max(covered, amplitude * (0.5 - 0.5 * std::cos(kPi * u)));
   p.direction = Rotate(onset_direction_, cur.direction, along);
   p.in_saccade = true;
   const double share =
@@ -210,7 +212,7 @@ Eigen::Isometry3f ExtrapolatePose(const Eigen::Isometry3f& a, double ta_s,
   const double k = (t_s - tb_s) / (tb_s - ta_s);
   const Eigen::Quaternionf qa(a.linear()), qb(b.linear());
   const Eigen::AngleAxisf turn(qa.conjugate() * qb);  // a -> b, in a's frame
-  const float angle = std::min(static_cast<float>(turn.angle() * k), static_cast<float>(M_PI / 6));
+  const float angle = std::min(static_cast<float>(turn.angle() * k), static_cast<float>(kPi / 6));
   Eigen::Vector3f step = (b.translation() - a.translation()) * static_cast<float>(k);
   if (step.norm() > 0.3f) step *= 0.3f / step.norm();
   Eigen::Isometry3f out = Eigen::Isometry3f::Identity();
@@ -218,6 +220,30 @@ Eigen::Isometry3f ExtrapolatePose(const Eigen::Isometry3f& a, double ta_s,
       (qb * Eigen::Quaternionf(Eigen::AngleAxisf(angle, turn.axis()))).toRotationMatrix();
   out.translation() = b.translation() + step;
   return out;
+}
+
+Status PredictorOptions::Validate() const {
+  FR_RETURN_IF_ERROR(events.Validate());
+  FR_RETURN_IF_ERROR(
+      RequireNonNegative("predictor.fixation_deadband_deg_s", fixation_deadband_deg_s));
+  FR_RETURN_IF_ERROR(RequirePositive("predictor.velocity_window_s", velocity_window_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.max_extrapolation_s", max_extrapolation_s));
+  FR_RETURN_IF_ERROR(RequirePositive("predictor.max_gap_s", max_gap_s));
+  FR_RETURN_IF_ERROR(
+      RequirePositive("predictor.main_sequence_vmax_deg_s", main_sequence_vmax_deg_s));
+  FR_RETURN_IF_ERROR(RequirePositive("predictor.main_sequence_ac_deg", main_sequence_ac_deg));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.duration_base_s", duration_base_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.duration_per_deg_s", duration_per_deg_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.uncertainty_base_deg", uncertainty_base_deg));
+  FR_RETURN_IF_ERROR(RequireInRange("predictor.uncertainty_share_before_peak",
+                                    uncertainty_share_before_peak, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireInRange("predictor.uncertainty_share_after_peak",
+                                    uncertainty_share_after_peak, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.landing_decay_s", landing_decay_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.blink_uncertainty_deg", blink_uncertainty_deg));
+  FR_RETURN_IF_ERROR(RequireInRange("predictor.max_uncertainty_deg", max_uncertainty_deg,
+                                    uncertainty_base_deg, 180.0));
+  return RequireNonNegative("predictor.fovea_margin_deg", fovea_margin_deg);
 }
 
 }  // namespace fr::gaze

@@ -60,6 +60,7 @@ struct PredictorOptions {
   // widening of the fovea that covers the small gaze shifts no causal predictor can foresee and
   // the tracker's calibration error, at a constant price in bytes (docs/gaze.md, section 6).
   double fovea_margin_deg = 0.0;
+  Status Validate() const;
 };
 
 struct GazePrediction {

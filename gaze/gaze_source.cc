@@ -5,17 +5,17 @@
 #include <random>
 #include <sstream>
 
+#include "core/units.h"
+#include "core/validate.h"
 #include "gaze/angles.h"
 #include "gaze/trace_io.h"
 
 namespace fr {
 namespace {
 
-constexpr float kDeg = static_cast<float>(M_PI / 180.0);
-
 Eigen::Vector3f DirectionFromAngles(float yaw_deg, float pitch_deg) {
   // Yaw about the head's y (down) axis towards +x, pitch towards -y (up).
-  const float yaw = yaw_deg * kDeg, pitch = pitch_deg * kDeg;
+  const float yaw = DegToRad(yaw_deg), pitch = DegToRad(pitch_deg);
   return Eigen::Vector3f(std::sin(yaw) * std::cos(pitch), -std::sin(pitch),
                          std::cos(yaw) * std::cos(pitch))
       .normalized();
@@ -56,9 +56,9 @@ ScanpathGazeSource::ScanpathGazeSource(const Eigen::Isometry3f& T_world_head,
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   auto target = [&] {
     // Uniform over the cone's solid angle.
-    const double cos_max = std::cos(o.max_eccentricity_deg * M_PI / 180.0);
+    const double cos_max = std::cos(DegToRad(o.max_eccentricity_deg));
     const double z = cos_max + (1.0 - cos_max) * unit(rng);
-    const double phi = 2 * M_PI * unit(rng);
+    const double phi = 2 * kPi * unit(rng);
     const double r = std::sqrt(1 - z * z);
     return Eigen::Vector3f(static_cast<float>(r * std::cos(phi)),
                            static_cast<float>(r * std::sin(phi)), static_cast<float>(z));
@@ -67,8 +67,7 @@ ScanpathGazeSource::ScanpathGazeSource(const Eigen::Isometry3f& T_world_head,
   double t = 0.0;
   while (t < o.duration_s) {
     const Eigen::Vector3f next = target();
-    const double amplitude_deg =
-        std::acos(std::clamp(current.dot(next), -1.0f, 1.0f)) * 180.0 / M_PI;
+    const double amplitude_deg = RadToDeg(std::acos(std::clamp(current.dot(next), -1.0f, 1.0f)));
     // Main sequence: saccade duration ≈ 2.2 ms/deg + 21 ms (Carpenter 1988).
     const double saccade_s = (2.2 * amplitude_deg + 21.0) / 1000.0;
     segments_.push_back({t, t + saccade_s, t + saccade_s + fixation(rng), current, next});
@@ -88,7 +87,7 @@ GazeSample ScanpathGazeSource::Sample(double t_s) const {
     // Smooth (cosine) velocity profile through the saccade.
     const double u = (t - it->start_s) / (it->saccade_end_s - it->start_s);
     dir = Slerp(it->from, it->to,
-                static_cast<float>(0.5 - 0.5 * std::cos(M_PI * std::clamp(u, 0.0, 1.0))));
+                static_cast<float>(0.5 - 0.5 * std::cos(kPi * std::clamp(u, 0.0, 1.0))));
   }
   return FromHead(head_, dir);
 }
@@ -141,7 +140,7 @@ GazeSample RecordedGazeSource::Sample(double t_s) const {
 
 MouseGazeSource::MouseGazeSource(const Eigen::Isometry3f& T_world_head, float vertical_fov_deg,
                                  float aspect)
-    : head_(T_world_head), tan_half_v_(std::tan(vertical_fov_deg * kDeg / 2)), aspect_(aspect) {}
+    : head_(T_world_head), tan_half_v_(std::tan(DegToRad(vertical_fov_deg) / 2)), aspect_(aspect) {}
 
 GazeSample MouseGazeSource::Sample(double) const {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -181,6 +180,7 @@ StatusOr<std::unique_ptr<GazeSource>> MakeGazeSource(const std::string& spec,
   if (kind == "scanpath") {
     ScanpathOptions o;
     if (!arg.empty()) o.seed = static_cast<std::uint32_t>(std::strtoul(arg.c_str(), nullptr, 10));
+    FR_RETURN_IF_ERROR(o.Validate());
     return std::unique_ptr<GazeSource>(std::make_unique<ScanpathGazeSource>(T_world_head, o));
   }
   if (kind == "csv" || kind == "vive") {
@@ -226,6 +226,15 @@ StatusOr<gaze::Trace> GazeTraceFromSpec(const std::string& spec, double duration
     trace.samples.push_back(s);
   }
   return trace;
+}
+
+Status ScanpathOptions::Validate() const {
+  FR_RETURN_IF_ERROR(
+      RequireInRange("scanpath.max_eccentricity_deg", max_eccentricity_deg, 0.0, 90.0));
+  FR_RETURN_IF_ERROR(RequirePositive("scanpath.fixation_min_s", fixation_min_s));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("scanpath.fixation_max_s", fixation_max_s, fixation_min_s, 60.0));
+  return RequireInRange("scanpath.duration_s", duration_s, fixation_max_s, 86400.0);
 }
 
 }  // namespace fr

@@ -57,6 +57,7 @@ struct ScanpathOptions {
   double max_eccentricity_deg = 20.0;  // fixation targets within this cone of head forward
   double fixation_min_s = 0.2, fixation_max_s = 0.6;
   double duration_s = 600.0;  // the path is precomputed for this long, then repeats
+  Status Validate() const;
 };
 
 class ScanpathGazeSource final : public GazeSource {

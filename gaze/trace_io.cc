@@ -7,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/units.h"
+
 namespace fr::gaze {
 namespace {
 
@@ -167,7 +169,7 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
     if (has_head) {
       double r[3];
       for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(rot_col[a], &r[a]));
-      const double k = M_PI / 180.0;
+      const double k = DegToRad(1.0);
       const Eigen::Matrix3d unity = (Eigen::AngleAxisd(r[1] * k, Eigen::Vector3d::UnitY()) *
                                      Eigen::AngleAxisd(r[0] * k, Eigen::Vector3d::UnitX()) *
                                      Eigen::AngleAxisd(r[2] * k, Eigen::Vector3d::UnitZ()))

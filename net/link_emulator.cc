@@ -16,6 +16,8 @@
 
 #include <boost/asio.hpp>
 
+#include "core/log.h"
+
 extern char** environ;
 
 namespace fr::net {
@@ -429,7 +431,7 @@ void EmulatedLink::StartSchedule() {
       }
       if (stop_) break;
       const Status s = ApplyRate(spec_.schedule[i].rate_bits_per_s, false);
-      if (!s.ok()) std::fprintf(stderr, "link emulator: %s\n", s.message().c_str());
+      if (!s.ok()) log::Warn("link emulator: {}", s.message());
     }
   });
 }

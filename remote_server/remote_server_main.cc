@@ -4,26 +4,17 @@
 //   remote_server --source icl:/data/livingroom1 --port 0 --port-file /tmp/port
 //   remote_server --source icl:/data/livingroom1 --objects
 //                 --detector-model ../shared/models/yolo-fastest-1.1-xl   (object-level streaming)
-#include <csignal>
 #include <cstdio>
-#include <fstream>
-#include <thread>
 
 #include <CLI/CLI.hpp>
 
-#include <nlohmann/json.hpp>
-
-#include "core/clock.h"
+#include "core/log_cli.h"
 #include "net/secrets.h"
 #include "net/tls.h"
-#include "remote_server/sources/source_factory.h"
-#include "remote_server/streaming/stream_server.h"
+#include "remote_server/streaming/server_app.h"
 #include "remote_server/tools/source_cli.h"
 
 namespace {
-
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop = true; }
 
 int Fail(const fr::Status& s) {
   std::fprintf(stderr, "remote_server: %s\n", s.ToString().c_str());
@@ -36,11 +27,11 @@ int main(int argc, char** argv) {
   CLI::App app{"remote_server: foveated point-cloud streaming server"};
   std::string source_uri = "synthetic", mode = "raw", codec = "draco", port_file;
   std::string voxel_distance = "fovea", eccentricity_sample = "inner";
-  double duration_s = 0.0;
-  bool no_loop = false, exit_when_done = false;
+  fr::ServerAppOptions app_options;
   fr::SourceCli source_cli;
   source_cli.playback.rate_hz = 0.0;  // the source's own rate
-  fr::StreamServerOptions options;
+  source_cli.playback.loop = true;    // a server keeps serving: --no-loop to stop at the end
+  fr::StreamServerOptions& options = app_options.server;
   int port = 7878;
   app.add_option(
       "--source", source_uri,
@@ -51,7 +42,7 @@ int main(int argc, char** argv) {
       "raw: each frame's back-projected cloud | map: the surfel map reconstructed so far");
   std::string pose_mode = "track";
   bool map_all = false;
-  fr::SceneProducerOptions producer_options;
+  fr::SceneProducerOptions& producer_options = app_options.producer;
   app.add_option("--pose", pose_mode,
                  "map mode: track (frame-to-model ICP + RGB) | gt (source poses)");
   app.add_flag("--map-all", map_all, "map mode: stream unstable surfels too");
@@ -83,7 +74,8 @@ int main(int argc, char** argv) {
                  "delta map: payload bytes per frame at most (default 1 MiB)");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
   app.add_option("--port", port, "TCP port (0 = any free port; see --port-file)");
-  app.add_option("--port-file", port_file, "write the port actually bound to this file");
+  app.add_option("--port-file", app_options.port_file,
+                 "write the port actually bound to this file");
   app.add_option("--codec", codec, "region codec: draco | raw | octree");
   app.add_option("--draco-speed", options.encoder.codec_options.draco_speed, "Draco speed 0..10");
   app.add_flag("!--no-foveated-quantisation", options.encoder.codec_options.foveated_quantisation,
@@ -96,7 +88,7 @@ int main(int argc, char** argv) {
   app.add_option("--eccentricity-sample", eccentricity_sample, "inner | mid | outer band edge");
   app.add_option("--acuity-slope", options.encoder.foveation.acuity.slope,
                  "MAR slope m (0.022..0.034)");
-  std::string token_file, stats_json;
+  std::string token_file;
   fr::net::TlsServerConfig tls;
   app.add_option("--auth-token-file", token_file,
                  "file holding the token clients must present (mode 600); default: $FR_AUTH_TOKEN");
@@ -115,22 +107,23 @@ int main(int argc, char** argv) {
                  "seconds without a message before a client is dropped");
   app.add_option("--target-latency-ms", options.default_target_latency_ms,
                  "latency target of `auto` for clients that name none (default 100)");
-  app.add_option("--stats-json", stats_json, "write the server's statistics as JSON at exit");
+  app.add_option("--stats-json", app_options.stats_json,
+                 "write the server's statistics as JSON at exit");
   app.add_option("--max-clients", options.max_clients, "simultaneous clients");
   app.add_option("--pipeline-threads", options.pipeline_threads,
                  "foveation/encoding threads per client");
   app.add_option("--write-timeout", options.write_timeout_s,
                  "seconds before a non-reading client is dropped");
-  app.add_option("--duration", duration_s, "stop after this many seconds (0 = until SIGINT)");
-  app.add_flag("--no-loop", no_loop, "do not restart a recorded source at its end");
-  app.add_flag("--exit-when-done", exit_when_done, "exit when the source ends (with --no-loop)");
+  app.add_option("--duration", app_options.duration_s,
+                 "stop after this many seconds (0 = until SIGINT or SIGTERM)");
+  app.add_flag("--exit-when-done", app_options.exit_when_done,
+               "exit when the source ends (with --no-loop)");
   float max_depth = 0.0f;
   int stride = 1;
   app.add_option("--max-depth", max_depth, "ignore depth beyond this many metres (0 = keep all)");
   app.add_option("--stride", stride, "back-project every n-th pixel (1 = all)");
-  bool objects = false;
-  fr::objects::ObjectPipelineOptions object_options;
-  app.add_flag("--objects", objects,
+  fr::objects::ObjectPipelineOptions& object_options = app_options.object_pipeline;
+  app.add_flag("--objects", app_options.objects,
                "segment every frame into objects (raw: the frame's points; map: one surfel map per "
                "object): enables REF, SEMA, GEOM, MERG, FOV, SEMA_FOV, GEOM_FOV, MERG_FOV");
   app.add_option("--detector-model", object_options.detector.model_path,
@@ -139,6 +132,7 @@ int main(int argc, char** argv) {
   app.add_option("--detector-confidence", object_options.detector.confidence,
                  "keep detections above this (default 0.5)");
   source_cli.AddTo(&app);
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
 
   auto scene_mode = fr::SceneModeFromString(mode);
@@ -158,11 +152,8 @@ int main(int argc, char** argv) {
   // needs (docs/delta_streaming.md §5). Map mode keeps the finest level received (§3).
   if (producer_options.scene == fr::SceneMode::kRaw)
     options.delta_map.coarsen_margin_levels = raw_coarsen_margin;
-  if (auto s = producer_options.blocks.Validate(); !s.ok())
-    return Fail(s.WithContext("--block-size"));
   if (port < 0 || port > 65535) return Fail(fr::InvalidArgumentError("--port out of range"));
   options.port = static_cast<std::uint16_t>(port);
-  source_cli.playback.loop = !no_loop;
   if (auto s = source_cli.Finish(); !s.ok()) return Fail(s);
   auto codec_id = fr::codec::CodecIdFromString(codec);
   if (!codec_id.ok()) return Fail(codec_id.status());
@@ -184,93 +175,12 @@ int main(int argc, char** argv) {
     if (!context.ok()) return Fail(context.status());
     options.tls = *context;
   }
-  if (auto s = options.Validate(); !s.ok()) return Fail(s);
 
-  auto source = fr::OpenSource(source_uri, source_cli.source);
-  if (!source.ok()) return Fail(source.status());
-  const fr::SourceInfo info = (*source)->info();
+  app_options.source_uri = source_uri;
+  app_options.source = source_cli.source;
   producer_options.playback = source_cli.playback;
   if (max_depth > 0) producer_options.projection.max_depth_m = max_depth;
   producer_options.projection.stride = stride;
-  fr::SceneProducer producer(std::move(source).value(), producer_options);
-  if (objects) {
-    auto pipeline = fr::objects::ObjectPipeline::Create(object_options);
-    if (!pipeline.ok()) return Fail(pipeline.status().WithContext("--detector-model"));
-    producer.SetObjectPipeline(std::move(pipeline).value());
-  } else if (!object_options.detector.model_path.empty()) {
-    return Fail(fr::InvalidArgumentError("--detector-model needs --objects"));
-  }
-  fr::StreamServer server(&producer, options);
-  // Capture first, so that every Welcome carries the source's first camera pose.
-  producer.Start();
-  for (int i = 0; i < 1000 && producer.frames_published() == 0 && !producer.finished(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (producer.frames_published() == 0) {
-    return Fail(fr::UnavailableError(info.uri + ": the source delivered no frame"));
-  }
-  if (auto s = server.Start(); !s.ok()) return Fail(s);
-  if (!port_file.empty()) std::ofstream(port_file) << server.port() << "\n";
-  std::fprintf(stderr, "remote_server: %s (%s, %lld frames, %dx%d) on %s:%u, codec %s%s%s\n",
-               info.uri.c_str(), info.kind.c_str(), static_cast<long long>(info.frame_count),
-               info.intrinsics.width, info.intrinsics.height, options.bind_address.c_str(),
-               server.port(), codec.c_str(), options.tls ? ", TLS" : "",
-               options.auth_token.empty() ? "" : ", token required");
-
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  const fr::StageTimer uptime;
-  while (!g_stop) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    if (duration_s > 0 && uptime.ElapsedMs() > duration_s * 1000) break;
-    if (exit_when_done && producer.finished() && server.active_sessions() == 0) break;
-  }
-  const fr::StreamServerStats stats = server.stats();
-  server.Stop();
-  producer.Stop();
-  const double seconds = uptime.ElapsedMs() / 1000.0;
-  std::fprintf(stderr,
-               "remote_server: %.1f s, %llu frames captured (%lld bad skipped), %llu sessions, "
-               "%llu frames sent, %llu dropped, %.2f MB/s out\n",
-               seconds, static_cast<unsigned long long>(producer.frames_published()),
-               static_cast<long long>(producer.frames_skipped()),
-               static_cast<unsigned long long>(stats.sessions_opened),
-               static_cast<unsigned long long>(stats.frames_sent),
-               static_cast<unsigned long long>(stats.frames_dropped),
-               stats.tx_bytes / 1e6 / std::max(seconds, 1e-3));
-  const fr::BlockCacheStats cache = server.block_cache()->stats();
-  if (cache.hits + cache.misses > 0) {
-    std::fprintf(stderr,
-                 "remote_server: block encodings: %llu made, %llu shared (%.0f %%), %llu evicted, "
-                 "%.1f MB held\n",
-                 static_cast<unsigned long long>(cache.misses),
-                 static_cast<unsigned long long>(cache.hits),
-                 100.0 * cache.hits / static_cast<double>(cache.hits + cache.misses),
-                 static_cast<unsigned long long>(cache.evictions), cache.bytes / 1e6);
-  }
-  if (!stats_json.empty()) {
-    const nlohmann::json j = {
-        {"wall_s", seconds},
-        {"frames_captured", producer.frames_published()},
-        {"sessions_opened", stats.sessions_opened},
-        {"frames_sent", stats.frames_sent},
-        {"frames_dropped", stats.frames_dropped},
-        {"tx_bytes", stats.tx_bytes},
-        {"rx_bytes", stats.rx_bytes},
-        {"connections_refused", stats.connections_refused},
-        {"joins_refused", stats.joins_refused},
-        {"accept_backoffs", stats.accept_backoffs},
-        {"max_frames_held", server.max_frames_held()},
-        {"block_encodings",
-         {{"made", cache.misses},
-          {"shared", cache.hits},
-          {"evicted", cache.evictions},
-          {"bytes", cache.bytes}}},
-        {"send_queue_ms",
-         {{"median", stats.send_queue_ms.median}, {"p95", stats.send_queue_ms.p95}}}};
-    std::ofstream out(stats_json);
-    out << j.dump(2) << "\n";
-    if (!out) return Fail(fr::IoError(stats_json + ": cannot write statistics"));
-  }
+  if (const fr::Status s = fr::RunServer(app_options); !s.ok()) return Fail(s);
   return 0;
 }

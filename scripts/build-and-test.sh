@@ -33,6 +33,8 @@ export CCACHE_BASEDIR="$root"
 export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}"
 export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 export TSAN_OPTIONS="${TSAN_OPTIONS:-suppressions=$root/tests/tsan.supp:halt_on_error=1:second_deadlock_stack=1}"
+# FR_WARNINGS_AS_ERRORS=ON (as .ci/run sets it): any compiler warning fails the build.
+flags+=(-DFR_WARNINGS_AS_ERRORS="${FR_WARNINGS_AS_ERRORS:-OFF}")
 cmake -S . -B "$build_dir" -G Ninja "${flags[@]}"
 cmake --build "$build_dir" -j "$(nproc)" "${targets[@]}"
 if [ -n "$tests" ]; then

@@ -9,7 +9,7 @@ PACKAGES=(
   libpcl-dev libboost-dev libboost-system-dev libdraco-dev
   libopenni2-dev libglfw3-dev libglm-dev libosmesa6-dev libgl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev nlohmann-json3-dev libspdlog-dev libnanoflann-dev
+  libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev libnanoflann-dev
   zlib1g-dev libjpeg-dev libpng-dev python3 gnuplot-nox
   libssl-dev openssl iproute2 xvfb
 )

@@ -28,23 +28,24 @@ endfunction()
 
 fr_add_test(core_test
   SOURCES core/status_test.cc core/camera_intrinsics_test.cc core/ply_io_test.cc
-          core/progress_line_test.cc
+          core/progress_line_test.cc core/statistics_test.cc
   DEPS fr::core)
 # OpenNI2's drivers are dlopen'ed plugins that leak at shutdown and are unloaded before
 # LeakSanitizer reports, so their frames cannot be suppressed by name: no leak check here.
 fr_add_test(openni2_test
   SOURCES sources/openni2_source_test.cc
-  DEPS fr::remote_server
+  DEPS fr::sources
   ENV ASAN_OPTIONS=detect_leaks=0)
 fr_add_test(sources_test
   SOURCES sources/source_uri_test.cc sources/dataset_readers_test.cc sources/klg_log_test.cc
           sources/synthetic_scene_test.cc sources/bad_input_test.cc sources/tum_association_test.cc
-          sources/folder_layouts_test.cc sources/depth_noise_test.cc sources/lens_distortion_test.cc
-  DEPS fr::remote_server)
+          sources/folder_layouts_test.cc sources/depth_noise_test.cc
+          sources/options_test.cc
+  DEPS fr::sources)
 fr_add_test(foveation_test
   SOURCES foveation/acuity_condition_test.cc foveation/gaze_cone_partitioner_test.cc
-          foveation/foveated_sampler_test.cc foveation/metrics_test.cc
-  DEPS fr::foveation fr::remote_server)
+          foveation/foveated_sampler_test.cc foveation/metrics_test.cc foveation/options_test.cc
+  DEPS fr::foveation fr::sources)
 fr_add_test(codec_test
   SOURCES codec/region_codec_test.cc
   DEPS fr::codec fr::foveation)
@@ -52,31 +53,31 @@ fr_add_test(proto_test SOURCES proto/messages_test.cc DEPS fr::proto)
 fr_add_test(fuzz_corpus_test SOURCES fuzz/fuzz_corpus_test.cc DEPS fr_fuzz_targets)
 target_compile_definitions(fuzz_corpus_test PRIVATE FR_FUZZ_CORPUS_DIR="${PROJECT_SOURCE_DIR}/fuzz/corpus")
 fr_add_test(rate_control_test
-  SOURCES streaming/rate_controller_test.cc
-  DEPS fr::remote_server)
+  SOURCES streaming/rate_controller_test.cc streaming/options_test.cc
+  DEPS fr::streaming)
 fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
-  DEPS fr::remote_server fr::user_client)
+  DEPS fr::streaming fr::user_client)
 fr_add_test(hardening_test
   SOURCES integration/hardening_test.cc
-  DEPS fr::remote_server fr::user_client fr_net_test_support)
+  DEPS fr::streaming fr::user_client fr_net_test_support)
 # Mesa's GLX driver is dlopen'ed and unloaded before LeakSanitizer reports, so its allocations
 # show from an unknown module and cannot be suppressed by name: no leak check here (the other
 # tests check the project's own code).
 fr_add_test(window_test
   SOURCES integration/window_test.cc
-  DEPS fr::remote_server fr::user_client
+  DEPS fr::streaming fr::user_client
   ENV ASAN_OPTIONS=detect_leaks=0)
 fr_add_test(link_test
   SOURCES integration/link_test.cc
-  DEPS fr::remote_server fr::user_client fr::link_emulator)
+  DEPS fr::streaming fr::user_client fr::link_emulator)
 fr_add_test(tls_test
   SOURCES integration/tls_test.cc
-  DEPS fr::remote_server fr::user_client fr_net_test_support)
+  DEPS fr::streaming fr::user_client fr_net_test_support)
 target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
 add_dependencies(tls_test user_client)
 fr_add_test(bench_test
-  SOURCES bench/statistics_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
+  SOURCES bench/options_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
           bench/render_eval_test.cc bench/many_clients_test.cc
   DEPS fr::bench_lib)
 target_compile_definitions(bench_test PRIVATE FR_GAZE_EVAL_BINARY="$<TARGET_FILE:fr_gaze_eval>")
@@ -86,16 +87,30 @@ target_compile_definitions(soak_test PRIVATE
   FR_REMOTE_SERVER_BINARY="$<TARGET_FILE:remote_server>" FR_USER_CLIENT_BINARY="$<TARGET_FILE:user_client>")
 add_dependencies(soak_test remote_server user_client)
 fr_add_test(objects_test
-  SOURCES objects/objects_test.cc
-  DEPS fr::remote_server)
+  SOURCES objects/objects_test.cc objects/options_test.cc
+  DEPS fr::objects fr::streaming)
 fr_add_test(reconstruction_test
-  SOURCES reconstruction/reconstruction_test.cc
-  DEPS fr::remote_server fr::foveation)
+  SOURCES reconstruction/reconstruction_test.cc reconstruction/options_test.cc
+          reconstruction/lens_distortion_test.cc
+  DEPS fr::reconstruction fr::foveation)
 fr_add_test(gaze_test
   SOURCES gaze/trace_io_test.cc gaze/event_detector_test.cc gaze/gaze_predictor_test.cc
+          gaze/options_test.cc
   DEPS fr::gaze)
 fr_add_test(client_test SOURCES client/window_controls_test.cc client/video_recorder_test.cc
+  client/point_renderer_math_test.cc client/options_test.cc
   DEPS fr::user_client fr_test_support)
 fr_add_test(delta_map_test
   SOURCES streaming/delta_map_test.cc
-  DEPS fr::remote_server fr::user_client)
+  DEPS fr::streaming fr::user_client)
+
+# The installed package as a consumer sees it: find_package(fr), every public header compiled in
+# a translation unit of its own, a program linking the libraries. Release builds only (the
+# sanitizer legs build the same headers).
+if(NOT FR_SANITIZE_ADDRESS_UNDEFINED AND NOT FR_SANITIZE_THREAD AND NOT FR_BUILD_FUZZERS)
+  add_test(NAME InstallConsumerTest.EveryInstalledHeaderCompilesAloneAndTheLibrariesLink
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/install_consumer)
+  set_tests_properties(InstallConsumerTest.EveryInstalledHeaderCompilesAloneAndTheLibrariesLink
+                       PROPERTIES TIMEOUT 1200 RUN_SERIAL TRUE)
+endif()

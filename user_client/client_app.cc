@@ -9,7 +9,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/clock.h"
+#include "core/files.h"
 #include "core/ply_io.h"
+#include "core/validate.h"
 #include "gaze/angles.h"
 #include "user_client/block_map.h"
 #include "user_client/render/gaze_overlay.h"
@@ -27,19 +29,12 @@ Eigen::Isometry3f InitialHead(const proto::Welcome& w) {
   return T;
 }
 
-Status MakeDirectory(const std::string& dir, const char* what) {
-  if (dir.empty()) return Status::Ok();
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return IoError(std::string(what) + " " + dir + ": " + ec.message());
-  return Status::Ok();
-}
-
 }  // namespace
 
 StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
-  FR_RETURN_IF_ERROR(MakeDirectory(o.save_frames_dir, "--save-frames"));
-  FR_RETURN_IF_ERROR(MakeDirectory(o.save_ply_dir, "--save-ply"));
+  FR_RETURN_IF_ERROR(o.Validate());
+  FR_RETURN_IF_ERROR(MakeDirectories(o.save_frames_dir, "--save-frames"));
+  FR_RETURN_IF_ERROR(MakeDirectories(o.save_ply_dir, "--save-ply"));
   std::unique_ptr<VideoRecorder> video;
   if (!o.save_video.empty()) {
     if (!o.render) return InvalidArgumentError("--save-video needs rendering (not --no-render)");
@@ -156,7 +151,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     for (const auto& r : frame.regions) {
       if (!labelled) break;
       auto it = std::find_if(rec.objects.begin(), rec.objects.end(),
-                             [&](const ObjectPoints& o) { return o.id == r.object.id; });
+                             [&](const ObjectPoints& held) { return held.id == r.object.id; });
       if (it == rec.objects.end()) {
         rec.objects.push_back({r.object.id, r.object.kind, r.object.class_name, 0});
         it = rec.objects.end() - 1;
@@ -374,6 +369,19 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     if (!out) return IoError(o.stats_json + ": cannot write statistics");
   }
   return report;
+}
+
+Status ClientAppOptions::Validate() const {
+  FR_RETURN_IF_ERROR(view.Validate());
+  FR_RETURN_IF_ERROR(RequireInRange("--width", width, 16, 16384));
+  FR_RETURN_IF_ERROR(RequireInRange("--height", height, 16, 16384));
+  FR_RETURN_IF_ERROR(RequireNonNegative("--frames", frames));
+  FR_RETURN_IF_ERROR(RequirePositive("--timeout", timeout_s));
+  FR_RETURN_IF_ERROR(RequireNonNegative("--max-run", max_run_s));
+  FR_RETURN_IF_ERROR(RequireInRange("--assembly-deadline-ms", assembly_deadline_ms, 1.0, 60000.0));
+  FR_RETURN_IF_ERROR(RequireInRange("--decode-threads", decode_threads, 1, 64));
+  FR_RETURN_IF_ERROR(RequireInRange("--save-every", save_every, 1, 1000000));
+  return RequireInRange("--video-fps", video_fps, 1.0, 240.0);
 }
 
 }  // namespace fr

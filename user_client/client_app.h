@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/status.h"
 #include "user_client/client_session.h"
 #include "user_client/client_stats.h"
 #include "user_client/decoder_pool.h"
@@ -47,6 +48,7 @@ struct ClientAppOptions {
   // Hooks (tests, bench): after each decoded frame, and after each rendered frame.
   std::function<void(const DecodedFrame&)> on_decoded;
   std::function<void(int rendered, ClientSession& session)> on_rendered;
+  Status Validate() const;
 };
 
 struct ClientReport {

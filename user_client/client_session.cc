@@ -113,7 +113,11 @@ Status ClientSession::ConnectStream(const std::shared_ptr<Stream>& stream,
   if (auto* tls = stream->stream.tls()) {
     boost::system::error_code ip_ec;
     (void)asio::ip::make_address(options_.host, ip_ec);
-    if (ip_ec) SSL_set_tlsext_host_name(tls->native_handle(), options_.host.c_str());  // SNI
+    // SNI. SSL_set_tlsext_host_name is a macro with a C cast; this is its expansion.
+    if (ip_ec) {
+      SSL_ctrl(tls->native_handle(), SSL_CTRL_SET_TLSEXT_HOSTNAME, TLSEXT_NAMETYPE_host_name,
+               const_cast<char*>(options_.host.c_str()));
+    }
     tls->set_verify_callback(asio::ssl::host_name_verification(options_.host));
     result.reset();
     stream->stream.async_handshake(asio::ssl::stream_base::client,

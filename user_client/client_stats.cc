@@ -13,24 +13,6 @@ const std::vector<std::string>& StageNames() {
   return kNames;
 }
 
-Percentiles ComputePercentiles(std::vector<double> v) {
-  Percentiles p;
-  if (v.empty()) return p;
-  std::sort(v.begin(), v.end());
-  auto at = [&](double q) {
-    const double pos = q * (v.size() - 1);
-    const std::size_t i = static_cast<std::size_t>(pos);
-    const double f = pos - i;
-    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-  };
-  p.median = at(0.5);
-  p.p95 = at(0.95);
-  double sum = 0;
-  for (double x : v) sum += x;
-  p.mean = sum / v.size();
-  return p;
-}
-
 ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
@@ -83,26 +65,26 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
       per_region[r].push_back(static_cast<double>(f.points_per_region[r]));
     }
   }
-  s.e2e_ms = ComputePercentiles(e2e);
-  s.gaze_to_photon_ms = ComputePercentiles(g2p);
+  s.e2e_ms = fr::Summarise(e2e);
+  s.gaze_to_photon_ms = fr::Summarise(g2p);
   s.gaze_error_frames = gaze_error.size();
   if (!gaze_error.empty()) {
-    s.gaze_error_deg = ComputePercentiles(gaze_error);
-    s.gaze_uncertainty_deg = ComputePercentiles(uncertainty);
+    s.gaze_error_deg = fr::Summarise(gaze_error);
+    s.gaze_uncertainty_deg = fr::Summarise(uncertainty);
     s.foveal_hit_rate = static_cast<double>(hits) / gaze_error.size();
     s.foveal_hit_rate_unwidened = static_cast<double>(hits_unwidened) / gaze_error.size();
   }
-  s.rate_estimate_bps = ComputePercentiles(rate);
+  s.rate_estimate_bps = fr::Summarise(rate);
   if (!quality.empty()) {
-    s.quality_scale_median = ComputePercentiles(quality).median;
+    s.quality_scale_median = fr::Summarise(quality).median;
     s.quality_scale_min = *std::min_element(quality.begin(), quality.end());
   }
-  s.map_points = ComputePercentiles(map_points);
-  s.map_blocks = ComputePercentiles(map_blocks);
-  s.points_per_frame = ComputePercentiles(points);
-  s.bytes_per_frame = ComputePercentiles(bytes);
-  for (auto& [name, v] : stages) s.stage_ms[name] = ComputePercentiles(v);
-  for (auto& v : per_region) s.points_per_region_median.push_back(ComputePercentiles(v).median);
+  s.map_points = fr::Summarise(map_points);
+  s.map_blocks = fr::Summarise(map_blocks);
+  s.points_per_frame = fr::Summarise(points);
+  s.bytes_per_frame = fr::Summarise(bytes);
+  for (auto& [name, v] : stages) s.stage_ms[name] = fr::Summarise(v);
+  for (auto& v : per_region) s.points_per_region_median.push_back(fr::Summarise(v).median);
   return s;
 }
 

@@ -9,6 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/statistics.h"
+#include "core/visual_field.h"
+
 namespace fr {
 
 // Points of one object received in one frame (object-level conditions).
@@ -51,13 +54,8 @@ struct FrameRecord {
   std::size_t map_blocks = 0, map_points = 0;
 };
 
-struct Percentiles {
-  double median = 0, p95 = 0, mean = 0;
-};
-Percentiles ComputePercentiles(std::vector<double> values);
-
-// The fovea of every banded condition (foveation/condition.h), for the foveal hit rate.
-inline constexpr double kFoveaBoundDeg = 5.0;
+// Each quantity's median, p95 and mean (core/statistics.h: one definition of the quantiles).
+using Percentiles = Summary;
 
 struct ClientSummary {
   std::string condition, stream_mode, source;

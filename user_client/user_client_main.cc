@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/log_cli.h"
 #include "net/secrets.h"
 #include "net/tls.h"
 #include "user_client/client_app.h"
@@ -89,6 +90,7 @@ int main(int argc, char** argv) {
                  "object-level conditions: all | priority:LIST | drop:LIST | only:LIST | "
                  "background-only (LIST: object ids or class names, e.g. drop:background, "
                  "only:chair, priority:person,7)");
+  fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
   auto token = fr::net::LoadAuthToken(token_file, fr::net::kAuthTokenEnv);
   if (!token.ok()) return Fail(token.status().WithContext("--auth-token-file"));

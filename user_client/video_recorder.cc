@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/files.h"
+
 namespace fr {
 namespace {
 
@@ -35,11 +37,7 @@ StatusOr<std::unique_ptr<VideoRecorder>> VideoRecorder::Open(const std::string& 
                                 "' (known: .mp4, .mkv, .mov, .avi)");
   }
   const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  if (!parent.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(parent, ec);
-    if (ec) return IoError(what + ": " + ec.message());
-  }
+  FR_RETURN_IF_ERROR(MakeDirectories(parent.string(), what + ": directory"));
   auto r = std::unique_ptr<VideoRecorder>(new VideoRecorder(path, cv::Size(width, height), fps));
   for (const auto& [name, fourcc] : codecs) {
     if (r->writer_.open(path, cv::CAP_FFMPEG, fourcc, fps, r->size_, true) &&

@@ -4,6 +4,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr::objects {
 
 const char* ObjectKindToString(ObjectKind k) {
@@ -29,8 +32,7 @@ GeometricSegmentation GeometricSegmenter::Segment(const recon::PyramidLevel& lev
   const cv::Mat& N = level.normal;
   const int rows = V.rows, cols = V.cols;
   out.edges = cv::Mat(rows, cols, CV_8U, cv::Scalar(255));
-  const float cos_concave =
-      std::cos(options_.concave_angle_deg * static_cast<float>(M_PI) / 180.0f);
+  const float cos_concave = std::cos(DegToRad(options_.concave_angle_deg));
   const int r = options_.window_radius, step = std::max(1, options_.step);
   // Hot path: row pointers, and no normalisation of d_i — the convexity test (n_i − n)·d_i > 0
   // only needs its sign. Measured on ICL 640×480, 2 cores: 22 ms with cv::Mat::at and a sqrt
@@ -95,6 +97,15 @@ GeometricSegmentation GeometricSegmenter::Segment(const recon::PyramidLevel& lev
     for (int x = 0; x < cols; ++x) o[x] = remap[static_cast<std::size_t>(in[x])];
   }
   return out;
+}
+
+Status GeometricSegmenterOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("geometry.window_radius", window_radius, 1, 16));
+  FR_RETURN_IF_ERROR(RequireInRange("geometry.step", step, 1, 16));
+  FR_RETURN_IF_ERROR(RequireInRange("geometry.concave_angle_deg", concave_angle_deg, 0.0, 180.0));
+  FR_RETURN_IF_ERROR(RequirePositive("geometry.depth_threshold_m", depth_threshold_m));
+  FR_RETURN_IF_ERROR(RequireNonNegative("geometry.depth_threshold_per_m", depth_threshold_per_m));
+  return RequireNonNegative("geometry.min_area", min_area);
 }
 
 }  // namespace fr::objects

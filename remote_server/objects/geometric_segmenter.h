@@ -7,6 +7,7 @@
 // components (OpenCV); components under min_area pixels are noise and dropped.
 #pragma once
 
+#include "core/status.h"
 #include "remote_server/objects/object_types.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 
@@ -20,6 +21,7 @@ struct GeometricSegmenterOptions {
   float depth_threshold_per_m = 0.02f;  // ... plus this much per metre of depth
   bool open_edges = true;               // remove edge specks (3×3 opening)
   int min_area = 400;                   // pixels (640×480); smaller components are noise
+  Status Validate() const;
 };
 
 class GeometricSegmenter {

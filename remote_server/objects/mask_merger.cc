@@ -1,4 +1,5 @@
 #include "remote_server/objects/mask_merger.h"
+#include "core/validate.h"
 
 #include <algorithm>
 
@@ -226,6 +227,16 @@ FrameObjects MaskMerger::Merge(const std::vector<Detection>& detections,
   out.instances = std::move(kept);
   (void)instance_of_detection;
   return out;
+}
+
+Status MaskMergerOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("merge.iou_threshold", iou_threshold, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("merge.segment_inside_fraction", segment_inside_fraction, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireNonNegative("merge.depth_band_m", depth_band_m));
+  FR_RETURN_IF_ERROR(RequireNonNegative("merge.depth_band_relative", depth_band_relative));
+  FR_RETURN_IF_ERROR(RequireNonNegative("merge.min_area", min_area));
+  return RequireInRange("merge.structure_fraction", structure_fraction, 0.0, 1.0);
 }
 
 }  // namespace fr::objects

@@ -13,6 +13,7 @@
 // more sides (walls, floor, ceiling).
 #pragma once
 
+#include "core/status.h"
 #include "remote_server/objects/object_types.h"
 
 namespace fr::objects {
@@ -24,6 +25,7 @@ struct MaskMergerOptions {
   float depth_band_relative = 0.1f;
   int min_area = 400;                // instances smaller than this after merging are dropped
   float structure_fraction = 0.10f;  // of the valid pixels
+  Status Validate() const;
 };
 
 class MaskMerger {

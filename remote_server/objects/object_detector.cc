@@ -1,4 +1,5 @@
 #include "remote_server/objects/object_detector.h"
+#include "core/validate.h"
 
 #include <algorithm>
 #include <cmath>
@@ -217,6 +218,16 @@ StatusOr<std::vector<Detection>> ObjectDetector::Detect(const cv::Mat& rgb) {
                        : "class_" + std::to_string(d.class_id);
   }
   return all;
+}
+
+Status ObjectDetectorOptions::Validate() const {
+  FR_RETURN_IF_ERROR(
+      RequireInRange("detector.input_width (0 = the model's)", input_width, 0, 4096));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("detector.input_height (0 = the model's)", input_height, 0, 4096));
+  FR_RETURN_IF_ERROR(RequireInRange("detector.confidence", confidence, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireInRange("detector.nms_iou", nms_iou, 0.0, 1.0));
+  return RequireInRange("detector.threads (0 = OpenCV's default)", threads, 0, 256);
 }
 
 }  // namespace fr::objects

@@ -30,6 +30,7 @@ struct ObjectDetectorOptions {
   float confidence = 0.5f;
   float nms_iou = 0.45f;
   int threads = 0;  // OpenCV DNN threads; 0 = OpenCV's default
+  Status Validate() const;
 };
 
 class ObjectDetector {

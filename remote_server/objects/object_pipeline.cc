@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/clock.h"
+#include "core/validate.h"
 
 namespace fr::objects {
 
@@ -14,6 +15,7 @@ ObjectPipeline::ObjectPipeline(const ObjectPipelineOptions& options)
 
 StatusOr<std::unique_ptr<ObjectPipeline>> ObjectPipeline::Create(
     const ObjectPipelineOptions& options) {
+  FR_RETURN_IF_ERROR(options.Validate());
   std::unique_ptr<ObjectPipeline> p(new ObjectPipeline(options));
   if (!options.detector.model_path.empty()) {
     FR_ASSIGN_OR_RETURN(auto detector, ObjectDetector::Load(options.detector));
@@ -85,6 +87,15 @@ StatusOr<FrameObjects> ObjectPipeline::Process(const RgbdFrame& frame,
   objects.detection_source_index = detection_index;
   objects.detection_age_ms = detection_age_ms;
   return objects;
+}
+
+Status ObjectPipelineOptions::Validate() const {
+  FR_RETURN_IF_ERROR(geometry.Validate());
+  FR_RETURN_IF_ERROR(merge.Validate());
+  FR_RETURN_IF_ERROR(tracking.Validate());
+  FR_RETURN_IF_ERROR(detector.Validate());
+  FR_RETURN_IF_ERROR(RequirePositive("objects.max_depth_m", max_depth_m));
+  return RequirePositive("objects.smooth_sigma_depth_m", smooth_sigma_depth_m);
 }
 
 }  // namespace fr::objects

@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include "core/status.h"
 #include "remote_server/objects/async_detector.h"
 #include "remote_server/objects/geometric_segmenter.h"
 #include "remote_server/objects/mask_merger.h"
@@ -24,6 +25,7 @@ struct ObjectPipelineOptions {
   float max_depth_m = 10.0f;
   bool smooth_depth = true;  // bilateral filter before normals (sensor noise)
   float smooth_sigma_depth_m = 0.03f;
+  Status Validate() const;
 };
 
 class ObjectPipeline {

@@ -1,4 +1,5 @@
 #include "remote_server/objects/object_tracker.h"
+#include "core/validate.h"
 
 #include <algorithm>
 #include <tuple>
@@ -62,6 +63,11 @@ void ObjectTracker::Track(FrameObjects* objects) {
     next.push_back(std::move(r));
   }
   known_ = std::move(next);
+}
+
+Status ObjectTrackerOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("tracking.min_iou", min_iou, 0.0, 1.0));
+  return RequireInRange("tracking.memory_frames", memory_frames, 0, 100000);
 }
 
 }  // namespace fr::objects

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <deque>
 
+#include "core/status.h"
 #include "remote_server/objects/object_types.h"
 
 namespace fr::objects {
@@ -17,6 +18,7 @@ namespace fr::objects {
 struct ObjectTrackerOptions {
   float min_iou = 0.3f;
   int memory_frames = 15;
+  Status Validate() const;
 };
 
 class ObjectTracker {

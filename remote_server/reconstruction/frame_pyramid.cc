@@ -4,20 +4,24 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/camera_geometry.h"
+#include "core/validate.h"
+
 namespace fr::recon {
 namespace {
 
+// The pyramid is built on pinhole-grid frames (SurfelFusion undistorts them first).
 cv::Mat VertexMap(const cv::Mat& depth, const CameraIntrinsics& k, float max_depth) {
   cv::Mat vertex(depth.size(), CV_32FC3, cv::Scalar::all(0));
-  const float ifx = static_cast<float>(1.0 / k.fx), ify = static_cast<float>(1.0 / k.fy);
-  const float cx = static_cast<float>(k.cx), cy = static_cast<float>(k.cy);
+  const PinholeProjection camera(k);
   for (int v = 0; v < depth.rows; ++v) {
     const float* d = depth.ptr<float>(v);
     cv::Vec3f* out = vertex.ptr<cv::Vec3f>(v);
     for (int u = 0; u < depth.cols; ++u) {
       const float z = d[u];
       if (!(z > 0.0f) || z > max_depth) continue;
-      out[u] = cv::Vec3f((u - cx) * z * ifx, (v - cy) * z * ify, z);
+      const Eigen::Vector3f p = camera.Unproject(static_cast<float>(u), static_cast<float>(v), z);
+      out[u] = cv::Vec3f(p.x(), p.y(), p.z());
     }
   }
   return vertex;
@@ -135,6 +139,18 @@ FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
     p.levels.push_back(std::move(l));
   }
   return p;
+}
+
+Status FramePyramidOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("pyramid.levels", levels, 1, 6));
+  FR_RETURN_IF_ERROR(RequirePositive("pyramid.max_depth_m", max_depth_m));
+  FR_RETURN_IF_ERROR(
+      RequirePositive("pyramid.downsample_depth_tolerance_m", downsample_depth_tolerance_m));
+  FR_RETURN_IF_ERROR(RequirePositive("pyramid.normal_max_relative_jump", normal_max_relative_jump));
+  FR_RETURN_IF_ERROR(
+      RequireNonNegative("pyramid.bilateral_sigma_depth_m (0 = off)", bilateral_sigma_depth_m));
+  FR_RETURN_IF_ERROR(RequirePositive("pyramid.bilateral_sigma_space_px", bilateral_sigma_space_px));
+  return RequireInRange("pyramid.bilateral_radius_px", bilateral_radius_px, 0, 10);
 }
 
 }  // namespace fr::recon

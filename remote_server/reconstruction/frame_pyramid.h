@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/camera_intrinsics.h"
+#include "core/status.h"
 
 namespace fr::recon {
 
@@ -40,6 +41,7 @@ struct FramePyramidOptions {
   float bilateral_sigma_depth_m = 0.06f;  // docs/reconstruction.md: chosen on five sequences
   float bilateral_sigma_space_px = 4.5f;
   int bilateral_radius_px = 2;
+  Status Validate() const;
 };
 
 // `depth_m` CV_32FC1 (0 = invalid), `rgb` CV_8UC3 (may be empty: intensity 0).

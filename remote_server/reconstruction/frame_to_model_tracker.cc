@@ -6,6 +6,10 @@
 #include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
+#include "core/camera_geometry.h"
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr::recon {
 namespace {
 
@@ -140,9 +144,8 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
                                    static_cast<int>(options_.iterations.size()));
   const std::vector<ModelLevel> model_levels = ModelIntensityPyramid(model, levels);
   const CameraIntrinsics& mk = model.intrinsics;
-  const float mfx = static_cast<float>(mk.fx), mfy = static_cast<float>(mk.fy);
-  const float mcx = static_cast<float>(mk.cx), mcy = static_cast<float>(mk.cy);
-  const float cos_normal = std::cos(options_.max_normal_deg * static_cast<float>(M_PI) / 180.0f);
+  const PinholeProjection model_camera(mk);
+  const float cos_normal = std::cos(DegToRad(options_.max_normal_deg));
   const float inv_icp_sigma2 = 1.0f / (options_.icp_sigma_m * options_.icp_sigma_m);
   const float rgb_scale = options_.rgb_weight / (options_.rgb_sigma * options_.rgb_sigma);
   const std::size_t workers = pool_ != nullptr ? pool_->workers() : 1;
@@ -153,8 +156,8 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   for (int level = levels - 1; level >= 0; --level) {
     const PyramidLevel& f = frame.levels[level];
     const ModelLevel& ml = model_levels[level];
-    const float lfx = static_cast<float>(ml.k.fx), lfy = static_cast<float>(ml.k.fy);
-    const float lcx = static_cast<float>(ml.k.cx), lcy = static_cast<float>(ml.k.cy);
+    const PinholeProjection level_camera(ml.k);
+    const float lfx = level_camera.fx, lfy = level_camera.fy;
     // Coarse levels accept larger residuals: the first guess may be centimetres off.
     const float gate = options_.max_distance_m * (level == 0 ? 1.0f : 1.5f);
     for (int it = 0; it < options_.iterations[level]; ++it) {
@@ -172,10 +175,10 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             ++a.valid;
             const Eigen::Vector3f p = Rotate(R, vert[u]) + t;
             if (p.z() <= 0.0f) continue;
-            const float iz = 1.0f / p.z();
             // ICP: projective association in the full-resolution model maps.
-            const int mu = cvRound(mfx * p.x() * iz + mcx);
-            const int mv = cvRound(mfy * p.y() * iz + mcy);
+            const Eigen::Vector2f model_px = model_camera.Project(p);
+            const int mu = cvRound(model_px.x());
+            const int mv = cvRound(model_px.y());
             if (mu >= 0 && mv >= 0 && mu < mk.width && mv < mk.height && norm[u][2] != 0.0f) {
               const cv::Vec3f& qv = model.vertex.at<cv::Vec3f>(mv, mu);
               const cv::Vec3f& qn = model.normal.at<cv::Vec3f>(mv, mu);
@@ -196,7 +199,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             }
             if (!options_.use_rgb || options_.rgb_weight <= 0.0f) continue;
             // Photometric: the frame's intensity against the model's at the projected point.
-            const float x = lfx * p.x() * iz + lcx, y = lfy * p.y() * iz + lcy;
+            const Eigen::Vector2f level_px = level_camera.Project(p);
+            const float x = level_px.x(), y = level_px.y();
+            const float iz = 1.0f / p.z();
             if (x < 1.0f || y < 1.0f || x >= ml.intensity.cols - 2 || y >= ml.intensity.rows - 2)
               continue;
             const int xi = static_cast<int>(x + 0.5f), yi = static_cast<int>(y + 0.5f);
@@ -244,8 +249,7 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
     if (ev(5) > 0.0) result.conditioning = static_cast<float>(std::max(ev(0), 0.0) / ev(5));
   }
   const Eigen::Isometry3f motion = initial.inverse() * result.T_world_camera;
-  const float rotation_deg =
-      Eigen::AngleAxisf(motion.linear()).angle() * 180.0f / static_cast<float>(M_PI);
+  const float rotation_deg = RadToDeg(Eigen::AngleAxisf(motion.linear()).angle());
   if (!result.T_world_camera.matrix().allFinite()) {
     result.reason = "the solution diverged";
   } else if (result.inlier_fraction < options_.min_inlier_fraction) {
@@ -264,6 +268,24 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
     result.ok = true;
   }
   return result;
+}
+
+Status TrackerOptions::Validate() const {
+  if (iterations.empty() || iterations.size() > 6) {
+    return InvalidArgumentError("tracker.iterations: one to six pyramid levels, finest first");
+  }
+  for (int n : iterations) FR_RETURN_IF_ERROR(RequireInRange("tracker.iterations", n, 1, 100));
+  FR_RETURN_IF_ERROR(RequireNonNegative("tracker.rgb_weight", rgb_weight));
+  FR_RETURN_IF_ERROR(RequirePositive("tracker.icp_sigma_m", icp_sigma_m));
+  FR_RETURN_IF_ERROR(RequirePositive("tracker.rgb_sigma", rgb_sigma));
+  FR_RETURN_IF_ERROR(RequirePositive("tracker.max_distance_m", max_distance_m));
+  FR_RETURN_IF_ERROR(RequireInRange("tracker.max_normal_deg", max_normal_deg, 0.0, 90.0));
+  FR_RETURN_IF_ERROR(RequireNonNegative("tracker.min_gradient", min_gradient));
+  FR_RETURN_IF_ERROR(RequireInRange("tracker.min_inlier_fraction", min_inlier_fraction, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireInRange("tracker.min_conditioning", min_conditioning, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequirePositive("tracker.max_translation_m", max_translation_m));
+  FR_RETURN_IF_ERROR(RequireInRange("tracker.max_rotation_deg", max_rotation_deg, 0.0, 180.0));
+  return RequireNonNegative("tracker.convergence_step", convergence_step);
 }
 
 }  // namespace fr::recon

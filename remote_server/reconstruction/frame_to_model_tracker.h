@@ -58,6 +58,7 @@ struct TrackerOptions {
   float max_translation_m = 0.30f;  // per frame
   float max_rotation_deg = 30.0f;
   double convergence_step = 1e-6;  // stop a level when the increment's norm falls below
+  Status Validate() const;
 };
 
 struct TrackResult {

@@ -4,21 +4,16 @@
 #include <cstdio>
 
 #include "core/clock.h"
+#include "core/log.h"
+#include "core/statistics.h"
+#include "core/validate.h"
 #include "remote_server/reconstruction/opencv_odometry.h"
 
 namespace fr::recon {
-namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return v[v.size() / 2];
-}
-
-}  // namespace
 
 StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* fusion,
                                               const ReconstructionRunOptions& o) {
+  FR_RETURN_IF_ERROR(o.Validate());
   ReconstructionRun run;
   const std::int64_t available = source->info().frame_count;
   std::int64_t end = o.count > 0 ? o.first + o.count : available;
@@ -35,8 +30,7 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   for (std::int64_t i = o.first; i < end; ++i) {
     auto frame = source->ReadFrame(i);
     if (!frame.ok()) {
-      std::fprintf(stderr, "reconstruction: skipped frame %lld: %s\n", static_cast<long long>(i),
-                   frame.status().ToString().c_str());
+      log::Warn("reconstruction: skipped frame {}: {}", i, frame.status().ToString());
       ++run.bad_frames;
       continue;
     }
@@ -45,8 +39,7 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
     if (r->predicted_all) ++run.predicted_all;
     if (r->lost) {
       ++run.lost;
-      std::fprintf(stderr, "reconstruction: tracking lost at frame %lld: %s\n",
-                   static_cast<long long>(i), r->lost_reason.c_str());
+      log::Warn("reconstruction: tracking lost at frame {}: {}", i, r->lost_reason);
     }
     run.frames.push_back(i);
     run.estimate.push_back(r->T_world_camera.cast<double>());
@@ -89,6 +82,12 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   for (double t : opencv_ms) osum += t;
   run.opencv_fps = osum > 0 ? 1000.0 * opencv_ms.size() / osum : 0.0;
   return run;
+}
+
+Status ReconstructionRunOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireNonNegative("first", static_cast<double>(first)));
+  FR_RETURN_IF_ERROR(RequireNonNegative("count (0 = to the end)", static_cast<double>(count)));
+  return fusion.Validate();
 }
 
 }  // namespace fr::recon

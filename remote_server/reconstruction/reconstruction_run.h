@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include "core/status.h"
 #include "remote_server/reconstruction/surfel_fusion.h"
 #include "remote_server/reconstruction/trajectory_metrics.h"
 #include "remote_server/sources/rgbd_source.h"
@@ -22,6 +23,7 @@ struct ReconstructionRunOptions {
   std::int64_t count = 0;  // 0 = to the end of the source
   bool compare_opencv = false;
   std::function<void(std::int64_t done, std::int64_t total)> progress;
+  Status Validate() const;
 };
 
 struct StageMedians {

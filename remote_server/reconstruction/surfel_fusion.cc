@@ -3,6 +3,8 @@
 #include <opencv2/core.hpp>
 
 #include "core/clock.h"
+#include "core/units.h"
+#include "core/validate.h"
 
 namespace fr::recon {
 
@@ -23,9 +25,11 @@ SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor*
       owned_pool_(pool == nullptr ? std::make_unique<ParallelExecutor>() : nullptr),
       pool_(pool != nullptr ? pool : owned_pool_.get()),
       map_(options.map, pool_),
-      tracker_(options.tracker, pool_) {}
+      tracker_(options.tracker, pool_),
+      options_status_(options.Validate()) {}
 
 StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
+  FR_RETURN_IF_ERROR(options_status_);
   FusionFrameResult r;
   r.source_index = input.index;
   if (input.depth_m.empty() || input.depth_m.type() != CV_32FC1) {
@@ -57,6 +61,7 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
     pyramid_options.levels = 1;
   }
   const FramePyramid pyramid = BuildFramePyramid(frame.depth_m, frame.rgb, k, pyramid_options);
+  level0_ = pyramid.levels[0];  // shares the maps: handed on to the object layer
   r.pyramid_ms = timer.ElapsedMs();
 
   Eigen::Isometry3f pose = pose_;
@@ -76,8 +81,7 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
     r.track_ms = track_timer.ElapsedMs();
     const Eigen::Isometry3f estimate = odometry_->pose().cast<float>();
     const Eigen::Isometry3f motion = pose_.inverse() * estimate;
-    const float turn =
-        Eigen::AngleAxisf(motion.linear()).angle() * 180.0f / static_cast<float>(M_PI);
+    const float turn = RadToDeg(Eigen::AngleAxisf(motion.linear()).angle());
     std::string reason;
     if (!ok) {
       reason = "OpenCV odometry found no solution";
@@ -154,6 +158,21 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
   ++fused_;
   ++time_;
   return r;
+}
+
+Status SurfelFusionOptions::Validate() const {
+  FR_RETURN_IF_ERROR(pyramid.Validate());
+  FR_RETURN_IF_ERROR(map.Validate());
+  FR_RETURN_IF_ERROR(tracker.Validate());
+  if (tracker_backend == TrackerBackend::kFrameToModel && pose == PoseMode::kTrack &&
+      tracker.iterations.size() > static_cast<std::size_t>(pyramid.levels)) {
+    return InvalidArgumentError("fusion: the tracker iterates on " +
+                                std::to_string(tracker.iterations.size()) +
+                                " levels, the pyramid has " + std::to_string(pyramid.levels));
+  }
+  FR_RETURN_IF_ERROR(RequireInRange("fusion.prediction_splat_px", prediction_splat_px, 0, 16));
+  FR_RETURN_IF_ERROR(RequireInRange("fusion.min_stable_coverage", min_stable_coverage, 0.0, 1.0));
+  return RequireInRange("fusion.max_extrapolated_frames", max_extrapolated_frames, 0, 1000);
 }
 
 }  // namespace fr::recon

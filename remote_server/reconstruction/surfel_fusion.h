@@ -54,6 +54,7 @@ struct SurfelFusionOptions {
   // continued) for up to this many consecutive rejected frames, then held.
   int max_extrapolated_frames = 5;
   bool anchor_at_first_ground_truth = true;
+  Status Validate() const;
 };
 
 struct FusionFrameResult {
@@ -78,6 +79,10 @@ class SurfelFusion {
   std::int64_t frames_fused() const { return fused_; }
   std::int64_t frames_lost() const { return lost_; }
   const Eigen::Isometry3f& current_pose() const { return pose_; }
+  // The level-0 vertex, normal and intensity maps of the last frame Process() took (pinhole
+  // grid, camera frame), so that the object layer segments and fuses the same maps instead of
+  // building them again. Empty before the first frame.
+  const PyramidLevel& last_level0() const { return level0_; }
 
  private:
   SurfelFusionOptions options_;
@@ -85,7 +90,9 @@ class SurfelFusion {
   ParallelExecutor* pool_;
   SurfelMap map_;
   FrameToModelTracker tracker_;
+  Status options_status_;  // Validate() of the options: Process() refuses to run on bad ones
   ModelPrediction prediction_;
+  PyramidLevel level0_;
   std::unique_ptr<OpenCvOdometry> odometry_;
   LensUndistorter undistorter_;
   Eigen::Isometry3f pose_ = Eigen::Isometry3f::Identity();

@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#include "core/camera_geometry.h"
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr::recon {
 namespace {
 
@@ -48,15 +52,15 @@ void SurfelMap::ProjectIndex(const Eigen::Isometry3f& T_cw, const CameraIntrinsi
   index->setTo(cv::Scalar(-1));
   depth->create(k.height, k.width, CV_32FC1);
   depth->setTo(cv::Scalar(std::numeric_limits<float>::max()));
-  const float fx = static_cast<float>(k.fx), fy = static_cast<float>(k.fy);
-  const float cx = static_cast<float>(k.cx), cy = static_cast<float>(k.cy);
+  const PinholeProjection camera(k);
   const Eigen::Matrix3f R = T_cw.linear();
   const Eigen::Vector3f t = T_cw.translation();
   for (std::size_t i = 0; i < surfels_.size(); ++i) {
     const Eigen::Vector3f p = R * surfels_[i].position + t;
     if (p.z() <= 0.0f) continue;
-    const int u = static_cast<int>(std::lround(fx * p.x() / p.z() + cx));
-    const int v = static_cast<int>(std::lround(fy * p.y() / p.z() + cy));
+    const Eigen::Vector2f px = camera.Project(p);
+    const int u = static_cast<int>(std::lround(px.x()));
+    const int v = static_cast<int>(std::lround(px.y()));
     if (u < 0 || v < 0 || u >= k.width || v >= k.height) continue;
     float& d = depth->at<float>(v, u);
     int& current = index->at<int>(v, u);
@@ -75,12 +79,10 @@ FuseStats SurfelMap::Fuse(const PyramidLevel& frame, const cv::Mat& rgb,
   cv::Mat index, zbuf;
   ProjectIndex(T_cw, k, &index, &zbuf);
 
-  const float fx = static_cast<float>(k.fx), fy = static_cast<float>(k.fy);
-  const float cx = static_cast<float>(k.cx), cy = static_cast<float>(k.cy);
-  const float f = 0.5f * (fx + fy);
+  const PinholeProjection camera(k);
+  const float cx = camera.cx, cy = camera.cy;
   const float radial_norm = std::sqrt(cx * cx + cy * cy);
-  const float cos_normal =
-      std::cos(options_.association_normal_deg * static_cast<float>(M_PI) / 180.0f);
+  const float cos_normal = std::cos(DegToRad(options_.association_normal_deg));
   const Eigen::Matrix3f R_wc = T_wc.linear(), R_cw = T_cw.linear();
   const Eigen::Vector3f t_wc = T_wc.translation(), t_cw = T_cw.translation();
   const std::size_t workers = pool_ != nullptr ? pool_->workers() : 1;
@@ -100,7 +102,8 @@ FuseStats SurfelMap::Fuse(const PyramidLevel& frame, const cv::Mat& rgb,
         const Eigen::Vector3f nc(norm[u][0], norm[u][1], norm[u][2]);
         const float view_cos =
             std::max(options_.min_view_cosine, std::fabs(nc.dot(vc)) / vc.norm());
-        const float radius = kSqrt2 * z / (f * view_cos);
+        // The pixel's footprint at depth z, widened for oblique views (ElasticFusion's radius).
+        const float radius = kSqrt2 * camera.PixelSizeAt(z) / view_cos;
         const float gx = (u - cx) / radial_norm, gy = (v - cy) / radial_norm;
         const float alpha =
             std::exp(-(gx * gx + gy * gy) / (2.0f * options_.weight_sigma * options_.weight_sigma));
@@ -150,8 +153,10 @@ FuseStats SurfelMap::Fuse(const PyramidLevel& frame, const cv::Mat& rgb,
             const Surfel& nf = surfels_[static_cast<std::size_t>(ns)];
             const Eigen::Vector3f pc = R_cw * nf.position + t_cw;
             if (std::fabs(pc.z() - z) >= tolerance) continue;
-            const float su = fx * pc.x() / pc.z() + cx - u, sv = fy * pc.y() / pc.z() + cy - v;
-            const float r_px = nf.radius * f / pc.z();
+            const Eigen::Vector2f offset =
+                camera.Project(pc) - Eigen::Vector2f(static_cast<float>(u), static_cast<float>(v));
+            const float r_px = camera.PixelsAt(nf.radius, pc.z());
+            const float su = offset.x(), sv = offset.y();
             covered = su * su + sv * sv <= r_px * r_px;
           }
         }
@@ -164,15 +169,16 @@ FuseStats SurfelMap::Fuse(const PyramidLevel& frame, const cv::Mat& rgb,
 
   stats.removed = RemoveUnstable(time);
   std::size_t wanted = 0;
-  for (const auto& f : fresh) wanted += f.size();
+  for (const auto& batch : fresh) wanted += batch.size();
   stats.evicted = MakeRoom(wanted);
   const std::size_t room =
       options_.max_surfels > surfels_.size() ? options_.max_surfels - surfels_.size() : 0;
-  for (auto& f : fresh) {
-    const std::size_t take = std::min(room - std::min(room, stats.added), f.size());
-    surfels_.insert(surfels_.end(), f.begin(), f.begin() + static_cast<std::ptrdiff_t>(take));
+  for (auto& batch : fresh) {
+    const std::size_t take = std::min(room - std::min(room, stats.added), batch.size());
+    surfels_.insert(surfels_.end(), batch.begin(),
+                    batch.begin() + static_cast<std::ptrdiff_t>(take));
     stats.added += take;
-    stats.rejected_full += f.size() - take;
+    stats.rejected_full += batch.size() - take;
   }
   return stats;
 }
@@ -226,8 +232,7 @@ void SurfelMap::Predict(const Eigen::Isometry3f& T_wc, const CameraIntrinsics& k
   const Eigen::Isometry3f T_cw = T_wc.inverse();
   const Eigen::Matrix3f R = T_cw.linear();
   const Eigen::Vector3f t = T_cw.translation();
-  const float fx = static_cast<float>(k.fx), fy = static_cast<float>(k.fy);
-  const float cx = static_cast<float>(k.cx), cy = static_cast<float>(k.cy);
+  const PinholeProjection camera(k);
   // Each worker owns a band of image rows and splats every surfel that reaches it, so no pixel
   // is written by two threads; the projection is repeated per band (cheap next to the splats).
   // Measured on 7-Scenes, 300k surfels, 2 workers: 62 -> 35 ms per prediction.
@@ -241,10 +246,10 @@ void SurfelMap::Predict(const Eigen::Isometry3f& T_wc, const CameraIntrinsics& k
               if (stable_only && !IsStable(s)) continue;
               const Eigen::Vector3f p = R * s.position + t;
               if (p.z() <= 0.0f) continue;
-              const float uf = fx * p.x() / p.z() + cx, vf = fy * p.y() / p.z() + cy;
-              const int u0 = static_cast<int>(std::lround(uf)),
-                        v0 = static_cast<int>(std::lround(vf));
-              const int h = std::min(max_splat_px, static_cast<int>(s.radius * fx / p.z()));
+              const Eigen::Vector2f centre = camera.Project(p);
+              const int u0 = static_cast<int>(std::lround(centre.x())),
+                        v0 = static_cast<int>(std::lround(centre.y()));
+              const int h = std::min(max_splat_px, static_cast<int>(s.radius * camera.fx / p.z()));
               if (v0 + h < row_begin || v0 - h >= row_end || u0 + h < 0 || u0 - h >= k.width)
                 continue;
               const Eigen::Vector3f n = R * s.normal;
@@ -257,7 +262,8 @@ void SurfelMap::Predict(const Eigen::Isometry3f& T_wc, const CameraIntrinsics& k
                   // The pixel's ray meets the surfel's disc plane at x; outside the disc it misses.
                   Eigen::Vector3f x = p;
                   if (u != u0 || v != v0) {
-                    const Eigen::Vector3f ray((u - cx) / fx, (v - cy) / fy, 1.0f);
+                    const Eigen::Vector3f ray =
+                        camera.Ray(static_cast<float>(u), static_cast<float>(v));
                     const float denom = n.dot(ray);
                     if (denom > -1e-3f) continue;
                     x = ray * (n.dot(p) / denom);
@@ -290,6 +296,21 @@ PointCloud SurfelMap::ExtractCloud(bool stable_only) const {
     cloud.radii_m.push_back(s.radius);
   }
   return cloud;
+}
+
+Status SurfelMapOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequirePositive("map.stable_confidence", stable_confidence));
+  FR_RETURN_IF_ERROR(RequireInRange("map.unstable_window", unstable_window, 1, 100000));
+  FR_RETURN_IF_ERROR(RequireInRange("map.max_surfels", static_cast<double>(max_surfels), 1.0, 1e9));
+  FR_RETURN_IF_ERROR(RequireNonNegative("map.association_depth_m", association_depth_m));
+  FR_RETURN_IF_ERROR(
+      RequireNonNegative("map.association_depth_relative", association_depth_relative));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("map.association_normal_deg", association_normal_deg, 0.0, 180.0));
+  FR_RETURN_IF_ERROR(RequirePositive("map.weight_sigma", weight_sigma));
+  FR_RETURN_IF_ERROR(RequirePositive("map.radius_update_factor", radius_update_factor));
+  FR_RETURN_IF_ERROR(RequireInRange("map.min_view_cosine", min_view_cosine, 1e-3, 1.0));
+  return RequireNonNegative("map.layer_band_m", layer_band_m);
 }
 
 }  // namespace fr::recon

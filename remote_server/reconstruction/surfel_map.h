@@ -25,6 +25,7 @@
 #include "core/camera_intrinsics.h"
 #include "core/parallel_executor.h"
 #include "core/point_cloud.h"
+#include "core/status.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 
 namespace fr::recon {
@@ -56,6 +57,7 @@ struct SurfelMapOptions {
   // Surfels within this depth of each other along a ray are one surface when rendering the
   // index map and the prediction: the more confident one is used.
   float layer_band_m = 0.01f;
+  Status Validate() const;
 };
 
 // A rendering of the map from one pose: what the tracker aligns the next frame against.

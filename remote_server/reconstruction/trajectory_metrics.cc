@@ -5,6 +5,8 @@
 
 #include <Eigen/Geometry>
 
+#include "core/units.h"
+
 namespace fr::recon {
 
 StatusOr<TrajectoryError> CompareTrajectories(const std::vector<Eigen::Isometry3d>& estimate,
@@ -47,7 +49,7 @@ StatusOr<TrajectoryError> CompareTrajectories(const std::vector<Eigen::Isometry3
     const Eigen::Isometry3d dp = estimate[i].inverse() * estimate[i + rpe_delta];
     const Eigen::Isometry3d d = dq.inverse() * dp;
     t_sq += d.translation().squaredNorm();
-    const double angle = Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI;
+    const double angle = RadToDeg(Eigen::AngleAxisd(d.linear()).angle());
     r_sq += angle * angle;
     ++pairs;
   }

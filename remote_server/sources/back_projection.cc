@@ -1,35 +1,16 @@
 #include "remote_server/sources/back_projection.h"
+#include "core/validate.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <limits>
-
-#include "remote_server/sources/lens_distortion.h"
 
 namespace fr {
-
-BackProjector::BackProjector(const CameraIntrinsics& k) : intrinsics_(k) {
-  const std::size_t n = static_cast<std::size_t>(k.width) * k.height;
-  ray_x_.resize(n);
-  ray_y_.resize(n);
-  for (int v = 0; v < k.height; ++v) {
-    for (int u = 0; u < k.width; ++u) {
-      Eigen::Vector2d x((u - k.cx) / k.fx, (v - k.cy) / k.fy);
-      if (k.HasDistortion()) {
-        // A pixel that no ray of the lens model reaches gives no point (NaN ray).
-        x = UndistortNormalised(k, x).value_or(
-            Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN()));
-      }
-      ray_x_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(x.x());
-      ray_y_[static_cast<std::size_t>(v) * k.width + u] = static_cast<float>(x.y());
-    }
-  }
-}
 
 void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions& options,
                             PointCloud* out, std::vector<std::uint32_t>* pixels) const {
   if (pixels != nullptr) pixels->clear();
-  assert(frame.width() == intrinsics_.width && frame.height() == intrinsics_.height);
+  assert(frame.width() == intrinsics().width && frame.height() == intrinsics().height);
   out->clear();
   const int stride = std::max(1, options.stride);
   out->reserve(static_cast<std::size_t>(frame.width() / stride + 1) *
@@ -48,13 +29,21 @@ void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions&
     for (int u = 0; u < frame.width(); u += stride) {
       const float d = depth[u];
       if (!(d > options.min_depth_m) || d > options.max_depth_m) continue;
-      if (std::isnan(ray_x_[row + u])) continue;
-      const Eigen::Vector3f p_cam(ray_x_[row + u] * d, ray_y_[row + u] * d, d);
+      if (!rays_.valid(row + u)) continue;
+      const Eigen::Vector3f p_cam = rays_.Point(row + u, d);
       out->positions.push_back(to_world ? Eigen::Vector3f(R * p_cam + t) : p_cam);
       out->colours_rgb.push_back({rgb[u][0], rgb[u][1], rgb[u][2]});
       if (pixels != nullptr) pixels->push_back(static_cast<std::uint32_t>(row + u));
     }
   }
+}
+
+Status BackProjectionOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireNonNegative("projection.min_depth_m", min_depth_m));
+  if (!(max_depth_m > min_depth_m)) {
+    return InvalidArgumentError("projection.max_depth_m must exceed min_depth_m");
+  }
+  return RequireInRange("projection.stride", stride, 1, 64);
 }
 
 }  // namespace fr

@@ -2,8 +2,9 @@
 // (undistorting pixel coordinates when the intrinsics carry k1, k2, p1, p2).
 #pragma once
 
-#include "core/camera_intrinsics.h"
+#include "core/camera_geometry.h"
 #include "core/point_cloud.h"
+#include "core/status.h"
 #include "remote_server/sources/rgbd_frame.h"
 
 #include <vector>
@@ -15,22 +16,22 @@ struct BackProjectionOptions {
   float min_depth_m = 0.0f;  // pixels with depth <= min or > max are skipped
   float max_depth_m = 1e9f;
   int stride = 1;  // every stride-th pixel in u and v (1 = all)
+  Status Validate() const;
 };
 
 class BackProjector {
  public:
-  // Precomputes the normalised ray of every pixel (the undistortion is done once here).
-  explicit BackProjector(const CameraIntrinsics& intrinsics);
+  // Precomputes the normalised ray of every pixel (the undistortion is done once, RayTable).
+  explicit BackProjector(const CameraIntrinsics& intrinsics) : rays_(intrinsics) {}
 
-  const CameraIntrinsics& intrinsics() const { return intrinsics_; }
+  const CameraIntrinsics& intrinsics() const { return rays_.intrinsics(); }
   // Appends nothing else: `out` is overwritten. The frame's size must match the intrinsics.
   // `pixels` (optional) receives each point's pixel index v·width + u.
   void Project(const RgbdFrame& frame, const BackProjectionOptions& options, PointCloud* out,
                std::vector<std::uint32_t>* pixels = nullptr) const;
 
  private:
-  CameraIntrinsics intrinsics_;
-  std::vector<float> ray_x_, ray_y_;  // per pixel, z = 1
+  RayTable rays_;
 };
 
 }  // namespace fr

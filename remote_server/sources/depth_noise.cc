@@ -4,6 +4,9 @@
 #include <cmath>
 #include <random>
 
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr {
 namespace {
 
@@ -36,8 +39,8 @@ cv::Mat ApplyStructuredLightNoise(const cv::Mat& depth_m, const CameraIntrinsics
                     0x6e6f6973u};
   std::mt19937_64 rng(seq);
   std::normal_distribution<double> normal(0.0, 1.0);
-  const double half_pi = M_PI / 2;
-  const double theta_max = o.grazing_limit_deg * M_PI / 180.0;
+  const double half_pi = kPi / 2;
+  const double theta_max = DegToRad(o.grazing_limit_deg);
   const double fb = k.fx * o.baseline_m;
   cv::Mat out(depth_m.size(), CV_32FC1, cv::Scalar(0));
   for (int v = 0; v < depth_m.rows; ++v) {
@@ -83,6 +86,14 @@ cv::Mat ApplyStructuredLightNoise(const cv::Mat& depth_m, const CameraIntrinsics
     }
   }
   return out;
+}
+
+Status DepthNoiseOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequirePositive("noise.baseline_m", baseline_m));
+  FR_RETURN_IF_ERROR(RequirePositive("noise.disparity_steps_px", disparity_steps_px));
+  FR_RETURN_IF_ERROR(RequireInRange("noise.grazing_limit_deg", grazing_limit_deg, 0.0, 90.0));
+  FR_RETURN_IF_ERROR(RequireNonNegative("noise.min_range_m", min_range_m));
+  return RequirePositive("noise.edge_jump_m", edge_jump_m);
 }
 
 }  // namespace fr

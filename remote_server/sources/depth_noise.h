@@ -21,6 +21,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/camera_intrinsics.h"
+#include "core/status.h"
 
 namespace fr {
 
@@ -31,6 +32,7 @@ struct DepthNoiseOptions {
   double min_range_m = 0.4;
   // A depth jump larger than this (+ 4 % of z) between neighbours is a discontinuity.
   double edge_jump_m = 0.05;
+  Status Validate() const;
 };
 
 // Exact depth (CV_32FC1, metres, 0 = none) to a noisy capture of it.

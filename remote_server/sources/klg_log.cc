@@ -1,4 +1,5 @@
 #include "remote_server/sources/klg_log.h"
+#include "core/validate.h"
 
 #include <cmath>
 #include <cstring>
@@ -38,7 +39,7 @@ std::string FrameWhere(const std::string& path, std::int64_t i) {
 StatusOr<std::unique_ptr<KlgSource>> KlgSource::Open(const std::string& path,
                                                      const SourceOptions& options,
                                                      const std::string& uri) {
-  if (!internal::FileExists(path)) return NotFoundError(path + ": no such .klg file");
+  if (!dataset_io::FileExists(path)) return NotFoundError(path + ": no such .klg file");
   auto src = std::unique_ptr<KlgSource>(new KlgSource());
   src->path_ = path;
   src->file_.open(path, std::ios::binary);
@@ -93,16 +94,16 @@ StatusOr<std::unique_ptr<KlgSource>> KlgSource::Open(const std::string& path,
   CameraIntrinsics k;
   const std::string calib = path + ".calibration.txt";
   if (!options.intrinsics.empty()) {
-    FR_ASSIGN_OR_RETURN(k, internal::ResolveIntrinsicsOverride(options.intrinsics, w, h));
-  } else if (internal::FileExists(calib)) {
-    FR_ASSIGN_OR_RETURN(k, internal::LoadIntrinsicsFile(calib, w, h));
+    FR_ASSIGN_OR_RETURN(k, dataset_io::ResolveIntrinsicsOverride(options.intrinsics, w, h));
+  } else if (dataset_io::FileExists(calib)) {
+    FR_ASSIGN_OR_RETURN(k, dataset_io::LoadIntrinsicsFile(calib, w, h));
   } else {
     FR_ASSIGN_OR_RETURN(k, IntrinsicsPreset("tum"));
     k.width = w, k.height = h;
   }
   const std::string gt = path + ".gt.freiburg";
-  if (internal::FileExists(gt)) {
-    FR_ASSIGN_OR_RETURN(src->trajectory_, internal::LoadTumTrajectory(gt));
+  if (dataset_io::FileExists(gt)) {
+    FR_ASSIGN_OR_RETURN(src->trajectory_, dataset_io::LoadTumTrajectory(gt));
   }
   src->info_.uri = uri;
   src->info_.kind = "klg";
@@ -153,7 +154,7 @@ StatusOr<RgbdFrame> KlgSource::ReadFrame(std::int64_t index) {
   f.index = index;
   f.timestamp_us = r.timestamp_us;
   f.intrinsics = k;
-  f.depth_m = internal::DepthRawToMetres(depth_raw, depth_scale_);
+  f.depth_m = dataset_io::DepthRawToMetres(depth_raw, depth_scale_);
   const unsigned char* image = bytes.data() + r.depth_size;
   if (r.image_size == 0) {
     f.rgb = cv::Mat(k.height, k.width, CV_8UC3, cv::Scalar(0, 0, 0));
@@ -162,7 +163,7 @@ StatusOr<RgbdFrame> KlgSource::ReadFrame(std::int64_t index) {
     std::memcpy(f.rgb.data, image, pixels * 3);
   } else {
     // The header's size first: OpenCV allocates whatever a (hostile) header declares.
-    const auto declared = internal::JpegDimensions(image, static_cast<std::size_t>(r.image_size));
+    const auto declared = dataset_io::JpegDimensions(image, static_cast<std::size_t>(r.image_size));
     if (!declared) {
       return MalformedError(FrameWhere(path_, index) + ": colour JPEG has no frame header");
     }
@@ -184,7 +185,7 @@ StatusOr<RgbdFrame> KlgSource::ReadFrame(std::int64_t index) {
     cv::cvtColor(bgr, f.rgb, cv::COLOR_BGR2RGB);
   }
   if (!trajectory_.empty()) {
-    f.T_world_camera = internal::PoseAt(trajectory_, r.timestamp_us * 1e-6, 0.02);
+    f.T_world_camera = dataset_io::PoseAt(trajectory_, r.timestamp_us * 1e-6, 0.02);
   }
   return f;
 }
@@ -193,6 +194,7 @@ StatusOr<std::unique_ptr<KlgWriter>> KlgWriter::Create(const std::string& path,
                                                        const CameraIntrinsics& intrinsics,
                                                        const KlgWriterOptions& options) {
   FR_RETURN_IF_ERROR(intrinsics.Validate());
+  FR_RETURN_IF_ERROR(options.Validate());
   if (options.jpeg_quality < 1 || options.jpeg_quality > 100) {
     return InvalidArgumentError("jpeg_quality must be in 1..100, got " +
                                 std::to_string(options.jpeg_quality));
@@ -283,6 +285,12 @@ Status KlgWriter::Close() {
     if (!gt) return IoError(path_ + ".gt.freiburg: cannot write");
   }
   return Status::Ok();
+}
+
+Status KlgWriterOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("klg.jpeg_quality", jpeg_quality, 1, 100));
+  FR_RETURN_IF_ERROR(RequireInRange("klg.zlib_level", zlib_level, 0, 9));
+  return RequirePositive("klg.depth_scale", depth_scale);
 }
 
 }  // namespace fr

@@ -16,7 +16,8 @@
 #include <string>
 #include <vector>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "core/status.h"
+#include "remote_server/sources/dataset_io.h"
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_options.h"
 
@@ -52,13 +53,14 @@ class KlgSource final : public RgbdSource {
   double depth_scale_ = 1000.0;
   std::vector<FrameRecord> offsets_;
   std::string truncation_reason_;
-  std::vector<internal::StampedPose> trajectory_;
+  std::vector<dataset_io::StampedPose> trajectory_;
 };
 
 struct KlgWriterOptions {
   int jpeg_quality = 95;      // 1..100
   int zlib_level = 1;         // 0..9; 1 = Z_BEST_SPEED, as the loggers do for live capture
   double depth_scale = 1000;  // stored units per metre; ElasticFusion expects millimetres
+  Status Validate() const;
 };
 
 class KlgWriter {
@@ -83,7 +85,7 @@ class KlgWriter {
   CameraIntrinsics intrinsics_;
   KlgWriterOptions options_;
   std::int64_t frames_ = 0;
-  std::vector<internal::StampedPose> poses_;
+  std::vector<dataset_io::StampedPose> poses_;
   bool closed_ = false;
 };
 

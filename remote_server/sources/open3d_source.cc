@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 
 namespace fr {
 namespace fs = std::filesystem;
@@ -74,7 +74,7 @@ StatusOr<std::vector<fs::path>> ListImages(const fs::path& dir,
 
 std::string FirstExisting(const fs::path& dir, std::initializer_list<const char*> names) {
   for (const char* n : names) {
-    if (internal::FileExists((dir / n).string())) return (dir / n).string();
+    if (dataset_io::FileExists((dir / n).string())) return (dir / n).string();
   }
   return "";
 }
@@ -82,7 +82,7 @@ std::string FirstExisting(const fs::path& dir, std::initializer_list<const char*
 }  // namespace
 
 StatusOr<std::vector<Eigen::Isometry3d>> LoadRedwoodLog(const std::string& path) {
-  FR_ASSIGN_OR_RETURN(const std::string text, internal::ReadTextFile(path));
+  FR_ASSIGN_OR_RETURN(const std::string text, dataset_io::ReadTextFile(path));
   std::istringstream in(text);
   std::vector<Eigen::Isometry3d> poses;
   std::string line;
@@ -142,7 +142,7 @@ StatusOr<std::vector<Eigen::Isometry3d>> LoadRedwoodLog(const std::string& path)
 }
 
 StatusOr<CameraIntrinsics> LoadOpen3dIntrinsicJson(const std::string& path) {
-  FR_ASSIGN_OR_RETURN(const std::string text, internal::ReadTextFile(path));
+  FR_ASSIGN_OR_RETURN(const std::string text, dataset_io::ReadTextFile(path));
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) return MalformedError(path + ": not a JSON object");
   auto integer = [&](const char* key) -> StatusOr<int> {
@@ -203,14 +203,15 @@ StatusOr<std::unique_ptr<Open3dSource>> Open3dSource::Open(const std::string& di
   }
   int width = 640, height = 480;
   {
-    auto d = internal::LoadDepthMetres(src->frames_.front().depth, src->depth_scale_, 0, 0);
+    auto d = dataset_io::LoadDepthMetres(src->frames_.front().depth, src->depth_scale_, 0, 0);
     if (!d.ok()) return d.status();
     width = d->cols, height = d->rows;
   }
   CameraIntrinsics k;
   const std::string json = FirstExisting(root, {"camera_intrinsic.json", "intrinsic.json"});
   if (!options.intrinsics.empty()) {
-    FR_ASSIGN_OR_RETURN(k, internal::ResolveIntrinsicsOverride(options.intrinsics, width, height));
+    FR_ASSIGN_OR_RETURN(k,
+                        dataset_io::ResolveIntrinsicsOverride(options.intrinsics, width, height));
   } else if (!json.empty()) {
     FR_ASSIGN_OR_RETURN(k, LoadOpen3dIntrinsicJson(json));
     if (k.width != width || k.height != height) {
@@ -252,8 +253,8 @@ StatusOr<RgbdFrame> Open3dSource::ReadFrame(std::int64_t index) {
   f.timestamp_us = std::llround(static_cast<double>(index) * 1e6 / kRateHz);
   f.intrinsics = k;
   FR_ASSIGN_OR_RETURN(f.depth_m,
-                      internal::LoadDepthMetres(frame.depth, depth_scale_, k.width, k.height));
-  FR_ASSIGN_OR_RETURN(f.rgb, internal::LoadColourRgb(frame.colour, k.width, k.height));
+                      dataset_io::LoadDepthMetres(frame.depth, depth_scale_, k.width, k.height));
+  FR_ASSIGN_OR_RETURN(f.rgb, dataset_io::LoadColourRgb(frame.colour, k.width, k.height));
   if (static_cast<std::size_t>(index) < poses_.size()) f.T_world_camera = poses_[index];
   return f;
 }

@@ -6,7 +6,7 @@
 #include <cstring>
 #include <opencv2/imgproc.hpp>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 #endif
 
 namespace fr {
@@ -75,7 +75,7 @@ class OpenNI2Source final : public RgbdSource {
     k.height = dm.getResolutionY();
     if (!options.intrinsics.empty()) {
       FR_ASSIGN_OR_RETURN(
-          k, internal::ResolveIntrinsicsOverride(options.intrinsics, k.width, k.height));
+          k, dataset_io::ResolveIntrinsicsOverride(options.intrinsics, k.width, k.height));
     } else {
       // From the colour stream's field of view (the depth is registered to it).
       const double hfov = colour_.getHorizontalFieldOfView();

@@ -7,7 +7,7 @@
 #include <regex>
 #include <vector>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 
 namespace fr {
 namespace fs = std::filesystem;
@@ -54,15 +54,16 @@ StatusOr<std::unique_ptr<SevenScenesSource>> SevenScenesSource::Open(const std::
   int width = 640, height = 480;
   {
     auto d =
-        internal::LoadDepthMetres(src->FramePath(first, ".depth.png"), src->depth_scale_, 0, 0);
+        dataset_io::LoadDepthMetres(src->FramePath(first, ".depth.png"), src->depth_scale_, 0, 0);
     if (d.ok()) width = d->cols, height = d->rows;
   }
   CameraIntrinsics k;
   const std::string calib = (fs::path(dir) / "camera-intrinsics.txt").string();
   if (!options.intrinsics.empty()) {
-    FR_ASSIGN_OR_RETURN(k, internal::ResolveIntrinsicsOverride(options.intrinsics, width, height));
-  } else if (internal::FileExists(calib)) {
-    FR_ASSIGN_OR_RETURN(k, internal::LoadIntrinsicsFile(calib, width, height));
+    FR_ASSIGN_OR_RETURN(k,
+                        dataset_io::ResolveIntrinsicsOverride(options.intrinsics, width, height));
+  } else if (dataset_io::FileExists(calib)) {
+    FR_ASSIGN_OR_RETURN(k, dataset_io::LoadIntrinsicsFile(calib, width, height));
   } else {
     FR_ASSIGN_OR_RETURN(k, IntrinsicsPreset("7scenes"));
     k.width = width, k.height = height;
@@ -71,7 +72,7 @@ StatusOr<std::unique_ptr<SevenScenesSource>> SevenScenesSource::Open(const std::
   src->info_.kind = "7scenes";
   src->info_.intrinsics = k;
   src->info_.frame_count = static_cast<std::int64_t>(src->frames_.size());
-  src->info_.has_ground_truth = internal::FileExists(src->FramePath(first, ".pose.txt"));
+  src->info_.has_ground_truth = dataset_io::FileExists(src->FramePath(first, ".pose.txt"));
   src->info_.nominal_rate_hz = kRecordingRateHz / static_cast<double>(step);
   return src;
 }
@@ -92,16 +93,18 @@ StatusOr<RgbdFrame> SevenScenesSource::ReadFrame(std::int64_t index) {
   f.source_id = frame.number;
   f.timestamp_us = std::llround(static_cast<double>(frame.number) * 1e6 / kRecordingRateHz);
   f.intrinsics = k;
-  FR_ASSIGN_OR_RETURN(f.depth_m, internal::LoadDepthMetres(FramePath(frame, ".depth.png"),
-                                                           depth_scale_, k.width, k.height, 65535));
+  FR_ASSIGN_OR_RETURN(
+      f.depth_m, dataset_io::LoadDepthMetres(FramePath(frame, ".depth.png"), depth_scale_, k.width,
+                                             k.height, 65535));
   std::string colour = FramePath(frame, ".color.png");
-  if (!internal::FileExists(colour)) colour = FramePath(frame, ".color.jpg");
-  if (!internal::FileExists(colour)) {
+  if (!dataset_io::FileExists(colour)) colour = FramePath(frame, ".color.jpg");
+  if (!dataset_io::FileExists(colour)) {
     return NotFoundError(FramePath(frame, ".color.png") + " (or .color.jpg): missing colour image");
   }
-  FR_ASSIGN_OR_RETURN(f.rgb, internal::LoadColourRgb(colour, k.width, k.height));
+  FR_ASSIGN_OR_RETURN(f.rgb, dataset_io::LoadColourRgb(colour, k.width, k.height));
   if (info_.has_ground_truth) {
-    FR_ASSIGN_OR_RETURN(f.T_world_camera, internal::LoadPoseMatrix(FramePath(frame, ".pose.txt")));
+    FR_ASSIGN_OR_RETURN(f.T_world_camera,
+                        dataset_io::LoadPoseMatrix(FramePath(frame, ".pose.txt")));
   }
   return f;
 }

@@ -6,6 +6,9 @@
 #include <random>
 #include <thread>
 
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr {
 namespace {
 
@@ -126,8 +129,8 @@ SyntheticScene::SyntheticScene(const SyntheticSceneOptions& options) : options_(
                     tinted(80, 140, 80), static_cast<std::uint16_t>(kFirstBox + 2)});
   boxes_.push_back({Eigen::Vector3d(1.2 + j3, -2.5, 0.0), Eigen::Vector3d(1.7 + j3, -2.0, 0.45),
                     tinted(200, 170, 60), static_cast<std::uint16_t>(kFirstBox + 3)});
-  ball_phase_ = std::uniform_real_distribution<double>(0.0, 2 * M_PI)(rng);
-  camera_phase_ = std::uniform_real_distribution<double>(0.0, 2 * M_PI)(rng);
+  ball_phase_ = std::uniform_real_distribution<double>(0.0, 2 * kPi)(rng);
+  camera_phase_ = std::uniform_real_distribution<double>(0.0, 2 * kPi)(rng);
 }
 
 Eigen::Vector3d SyntheticScene::BallCentre(double t) const {
@@ -233,8 +236,8 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
     case kBall: {
       const Eigen::Vector3d local = p - BallCentre(t_s);
       const double angle = std::atan2(local.y(), local.x()) + 3.0 * t_s;
-      albedo = Wrap(angle, M_PI / 3) < M_PI / 6 ? Eigen::Vector3d(220, 30, 30)
-                                                : Eigen::Vector3d(240, 240, 240);
+      albedo = Wrap(angle, kPi / 3) < kPi / 6 ? Eigen::Vector3d(220, 30, 30)
+                                              : Eigen::Vector3d(240, 240, 240);
       break;
     }
     default: {
@@ -344,6 +347,11 @@ void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera,
   });
   RenderRows(0, mid, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
   lower.join();
+}
+
+Status SyntheticSceneOptions::Validate() const {
+  FR_RETURN_IF_ERROR(intrinsics.Validate());
+  return RequireInRange("synthetic.rate_hz", rate_hz, 1e-3, 1000.0);
 }
 
 }  // namespace fr

@@ -28,6 +28,7 @@ struct SyntheticSceneOptions {
   bool with_ball = true;        // false: a fully static scene ("room-static")
   CameraIntrinsics intrinsics;  // default 640x480, 525/525/319.5/239.5
   double rate_hz = 30.0;        // frame rate the trajectory is sampled at
+  Status Validate() const;
 };
 
 class SyntheticScene {

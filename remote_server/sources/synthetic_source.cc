@@ -22,6 +22,7 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
         "synthetic source: intrinsics are fixed by width/height, "
         "an intrinsics override is not supported");
   }
+  FR_RETURN_IF_ERROR(o.Validate().WithContext(uri));
   auto src = std::unique_ptr<SyntheticSource>(new SyntheticSource(o));
   src->noisy_ = options.synthetic_noise == "kinect";
   src->speed_ = options.synthetic_speed;

@@ -11,8 +11,8 @@ namespace {
 // Associates each depth stamp with the nearest colour stamp within max_gap (one-to-one, greedy
 // on increasing gap, like TUM's associate.py).
 std::vector<std::pair<std::size_t, std::size_t>> AssociateNearest(
-    const std::vector<internal::StampedPath>& depth, const std::vector<internal::StampedPath>& rgb,
-    double max_gap) {
+    const std::vector<dataset_io::StampedPath>& depth,
+    const std::vector<dataset_io::StampedPath>& rgb, double max_gap) {
   struct Candidate {
     double gap;
     std::size_t d, r;
@@ -20,7 +20,7 @@ std::vector<std::pair<std::size_t, std::size_t>> AssociateNearest(
   std::vector<Candidate> candidates;
   for (std::size_t d = 0; d < depth.size(); ++d) {
     auto it = std::lower_bound(rgb.begin(), rgb.end(), depth[d].t,
-                               [](const internal::StampedPath& p, double t) { return p.t < t; });
+                               [](const dataset_io::StampedPath& p, double t) { return p.t < t; });
     for (auto c : {it, it == rgb.begin() ? rgb.end() : it - 1}) {
       if (c == rgb.end()) continue;
       const double gap = std::abs(c->t - depth[d].t);
@@ -56,8 +56,8 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
   src->depth_scale_ = options.depth_scale > 0.0 ? options.depth_scale : 5000.0;
   const std::string assoc_path = (fs::path(dir) / "associations.txt").string();
   std::vector<double> stamps;
-  if (internal::FileExists(assoc_path)) {
-    FR_ASSIGN_OR_RETURN(const std::string text, internal::ReadTextFile(assoc_path));
+  if (dataset_io::FileExists(assoc_path)) {
+    FR_ASSIGN_OR_RETURN(const std::string text, dataset_io::ReadTextFile(assoc_path));
     std::istringstream is(text);
     std::string line;
     for (int line_no = 1; std::getline(is, line); ++line_no) {
@@ -88,12 +88,12 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
   } else {
     const std::string rgb_list = (fs::path(dir) / "rgb.txt").string();
     const std::string depth_list = (fs::path(dir) / "depth.txt").string();
-    if (!internal::FileExists(rgb_list) || !internal::FileExists(depth_list)) {
+    if (!dataset_io::FileExists(rgb_list) || !dataset_io::FileExists(depth_list)) {
       return NotFoundError(dir + ": neither associations.txt nor rgb.txt + depth.txt found");
     }
-    FR_ASSIGN_OR_RETURN(auto rgb, internal::LoadStampedPaths(rgb_list));
-    FR_ASSIGN_OR_RETURN(auto depth, internal::LoadStampedPaths(depth_list));
-    auto by_time = [](const internal::StampedPath& a, const internal::StampedPath& b) {
+    FR_ASSIGN_OR_RETURN(auto rgb, dataset_io::LoadStampedPaths(rgb_list));
+    FR_ASSIGN_OR_RETURN(auto depth, dataset_io::LoadStampedPaths(depth_list));
+    auto by_time = [](const dataset_io::StampedPath& a, const dataset_io::StampedPath& b) {
       return a.t < b.t;
     };
     std::sort(rgb.begin(), rgb.end(), by_time);
@@ -111,7 +111,7 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
 
   // Ground truth.
   std::string gt_path = (fs::path(dir) / "groundtruth.txt").string();
-  if (!internal::FileExists(gt_path)) {
+  if (!dataset_io::FileExists(gt_path)) {
     gt_path.clear();
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
       if (entry.path().string().size() > 13 &&
@@ -122,23 +122,24 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
     }
   }
   if (!gt_path.empty()) {
-    FR_ASSIGN_OR_RETURN(src->trajectory_, internal::LoadTumTrajectory(gt_path));
+    FR_ASSIGN_OR_RETURN(src->trajectory_, dataset_io::LoadTumTrajectory(gt_path));
   }
 
   // Image size from the first readable depth image.
   int width = 640, height = 480;
   {
     const std::string first = (fs::path(dir) / src->entries_.front().depth_path).string();
-    auto d = internal::LoadDepthMetres(first, src->depth_scale_, 0, 0);
+    auto d = dataset_io::LoadDepthMetres(first, src->depth_scale_, 0, 0);
     if (d.ok()) width = d->cols, height = d->rows;
   }
 
   CameraIntrinsics k;
   const std::string calib = (fs::path(dir) / "calibration.txt").string();
   if (!options.intrinsics.empty()) {
-    FR_ASSIGN_OR_RETURN(k, internal::ResolveIntrinsicsOverride(options.intrinsics, width, height));
-  } else if (internal::FileExists(calib)) {
-    FR_ASSIGN_OR_RETURN(k, internal::LoadIntrinsicsFile(calib, width, height));
+    FR_ASSIGN_OR_RETURN(k,
+                        dataset_io::ResolveIntrinsicsOverride(options.intrinsics, width, height));
+  } else if (dataset_io::FileExists(calib)) {
+    FR_ASSIGN_OR_RETURN(k, dataset_io::LoadIntrinsicsFile(calib, width, height));
   } else {
     FR_ASSIGN_OR_RETURN(k, IntrinsicsPreset(flavour == Flavour::kIclNuim ? "icl" : "tum"));
     k.width = width, k.height = height;
@@ -164,13 +165,14 @@ StatusOr<RgbdFrame> TumLayoutSource::ReadFrame(std::int64_t index) {
   f.index = index;
   f.timestamp_us = std::llround(e.t_depth * stamp_to_seconds_ * 1e6);
   f.intrinsics = k;
-  FR_ASSIGN_OR_RETURN(f.depth_m, internal::LoadDepthMetres((fs::path(dir_) / e.depth_path).string(),
-                                                           depth_scale_, k.width, k.height));
   FR_ASSIGN_OR_RETURN(
-      f.rgb, internal::LoadColourRgb((fs::path(dir_) / e.rgb_path).string(), k.width, k.height));
+      f.depth_m, dataset_io::LoadDepthMetres((fs::path(dir_) / e.depth_path).string(), depth_scale_,
+                                             k.width, k.height));
+  FR_ASSIGN_OR_RETURN(
+      f.rgb, dataset_io::LoadColourRgb((fs::path(dir_) / e.rgb_path).string(), k.width, k.height));
   if (!trajectory_.empty()) {
     // Trajectory stamps are in the same unit as the frame list's.
-    f.T_world_camera = internal::PoseAt(trajectory_, e.t_depth, max_gap_s_ / stamp_to_seconds_);
+    f.T_world_camera = dataset_io::PoseAt(trajectory_, e.t_depth, max_gap_s_ / stamp_to_seconds_);
   }
   return f;
 }

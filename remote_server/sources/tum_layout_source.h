@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 #include "remote_server/sources/rgbd_source.h"
 #include "remote_server/sources/source_options.h"
 
@@ -45,7 +45,7 @@ class TumLayoutSource final : public RgbdSource {
   double stamp_to_seconds_ = 1.0;
   double max_gap_s_ = 0.02;
   std::vector<Entry> entries_;
-  std::vector<internal::StampedPose> trajectory_;
+  std::vector<dataset_io::StampedPose> trajectory_;
 };
 
 }  // namespace fr

@@ -7,25 +7,6 @@
 
 namespace fr {
 
-namespace {
-
-// Continuous mode makes 1 + the voxel levels a frame uses (typically fovea + 5 on the shared
-// datasets): the parallel mode's default number of data streams for it.
-constexpr int kContinuousTypicalRegions = 6;
-
-}  // namespace
-
-int RegionCountOf(const foveation::Condition& condition) {
-  switch (condition.kind) {
-    case foveation::ConditionKind::kBanded:
-      return condition.banded_region_count();
-    case foveation::ConditionKind::kContinuous:
-      return kContinuousTypicalRegions;
-    default:
-      return 1;
-  }
-}
-
 Admission Admit(const AdmissionContext& context, const proto::Message& first) {
   const StreamServerOptions& options = *context.options;
   if (auto* join = std::get_if<proto::StreamJoin>(&first)) return JoinRequest{*join};
@@ -80,7 +61,7 @@ Admission Admit(const AdmissionContext& context, const proto::Message& first) {
                           1e-3;
   if (hello->stream_mode == proto::StreamMode::kParallel) {
     const int wanted =
-        hello->parallel_streams > 0 ? hello->parallel_streams : RegionCountOf(*condition);
+        hello->parallel_streams > 0 ? hello->parallel_streams : condition->typical_region_count();
     plan.data_streams =
         static_cast<std::uint8_t>(std::clamp<int>(wanted, 1, options.max_parallel_streams));
   }

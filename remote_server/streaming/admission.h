@@ -78,7 +78,4 @@ using ControlAction = std::variant<GazeUpdate, ConditionChange, FilterChange, Pi
                                    ReceiptReport, ResyncRequest, ClientBye, Refusal>;
 ControlAction InterpretControl(const proto::Message& message, bool has_objects);
 
-// Regions a condition produces (the parallel mode's default stream count).
-int RegionCountOf(const foveation::Condition& condition);
-
 }  // namespace fr

@@ -3,6 +3,7 @@
 #include <string>
 
 #include "core/clock.h"
+#include "core/visual_field.h"
 
 namespace fr {
 
@@ -32,7 +33,8 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
   const BlockSnapshot& snapshot = *scene.blocks;
   const foveation::Condition& condition = request.condition;
   const StageTimer plan_timer;
-  const double fovea_deg = condition.bounds_deg.empty() ? 5.0 : condition.bounds_deg.front();
+  const double fovea_deg =
+      condition.bounds_deg.empty() ? kFoveaBoundDeg : condition.bounds_deg.front();
   const double d0 = FoveaDistanceFromBlocks(snapshot, request.gaze, fovea_deg,
                                             encoder_options_.foveation.fallback_distance_m);
   const std::size_t n = snapshot.blocks.size();

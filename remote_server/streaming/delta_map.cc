@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "core/units.h"
 #include "foveation/gaze_cone_partitioner.h"
 #include "foveation/voxel_grid.h"
 
@@ -53,8 +54,8 @@ BlockView ViewOfBlock(const MapBlock& block, const foveation::Gaze& gaze) {
   v.distance_m = (block.centroid - gaze.origin_m).norm();
   if (dist <= radius || dist <= 0.0) return v;  // the eye is inside the sphere
   const double cosine = std::clamp<double>(to_centre.dot(gaze.direction) / dist, -1.0, 1.0);
-  const double centre_deg = std::acos(cosine) * 180.0 / M_PI;
-  const double radius_deg = std::asin(std::min(1.0, radius / dist)) * 180.0 / M_PI;
+  const double centre_deg = RadToDeg(std::acos(cosine));
+  const double radius_deg = RadToDeg(std::asin(std::min(1.0, radius / dist)));
   v.min_eccentricity_deg = std::max(0.0, centre_deg - radius_deg);
   return v;
 }
@@ -69,7 +70,7 @@ bool SupportsDeltaMap(const foveation::Condition& c) {
 double FoveaDistanceFromBlocks(const BlockSnapshot& snapshot, const foveation::Gaze& gaze,
                                double fovea_deg, double fallback_m) {
   const Eigen::Vector3d direction = gaze.direction.cast<double>();
-  const double cos_fovea = std::cos(fovea_deg * M_PI / 180.0);
+  const double cos_fovea = std::cos(DegToRad(fovea_deg));
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   std::size_t n = 0;
   const MapBlock* nearest = nullptr;

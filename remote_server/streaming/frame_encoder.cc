@@ -8,6 +8,29 @@
 
 namespace fr {
 
+FrameEncoder::ChunkJob FrameEncoder::ChunkJob::ForRegion(const foveation::RegionCloud& region,
+                                                         double v0_m,
+                                                         const proto::ObjectLabel& label) {
+  ChunkJob j;
+  j.cloud = &region.cloud;
+  j.voxel_m = region.voxel_size_m > 0.0 ? region.voxel_size_m : v0_m;
+  j.voxel_size_m = static_cast<float>(region.voxel_size_m);
+  j.ecc_lo = static_cast<float>(region.eccentricity_lo_deg);
+  j.ecc_hi = static_cast<float>(region.eccentricity_hi_deg);
+  j.object = label;
+  return j;
+}
+
+FrameEncoder::ChunkJob FrameEncoder::ChunkJob::Whole(const PointCloud* cloud, double voxel_m,
+                                                     const proto::ObjectLabel& label) {
+  ChunkJob j;
+  j.cloud = cloud;
+  j.voxel_m = voxel_m;
+  j.ecc_hi = 180.0f;
+  j.object = label;
+  return j;
+}
+
 Status FrameEncoderOptions::Validate() const {
   FR_RETURN_IF_ERROR(foveation.Validate());
   return codec_options.Validate();
@@ -140,8 +163,8 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest&
     const proto::ObjectLabel label = Label(layer.instances[k]);
     if (!foveate || priority[k]) {
       // Untouched: quantised like FREF without foveation (codec default), like the fovea with it.
-      ChunkJob j{&object_clouds_[k], foveate ? v0 : 0.0, 0.0f, 0.0f, 180.0f, label};
-      (priority[k] ? first : normal).push_back(j);
+      (priority[k] ? first : normal)
+          .push_back(ChunkJob::Whole(&object_clouds_[k], foveate ? v0 : 0.0, label));
       continue;
     }
     foveation::FoveatedSampler::ObjectOverrides ov;
@@ -153,10 +176,7 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest&
     sampling_ms += f.sampling_ms;
     for (const auto& r : f.regions) {
       if (r.cloud.empty()) continue;
-      normal.push_back(ChunkJob{&r.cloud, r.voxel_size_m > 0 ? r.voxel_size_m : f.v0_m,
-                                static_cast<float>(r.voxel_size_m),
-                                static_cast<float>(r.eccentricity_lo_deg),
-                                static_cast<float>(r.eccentricity_hi_deg), label});
+      normal.push_back(ChunkJob::ForRegion(r, f.v0_m, label));
     }
   }
   // Send order: priority objects, then inner regions first (the fovea arrives first).
@@ -166,7 +186,7 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest&
   jobs_.insert(jobs_.end(), normal.begin(), normal.end());
   if (jobs_.empty()) {  // nothing selected: one empty chunk still marks the frame
     object_clouds_.emplace_back();
-    jobs_.push_back(ChunkJob{&object_clouds_.back(), 0.0, 0.0f, 0.0f, 180.0f, {}});
+    jobs_.push_back(ChunkJob::Whole(&object_clouds_.back(), 0.0));
   }
   *partition_ms_out = static_cast<float>(partition_ms);
   *sampling_ms_out = static_cast<float>(sampling_ms);
@@ -297,14 +317,7 @@ Status FrameEncoder::Encode(const SceneFrame& scene, const EncodeRequest& reques
   out->stage = foveated_.stage;
   jobs_.clear();
   for (const auto& region : foveated_.regions) {
-    // Foveated quantisation: the untouched fovea (voxel 0) quantises against v0, its acuity size.
-    const double voxel = region.voxel_size_m > 0.0 ? region.voxel_size_m : foveated_.v0_m;
-    jobs_.push_back(ChunkJob{&region.cloud,
-                             voxel,
-                             static_cast<float>(region.voxel_size_m),
-                             static_cast<float>(region.eccentricity_lo_deg),
-                             static_cast<float>(region.eccentricity_hi_deg),
-                             {}});
+    jobs_.push_back(ChunkJob::ForRegion(region, foveated_.v0_m));
   }
   FR_RETURN_IF_ERROR(EncodeJobs(scene, request, static_cast<float>(foveated_.partition_ms),
                                 static_cast<float>(foveated_.sampling_ms), out));

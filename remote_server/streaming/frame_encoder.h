@@ -88,6 +88,15 @@ class FrameEncoder {
     double voxel_m = 0.0;  // quantisation voxel for the codec
     float voxel_size_m = 0.0f, ecc_lo = 0.0f, ecc_hi = 0.0f;
     proto::ObjectLabel object;
+
+    // A foveated region: quantised against its voxel; the untouched fovea (voxel 0) against
+    // `v0_m`, its acuity size (foveated quantisation).
+    static ChunkJob ForRegion(const foveation::RegionCloud& region, double v0_m,
+                              const proto::ObjectLabel& label = {});
+    // A cloud sent whole (eccentricity 0..180°), quantised against `voxel_m` (0 = the codec's
+    // default).
+    static ChunkJob Whole(const PointCloud* cloud, double voxel_m,
+                          const proto::ObjectLabel& label = {});
   };
   Status EncodeObjects(const SceneFrame& scene, const EncodeRequest& request, float* partition_ms,
                        float* sampling_ms);

@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "core/clock.h"
+#include "core/log.h"
+#include "core/validate.h"
 #include "remote_server/objects/object_scene.h"
 
 namespace fr {
@@ -64,6 +66,8 @@ StatusOr<SceneMode> SceneModeFromString(const std::string& s) {
   return InvalidArgumentError("scene mode '" + s + "': expected 'raw' or 'map'");
 }
 
+const char* SceneModeToString(SceneMode mode) { return mode == SceneMode::kMap ? "map" : "raw"; }
+
 void SceneProducer::SetObjectPipeline(std::unique_ptr<objects::ObjectPipeline> pipeline) {
   objects_ = std::move(pipeline);
 }
@@ -71,15 +75,14 @@ void SceneProducer::SetObjectPipeline(std::unique_ptr<objects::ObjectPipeline> p
 void SceneProducer::Loop() {
   SourcePlayer player(source_.get(), options_.playback, [this](const Status& s) {
     ++skipped_;
-    std::fprintf(stderr, "remote_server: skipped bad frame: %s\n", s.ToString().c_str());
+    log::Warn("remote_server: skipped bad frame: {}", s.ToString());
   });
   std::uint64_t next_id = 1;
   while (!stop_) {
     auto frame = player.Next();
     if (!frame.ok()) {
       if (frame.status().code() != StatusCode::kOutOfRange) {
-        std::fprintf(stderr, "remote_server: source stopped: %s\n",
-                     frame.status().ToString().c_str());
+        log::Error("remote_server: source stopped: {}", frame.status().ToString());
       }
       break;
     }
@@ -93,16 +96,14 @@ void SceneProducer::Loop() {
       auto fused = fusion_->Process(*frame);
       if (!fused.ok()) {
         ++skipped_;
-        std::fprintf(stderr, "remote_server: frame %lld not fused: %s\n",
-                     static_cast<long long>(frame->index), fused.status().ToString().c_str());
+        log::Warn("remote_server: frame {} not fused: {}", frame->index, fused.status().ToString());
         continue;
       }
       if (fused->lost) {
         ++lost_;
         scene->tracking_lost = true;
-        std::fprintf(
-            stderr, "remote_server: tracking lost at frame %lld (%s); pose kept, frame not fused\n",
-            static_cast<long long>(frame->index), fused->lost_reason.c_str());
+        log::Warn("remote_server: tracking lost at frame {} ({}); pose kept, frame not fused",
+                  frame->index, fused->lost_reason);
       }
       // Until the first surfels become stable (about ten frames), the unstable map is all there is.
       const bool stable_only = options_.map_stable_only && fusion_->map().stable_count() > 0;
@@ -111,19 +112,16 @@ void SceneProducer::Loop() {
           object_maps_ = std::make_unique<objects::ObjectMaps>(options_.fusion.map);
         }
         if (!fused->lost) {
+          // The segmenter smooths the depth its own way (ObjectPipelineOptions); the object maps
+          // fuse the fusion's own level-0 maps of this frame instead of building them again.
+          const recon::PyramidLevel& level0 = fusion_->last_level0();
           auto objects = objects_->Process(*frame);
           if (objects.ok()) {
-            CameraIntrinsics k = frame->intrinsics;
-            k.width = frame->width();
-            k.height = frame->height();
-            recon::FramePyramidOptions po = options_.fusion.pyramid;
-            po.levels = 1;
-            const auto level = recon::BuildFramePyramid(frame->depth_m, frame->rgb, k, po);
-            object_maps_->Fuse(level.levels[0], frame->rgb, *objects, fused->T_world_camera,
+            object_maps_->Fuse(level0, frame->rgb, *objects, fused->T_world_camera,
                                static_cast<std::int32_t>(frame->index));
           } else {
-            std::fprintf(stderr, "remote_server: frame %lld not segmented: %s\n",
-                         static_cast<long long>(frame->index), objects.status().ToString().c_str());
+            log::Warn("remote_server: frame {} not segmented: {}", frame->index,
+                      objects.status().ToString());
           }
         }
         auto layer = std::make_shared<objects::SceneObjects>();
@@ -144,8 +142,8 @@ void SceneProducer::Loop() {
         layer->detect_ms = objects_->last_detect_ms();
         scene->objects = std::move(layer);
       } else {
-        std::fprintf(stderr, "remote_server: frame %lld not segmented: %s\n",
-                     static_cast<long long>(frame->index), objects.status().ToString().c_str());
+        log::Warn("remote_server: frame {} not segmented: {}", frame->index,
+                  objects.status().ToString());
       }
     } else {
       projector_.Project(*frame, options_.projection, &scene->cloud);
@@ -166,6 +164,13 @@ void SceneProducer::Loop() {
   }
   finished_ = true;
   WakeAll();
+}
+
+Status SceneProducerOptions::Validate() const {
+  FR_RETURN_IF_ERROR(playback.Validate());
+  FR_RETURN_IF_ERROR(projection.Validate());
+  if (scene == SceneMode::kMap) FR_RETURN_IF_ERROR(fusion.Validate());
+  return map_blocks ? blocks.Validate() : Status::Ok();
 }
 
 }  // namespace fr

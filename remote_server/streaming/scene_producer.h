@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "core/point_cloud.h"
+#include "core/status.h"
 #include "remote_server/objects/object_maps.h"
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/reconstruction/surfel_fusion.h"
@@ -46,6 +47,7 @@ struct SceneFrame {
 
 enum class SceneMode { kRaw, kMap };
 StatusOr<SceneMode> SceneModeFromString(const std::string& s);  // "raw" | "map"
+const char* SceneModeToString(SceneMode mode);
 
 struct SceneProducerOptions {
   PlaybackOptions playback;  // rate, range, loop, bad-frame policy
@@ -57,6 +59,7 @@ struct SceneProducerOptions {
   // raw mode (without objects) the shared blocks every client selects levels from.
   bool map_blocks = false;
   BlockTrackerOptions blocks;
+  Status Validate() const;
 };
 
 class SceneProducer {

@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "core/clock.h"
+#include "core/log.h"
+#include "core/visual_field.h"
 #include "net/secrets.h"
 #include "remote_server/streaming/stream_server.h"
 
@@ -111,8 +113,12 @@ void Session::Start() {
     welcome.conditions.push_back(
         {c.name, std::vector<float>(c.bounds_deg.begin(), c.bounds_deg.end())});
   }
-  welcome.conditions.push_back({"continuous", {5.0f}});
-  welcome.conditions.push_back({"auto", {5.0f, 8.0f, 18.0f, 30.0f, 60.0f}});
+  welcome.conditions.push_back({"continuous", {static_cast<float>(kFoveaBoundDeg)}});
+  welcome.conditions.push_back(
+      {"auto",
+       {static_cast<float>(kFoveaBoundDeg), static_cast<float>(kParafoveaBoundDeg),
+        static_cast<float>(kPerifoveaBoundDeg), static_cast<float>(kNearPeripheralBoundDeg),
+        static_cast<float>(kMidPeripheralBoundDeg)}});
   welcome.join_secret = secret_;
   control.SendMessage(welcome);
   if (plan_.data_streams > 0) {
@@ -283,8 +289,7 @@ void Session::AttachStream(const proto::StreamJoin& join, std::shared_ptr<Connec
   const Status valid = ValidateJoin(secret_, plan_.data_streams, joined, join);
   if (!valid.ok()) {
     server_->NoteJoinRefused();
-    std::fprintf(stderr, "remote_server: refused a join from %s: %s\n", connection->peer().c_str(),
-                 valid.message().c_str());
+    log::Warn("remote_server: refused a join from {}: {}", connection->peer(), valid.message());
     return connection->Close(proto::ByeCode::kRefused, valid.message());
   }
   connections_[join.stream_index] = connection;
@@ -473,9 +478,9 @@ void Session::Close(proto::ByeCode code, const std::string& reason) {
   join_timer_.cancel();
   link_timer_.cancel();
   server_->producer()->WakeAll();
-  std::fprintf(stderr, "remote_server: session %llu (%s) closed after %.1f s: %s\n",
-               static_cast<unsigned long long>(id_), client_label_.c_str(),
-               (SteadyNowMicros() - started_us_) * 1e-6, net::SanitizeForLog(reason, 200).c_str());
+  log::Info("remote_server: session {} ({}) closed after {:.1f} s: {}", id_, client_label_,
+            static_cast<double>(SteadyNowMicros() - started_us_) * 1e-6,
+            net::SanitizeForLog(reason, 200));
   for (auto& c : connections_) {
     if (!c) continue;
     tx_closed_ += c->tx_bytes();

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <future>
 
+#include "core/log.h"
 #include "net/secrets.h"
 #include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/connection.h"
@@ -13,22 +14,6 @@ namespace fr {
 namespace asio = boost::asio;
 
 namespace {
-
-QuantileSummary Quantiles(std::vector<double> v) {
-  QuantileSummary q;
-  q.count = v.size();
-  if (v.empty()) return q;
-  std::sort(v.begin(), v.end());
-  auto at = [&](double p) {
-    const double pos = p * (v.size() - 1);
-    const std::size_t i = static_cast<std::size_t>(pos);
-    const double f = pos - i;
-    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-  };
-  q.median = at(0.5);
-  q.p95 = at(0.95);
-  return q;
-}
 
 constexpr std::size_t kMaxClosedSamples = 1'000'000;
 
@@ -190,8 +175,8 @@ void StreamServer::Accept() {
       if (exhausted) {
         ++backoffs_;
         accept_backoff_s_ = std::clamp(accept_backoff_s_ * 2.0, 0.05, 1.0);
-        std::fprintf(stderr, "remote_server: accept: %s; pausing %.0f ms\n", ec.message().c_str(),
-                     accept_backoff_s_ * 1000);
+        log::Warn("remote_server: accept: {}; pausing {:.0f} ms", ec.message(),
+                  accept_backoff_s_ * 1000);
         accept_backoff_timer_.expires_after(
             std::chrono::microseconds(static_cast<std::int64_t>(accept_backoff_s_ * 1e6)));
         accept_backoff_timer_.async_wait([this](boost::system::error_code e) {
@@ -230,7 +215,7 @@ void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
     (void)connection->SetNotSentLowat(options_.notsent_lowat_bytes);
   if (!options_.tcp_congestion.empty()) {
     if (const Status s = connection->SetCongestionControl(options_.tcp_congestion); !s.ok()) {
-      std::fprintf(stderr, "remote_server: %s\n", s.message().c_str());
+      log::Warn("remote_server: {}", s.message());
     }
   }
   ++pending_;
@@ -292,11 +277,10 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
     sessions_[id] = session;
     ++closed_totals_.sessions_opened;
   }
-  std::fprintf(stderr, "remote_server: session %llu from %s (%s, %s, %s%s, %d data streams)\n",
-               static_cast<unsigned long long>(id), connection->peer().c_str(),
-               net::SanitizeForLog(hello.client_name).c_str(), condition.c_str(),
-               proto::StreamModeToString(hello.stream_mode), connection->is_tls() ? ", TLS" : "",
-               streams);
+  log::Info("remote_server: session {} from {} ({}, {}, {}{}, {} data streams)", id,
+            connection->peer(), net::SanitizeForLog(hello.client_name), condition,
+            proto::StreamModeToString(hello.stream_mode), connection->is_tls() ? ", TLS" : "",
+            streams);
   session->Start();
 }
 
@@ -341,7 +325,7 @@ StreamServerStats StreamServer::stats() const {
       const auto& more = session->send_queue_samples_ms();
       samples.insert(samples.end(), more.begin(), more.end());
     }
-    s.send_queue_ms = Quantiles(std::move(samples));
+    s.send_queue_ms = Summarise(std::move(samples));
     s.connections_refused = refused_;
     s.accept_backoffs = backoffs_;
     s.joins_refused = joins_refused_;

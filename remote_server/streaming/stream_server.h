@@ -33,6 +33,7 @@
 #include <boost/asio.hpp>
 #include <boost/asio/ssl/context.hpp>
 
+#include "core/statistics.h"
 #include "remote_server/streaming/connection.h"
 #include "remote_server/streaming/delta_map.h"
 #include "remote_server/streaming/frame_encoder.h"
@@ -74,12 +75,6 @@ struct StreamServerOptions {
   Status Validate() const;
 };
 
-// Percentiles of one quantity over a run (median and 95th percentile; 0 when empty).
-struct QuantileSummary {
-  double median = 0.0, p95 = 0.0;
-  std::size_t count = 0;
-};
-
 struct StreamServerStats {
   std::uint64_t sessions_opened = 0;
   std::uint64_t sessions_closed = 0;
@@ -91,7 +86,7 @@ struct StreamServerStats {
   std::uint64_t accept_backoffs = 0;      // accept paused (descriptors exhausted)
   std::uint64_t joins_refused = 0;
   // Encoded -> last byte taken by the kernel, per frame sent, ms (every session).
-  QuantileSummary send_queue_ms;
+  Summary send_queue_ms;  // median, p95, n (core/statistics.h)
   std::size_t pending_handshakes = 0;
 };
 

@@ -1,5 +1,5 @@
 // Command-line flags for choosing and playing a source, shared by every program that reads one
-// (rgbd_log, remote_server, fr_bench), so the flags are spelled and documented once.
+// (rgbd_log, remote_server), so the flags are spelled and documented once.
 #pragma once
 
 #include <string>

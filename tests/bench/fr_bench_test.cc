@@ -20,7 +20,9 @@ namespace {
 // Quarter resolution keeps the quality metrics (kd-trees over every FREF point) short.
 constexpr const char* kSource = "synthetic:room?width=320&height=240";
 
+// The report writes a non-finite value as null (JSON has neither NaN nor infinity): both fail.
 void ExpectAllFinite(const nlohmann::json& j, const std::string& path) {
+  EXPECT_FALSE(j.is_null()) << path << ": null (a non-finite value)";
   if (j.is_number()) {
     EXPECT_TRUE(std::isfinite(j.get<double>())) << path;
   } else if (j.is_object()) {
@@ -175,9 +177,7 @@ TEST(FrBenchOptions, RejectsBadOptionsWithTheirName) {
   auto r = RunExperiment(o);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().ToString().find("F9"), std::string::npos) << r.status().ToString();
-  o = ExperimentOptions();
-  o.mode = "hologram";
-  EXPECT_FALSE(RunExperiment(o).ok());
+  EXPECT_FALSE(SceneModeFromString("hologram").ok());  // fr_bench --mode's parser
   o = ExperimentOptions();
   o.source = "icl:/nonexistent/dir";
   r = RunExperiment(o);

@@ -2,8 +2,57 @@
 
 #include <gtest/gtest.h>
 
+#include "core/camera_geometry.h"
+
 namespace fr {
 namespace {
+
+TEST(CameraGeometryTest, ProjectionAndRayAreInverse) {
+  const PinholeProjection camera(*IntrinsicsPreset("7scenes"));
+  const Eigen::Vector3f p(0.3f, -0.2f, 1.7f);
+  const Eigen::Vector2f px = camera.Project(p);
+  EXPECT_NEAR((camera.Unproject(px.x(), px.y(), p.z()) - p).norm(), 0.0f, 1e-5f);
+  EXPECT_NEAR(camera.PixelsAt(camera.PixelSizeAt(2.0f), 2.0f), 1.0f, 1e-6f);
+}
+
+TEST(CameraGeometryTest, RayTableOfAPinholeCameraIsThePinholeRay) {
+  CameraIntrinsics k = *IntrinsicsPreset("icl");
+  k.width = 64, k.height = 48, k.cx = 31.5, k.cy = 23.5;
+  const RayTable rays(k);
+  const PinholeProjection camera(k);
+  for (int v = 0; v < k.height; v += 7) {
+    for (int u = 0; u < k.width; u += 5) {
+      const std::size_t i = rays.Index(u, v);
+      ASSERT_TRUE(rays.valid(i));
+      const Eigen::Vector3f ray = camera.Ray(static_cast<float>(u), static_cast<float>(v));
+      EXPECT_NEAR(rays.x(i), ray.x(), 1e-6f);
+      EXPECT_NEAR(rays.y(i), ray.y(), 1e-6f);
+    }
+  }
+}
+
+TEST(CameraGeometryTest, RayTableUndistortsAndRefusesFoldedPixels) {
+  // TUM fr1: k2 = -0.95 folds the model inside the image corners (MaxValidRadius2 = 0.55).
+  const CameraIntrinsics k = *IntrinsicsPreset("fr1");
+  const RayTable rays(k);
+  std::size_t refused = 0;
+  for (int v = 0; v < k.height; v += 4) {
+    for (int u = 0; u < k.width; u += 4) {
+      const std::size_t i = rays.Index(u, v);
+      if (!rays.valid(i)) {
+        ++refused;
+        continue;
+      }
+      // The ray distorts back onto its pixel.
+      const Eigen::Vector2d d = DistortNormalised(k, Eigen::Vector2d(rays.x(i), rays.y(i)));
+      EXPECT_NEAR(d.x() * k.fx + k.cx, u, 1e-3);
+      EXPECT_NEAR(d.y() * k.fy + k.cy, v, 1e-3);
+    }
+  }
+  EXPECT_GT(refused, 0u);                          // the corners (about 8 % of the pixels)
+  EXPECT_LT(refused, std::size_t{160 * 120 / 8});  // but not the interior
+  EXPECT_TRUE(rays.valid(rays.Index(320, 240)));
+}
 
 TEST(CameraIntrinsicsTest, DefaultOptionsAreValid) {
   EXPECT_TRUE(CameraIntrinsics{}.Validate().ok());

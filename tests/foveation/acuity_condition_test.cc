@@ -9,6 +9,23 @@
 namespace fr::foveation {
 namespace {
 
+TEST(AcuityTest, SmallAngleSpacingMatchesTheExactForm) {
+  for (const double slope : {0.022, 0.034}) {
+    AcuityModel acuity;
+    acuity.slope = slope;
+    const SmallAngleSpacing fast(acuity);
+    for (const double e_deg : {0.0, 5.0, 30.0, 90.0, 180.0}) {
+      const double exact = acuity.SpacingM(2.0, e_deg);
+      const double approx = fast.SpacingM(2.0f, static_cast<float>(e_deg * M_PI / 180.0));
+      // tan x = x within 0.4 % up to MAR = 6.1° (slope 0.034 at 180°), 0.16 % at 0.022.
+      EXPECT_NEAR(approx / exact, 1.0, slope < 0.03 ? 1.7e-3 : 4e-3)
+          << "slope " << slope << " E " << e_deg;
+    }
+  }
+  // The banded chain is the same equation: v0 = s(d0, 0).
+  EXPECT_DOUBLE_EQ(BaseVoxelSizeM(AcuityModel{}, 1.5), AcuityModel{}.SpacingM(1.5, 0.0));
+}
+
 TEST(AcuityTest, DefaultOptionsAreValid) {
   EXPECT_TRUE(AcuityModel{}.Validate().ok());
   EXPECT_TRUE(FoveationOptions{}.Validate().ok());

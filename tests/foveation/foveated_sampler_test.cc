@@ -1,5 +1,7 @@
 #include "foveation/foveated_sampler.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <random>
@@ -217,6 +219,24 @@ TEST(FoveatedSamplerTest, PerRegionDistanceUsesEachRegionsCentroid) {
   EXPECT_LT(b.regions[1].cloud.size(), a.regions[1].cloud.size());
 }
 
+// Every point as (x, y, z in 0.1 mm, r, g, b), sorted: centroids summed in another order may
+// differ in the last bits, never by 0.1 mm.
+std::vector<std::array<long, 6>> SortedPoints(const PointCloud& cloud) {
+  std::vector<std::array<long, 6>> out(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const auto& p = cloud.positions[i];
+    const auto& c = cloud.colours_rgb[i];
+    out[i] = {std::lround(p.x() * 1e4f),
+              std::lround(p.y() * 1e4f),
+              std::lround(p.z() * 1e4f),
+              c[0],
+              c[1],
+              c[2]};
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 TEST(FoveatedSamplerTest, ParallelEqualsSerial) {
   const PointCloud wall = Wall(2.0f, 2.0f, 0.005f);
   ParallelExecutor pool(2);
@@ -226,9 +246,15 @@ TEST(FoveatedSamplerTest, ParallelEqualsSerial) {
     serial.Run(wall, LookAlongZ(), *ParseCondition(name), &a);
     parallel.Run(wall, LookAlongZ(), *ParseCondition(name), &b);
     ASSERT_EQ(a.regions.size(), b.regions.size()) << name;
+    std::size_t points = 0;
     for (std::size_t r = 0; r < a.regions.size(); ++r) {
-      EXPECT_EQ(a.regions[r].cloud.size(), b.regions[r].cloud.size()) << name << " region " << r;
+      EXPECT_EQ(a.regions[r].voxel_size_m, b.regions[r].voxel_size_m) << name << " region " << r;
+      // The same points and colours (the order may differ between workers).
+      EXPECT_EQ(SortedPoints(a.regions[r].cloud), SortedPoints(b.regions[r].cloud))
+          << name << " region " << r;
+      points += a.regions[r].cloud.size();
     }
+    EXPECT_GT(points, 1000u) << name;
   }
 }
 
@@ -237,11 +263,17 @@ PointCloud RealOrSyntheticFrame(Gaze* gaze, bool* real) {
   const std::string dir = testing::DatasetPath("icl_nuim_livingroom1");
   *real = !dir.empty();
   if (*real) uri = "icl:" + dir;
-  auto source = OpenSource(uri);
-  EXPECT_TRUE(source.ok());
-  auto frame = (*source)->ReadFrame(0);
-  EXPECT_TRUE(frame.ok());
   PointCloud cloud;
+  auto source = OpenSource(uri);
+  if (!source.ok()) {
+    ADD_FAILURE() << source.status();
+    return cloud;
+  }
+  auto frame = (*source)->ReadFrame(0);
+  if (!frame.ok() || !frame->T_world_camera) {
+    ADD_FAILURE() << uri << ": no frame 0 with a pose";
+    return cloud;
+  }
   BackProjector(frame->intrinsics).Project(*frame, {}, &cloud);
   gaze->origin_m = frame->T_world_camera->translation().cast<float>();
   gaze->direction = frame->T_world_camera->linear().col(2).cast<float>();

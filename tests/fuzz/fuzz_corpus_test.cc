@@ -56,7 +56,7 @@ std::vector<NamedTarget> AvailableTargets() {
 }
 
 INSTANTIATE_TEST_SUITE_P(Targets, FuzzCorpusTest, ::testing::ValuesIn(AvailableTargets()),
-                         [](const auto& info) { return std::string(info.param.name); });
+                         [](const auto& param_info) { return std::string(param_info.param.name); });
 
 // The message parser's corpus holds one valid message of every type.
 TEST(FuzzCorpusTest, MessageCorpusCoversEveryMessageType) {

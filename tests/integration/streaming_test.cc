@@ -1,8 +1,10 @@
 // Server and client over loopback: what arrives, how it looks, and how the server copes with
 // misbehaving clients. The server runs in-process (port 0); clients use the same code as the
 // user_client binary.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <set>
 #include <thread>
@@ -71,8 +73,8 @@ TEST_P(StreamModeTest, SyntheticFramesArriveCompleteAndRender) {
 INSTANTIATE_TEST_SUITE_P(Modes, StreamModeTest,
                          ::testing::Values(proto::StreamMode::kSingle,
                                            proto::StreamMode::kParallel),
-                         [](const auto& info) {
-                           return std::string(proto::StreamModeToString(info.param));
+                         [](const auto& param_info) {
+                           return std::string(proto::StreamModeToString(param_info.param));
                          });
 
 TEST(StreamingTest, SaveVideoPlaysTheRunAsItWasShown) {
@@ -532,16 +534,20 @@ TEST(ObjectStreamingTest, ObjectLabelsArriveAndAFilteredObjectNeverReachesTheCli
   TestServer server("synthetic:room", 30.0, {}, objects::ObjectPipelineOptions{});
   // 1. Unfiltered: the object conditions label every chunk; GEOM has no background.
   std::set<std::uint32_t> ids;
+  std::map<std::uint32_t, int> frames_with_id;
   std::set<std::uint8_t> kinds;
   auto all = SmallClient(server.port(), "MERG_FOV");
   all.render = false;
   all.frames = 8;
   all.on_decoded = [&](const DecodedFrame& f) {
+    std::set<std::uint32_t> in_frame;
     for (const auto& r : f.regions) {
       if (r.cloud.empty()) continue;
       ids.insert(r.object.id);
+      in_frame.insert(r.object.id);
       kinds.insert(r.object.kind);
     }
+    for (std::uint32_t id : in_frame) ++frames_with_id[id];
   };
   auto report = RunClient(all);
   ASSERT_TRUE(report.ok()) << report.status();
@@ -571,7 +577,12 @@ TEST(ObjectStreamingTest, ObjectLabelsArriveAndAFilteredObjectNeverReachesTheCli
   EXPECT_EQ(forbidden, 0u);
   EXPECT_GT(received, 1000u);
   // 3. One object of interest: only its id arrives.
-  const std::uint32_t chosen = *std::next(ids.begin(), static_cast<long>(ids.size() / 2));
+  // The object seen in most frames, so that it is in view for the next client too.
+  ASSERT_FALSE(frames_with_id.empty());
+  const std::uint32_t chosen =
+      std::max_element(frames_with_id.begin(), frames_with_id.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; })
+          ->first;
   std::set<std::uint32_t> only_ids;
   auto single = SmallClient(server.port(), "FOV");
   single.render = false;
@@ -584,7 +595,7 @@ TEST(ObjectStreamingTest, ObjectLabelsArriveAndAFilteredObjectNeverReachesTheCli
   };
   report = RunClient(single);
   ASSERT_TRUE(report.ok()) << report.status();
-  EXPECT_LE(only_ids.size(), 1u);
+  EXPECT_EQ(only_ids, std::set<std::uint32_t>{chosen});  // it arrives, and nothing else
   if (!only_ids.empty()) {
     EXPECT_EQ(*only_ids.begin(), chosen);
   }

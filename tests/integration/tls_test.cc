@@ -23,9 +23,8 @@ using testing::TestServer;
 
 StreamServerOptions TlsServerOptions(const testing::TlsFiles& files) {
   StreamServerOptions o;
-  auto ctx = net::MakeServerTlsContext({files.certificate, files.key});
-  EXPECT_TRUE(ctx.ok()) << ctx.status();
-  o.tls = *ctx;
+  o.tls = testing::ValueOrDie(net::MakeServerTlsContext({files.certificate, files.key}),
+                              "server TLS context");
   return o;
 }
 
@@ -51,9 +50,12 @@ TEST_P(TlsModeTest, FramesArriveOverTls) {
   EXPECT_GT(report->summary.points_per_frame.median, 1000.0);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Modes, TlsModeTest, ::testing::Values(proto::StreamMode::kSingle, proto::StreamMode::kParallel),
-    [](const auto& info) { return std::string(proto::StreamModeToString(info.param)); });
+INSTANTIATE_TEST_SUITE_P(Modes, TlsModeTest,
+                         ::testing::Values(proto::StreamMode::kSingle,
+                                           proto::StreamMode::kParallel),
+                         [](const auto& param_info) {
+                           return std::string(proto::StreamModeToString(param_info.param));
+                         });
 
 TEST(TlsTest, APlainClientCannotTalkToATlsServer) {
   const auto files = testing::MakeSelfSignedCertificate();

@@ -26,12 +26,10 @@ struct LabelledFrame {
 };
 
 LabelledFrame Synthetic(std::int64_t index, const std::string& scene = "room") {
-  auto source = SyntheticSource::Open(scene, SourceOptions{}, "synthetic:" + scene);
-  EXPECT_TRUE(source.ok());
+  auto source = testing::ValueOrDie(
+      SyntheticSource::Open(scene, SourceOptions{}, "synthetic:" + scene), "synthetic scene");
   LabelledFrame f;
-  auto frame = (*source)->ReadFrameWithLabels(index, &f.truth);
-  EXPECT_TRUE(frame.ok());
-  f.frame = std::move(*frame);
+  f.frame = testing::ValueOrDie(source->ReadFrameWithLabels(index, &f.truth), "synthetic frame");
   return f;
 }
 
@@ -271,13 +269,22 @@ TEST(ObjectDetectorTest, FindsChairsInTheLivingRoomAndAMonitorInTheKitchen) {
   ASSERT_TRUE(detector.ok()) << detector.status();
   EXPECT_EQ((*detector)->class_names().size(), 80u);
   auto classes_in = [&](const std::string& uri, std::int64_t index) {
-    auto source = OpenSource(uri);
-    EXPECT_TRUE(source.ok());
-    auto frame = (*source)->ReadFrame(index);
-    EXPECT_TRUE(frame.ok());
-    auto d = (*detector)->Detect(frame->rgb);
-    EXPECT_TRUE(d.ok());
     std::set<std::string> names;
+    auto source = OpenSource(uri);
+    if (!source.ok()) {
+      ADD_FAILURE() << source.status();
+      return names;
+    }
+    auto frame = (*source)->ReadFrame(index);
+    if (!frame.ok()) {
+      ADD_FAILURE() << frame.status();
+      return names;
+    }
+    auto d = (*detector)->Detect(frame->rgb);
+    if (!d.ok()) {
+      ADD_FAILURE() << d.status();
+      return names;
+    }
     for (const auto& x : *d) {
       EXPECT_GE(x.confidence, 0.5f);
       names.insert(x.class_name);

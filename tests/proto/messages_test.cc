@@ -16,7 +16,10 @@ Message RoundTrip(const Message& m) {
   std::vector<std::uint8_t> bytes;
   EncodeMessage(m, &bytes);
   auto h = DecodeHeader(bytes.data(), bytes.size());
-  EXPECT_TRUE(h.ok()) << h.status();
+  if (!h.ok()) {
+    ADD_FAILURE() << h.status();
+    return Message(Bye{});
+  }
   EXPECT_EQ(h->type, TypeOf(m));
   EXPECT_EQ(h->payload_bytes + kHeaderBytes, bytes.size());
   auto back = DecodePayload(h->type, bytes.data() + kHeaderBytes, h->payload_bytes);

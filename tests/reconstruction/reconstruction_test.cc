@@ -19,11 +19,8 @@ namespace fr::recon {
 namespace {
 
 RgbdFrame SyntheticFrame(std::int64_t index, const char* uri = "synthetic:room-static") {
-  auto source = OpenSource(uri);
-  EXPECT_TRUE(source.ok());
-  auto frame = (*source)->ReadFrame(index);
-  EXPECT_TRUE(frame.ok());
-  return std::move(*frame);
+  auto source = testing::ValueOrDie(OpenSource(uri), uri);
+  return testing::ValueOrDie(source->ReadFrame(index), uri);
 }
 
 // A textured plane z = distance in front of a camera at `T_wc` (world plane fixed by the first

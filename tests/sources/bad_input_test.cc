@@ -18,11 +18,12 @@ namespace fs = std::filesystem;
 // A 6-frame ICL-layout directory exported from the synthetic scene at 160x120.
 std::string MakeIclDir() {
   const std::string dir = testing::MakeScratchDir("icl");
-  auto source = OpenSource("synthetic?width=160&height=120");
-  EXPECT_TRUE(source.ok());
-  auto writer = TumLayoutWriter::Create(dir, (*source)->info().intrinsics);
-  EXPECT_TRUE(writer.ok());
-  for (int i = 0; i < 6; ++i) EXPECT_TRUE((*writer)->Append(*(*source)->ReadFrame(i)).ok());
+  auto source = testing::ValueOrDie(OpenSource("synthetic?width=160&height=120"), "synthetic");
+  auto writer =
+      testing::ValueOrDie(TumLayoutWriter::Create(dir, source->info().intrinsics), dir.c_str());
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_TRUE(writer->Append(testing::ValueOrDie(source->ReadFrame(i), "synthetic frame")).ok());
+  }
   return dir;
 }
 

@@ -65,8 +65,8 @@ INSTANTIATE_TEST_SUITE_P(Datasets, RealDatasetReaderTest,
                                                              525, 525, 319.5, 239.5, 0.8},
                                            ReaderExpectation{"7scenes_redkitchen", "7scenes", 300,
                                                              585, 585, 320, 240, 0.6}),
-                         [](const auto& info) {
-                           return info.param.scheme == "icl" ? "IclNuim" : "SevenScenes";
+                         [](const auto& param_info) {
+                           return param_info.param.scheme == "icl" ? "IclNuim" : "SevenScenes";
                          });
 
 TEST(RealDatasetReaderTest, IclPosesMoveSmoothly) {

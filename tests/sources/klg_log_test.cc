@@ -8,7 +8,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 #include "remote_server/sources/source_factory.h"
 #include "tests/support/test_support.h"
 
@@ -147,15 +147,15 @@ TEST(KlgLogTest, AJpegDeclaringAnotherSizeIsRefusedBeforeDecoding) {
 TEST(KlgLogTest, JpegDimensionsComeFromTheFrameHeader) {
   std::vector<unsigned char> jpeg;
   ASSERT_TRUE(cv::imencode(".jpg", cv::Mat(21, 37, CV_8UC3, cv::Scalar(1, 2, 3)), jpeg));
-  const auto size = internal::JpegDimensions(jpeg.data(), jpeg.size());
+  const auto size = dataset_io::JpegDimensions(jpeg.data(), jpeg.size());
   ASSERT_TRUE(size.has_value());
   EXPECT_EQ(size->width, 37);
   EXPECT_EQ(size->height, 21);
-  EXPECT_FALSE(internal::JpegDimensions(jpeg.data(), 12).has_value()) << "cut before the header";
+  EXPECT_FALSE(dataset_io::JpegDimensions(jpeg.data(), 12).has_value()) << "cut before the header";
   std::vector<unsigned char> png;
   ASSERT_TRUE(cv::imencode(".png", cv::Mat(21, 37, CV_8UC3), png));
-  EXPECT_FALSE(internal::JpegDimensions(png.data(), png.size()).has_value());
-  EXPECT_FALSE(internal::JpegDimensions(nullptr, 0).has_value());
+  EXPECT_FALSE(dataset_io::JpegDimensions(png.data(), png.size()).has_value());
+  EXPECT_FALSE(dataset_io::JpegDimensions(nullptr, 0).has_value());
 }
 
 TEST(KlgLogTest, GarbageHeaderIsRejected) {

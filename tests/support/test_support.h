@@ -1,9 +1,25 @@
 // Shared test helpers: where the real datasets are, and scratch directories.
 #pragma once
 
+#include <cstdio>
+#include <cstdlib>
 #include <string>
+#include <utility>
+
+#include "core/status.h"
 
 namespace fr::testing {
+
+// For helpers that must return a value: a failed StatusOr ends the test binary with its status
+// (dereferencing it would be undefined behaviour). In TEST bodies use ASSERT_TRUE(x.ok()).
+template <typename T>
+T ValueOrDie(StatusOr<T> result, const char* what) {
+  if (!result.ok()) {
+    std::fprintf(stderr, "FATAL %s: %s\n", what, result.status().ToString().c_str());
+    std::abort();
+  }
+  return std::move(result).value();
+}
 
 // ../shared/datasets (or $FR_DATASETS_DIR); empty when absent.
 std::string DatasetsDir();

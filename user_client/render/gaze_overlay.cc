@@ -4,6 +4,8 @@
 
 #include <Eigen/Geometry>
 
+#include "core/units.h"
+
 namespace fr::gl {
 
 std::vector<OverlayPoint> GazeOverlayPoints(const Eigen::Vector3f& eye,
@@ -17,17 +19,18 @@ std::vector<OverlayPoint> GazeOverlayPoints(const Eigen::Vector3f& eye,
   std::vector<OverlayPoint> out;
   // The fovea's ring yellow, the others cyan, the gaze cross white.
   for (std::size_t b = 0; b < bounds_deg.size(); ++b) {
-    const float e = bounds_deg[b] * static_cast<float>(M_PI / 180.0);
+    const float e = DegToRad(bounds_deg[b]);
     const std::array<std::uint8_t, 3> colour = b == 0 ? std::array<std::uint8_t, 3>{255, 220, 0}
                                                       : std::array<std::uint8_t, 3>{0, 220, 255};
     for (int i = 0; i < dots; ++i) {
-      const float phi = 2.0f * static_cast<float>(M_PI) * i / dots;
+      const float phi =
+          2.0f * static_cast<float>(kPi) * static_cast<float>(i) / static_cast<float>(dots);
       const Eigen::Vector3f ray =
           std::cos(e) * d + std::sin(e) * (std::cos(phi) * e1 + std::sin(phi) * e2);
       out.push_back({eye + distance_m * ray, colour});
     }
   }
-  const float arm = 0.6f * static_cast<float>(M_PI / 180.0);  // ±0.6°
+  const float arm = DegToRad(0.6f);  // ±0.6°
   for (int i = -6; i <= 6; ++i) {
     const float s = arm * i / 6.0f;
     for (const Eigen::Vector3f& axis : {e1, e2})

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <cstddef>
 
+#include "core/units.h"
+#include "core/validate.h"
+
 namespace fr::gl {
 namespace {
 
@@ -60,7 +63,7 @@ Eigen::Matrix4f ViewMatrixGl(const Eigen::Isometry3f& T_world_eye) {
 }
 
 Eigen::Matrix4f ProjectionGl(float vertical_fov_deg, float aspect, float near_m, float far_m) {
-  const float f = 1.0f / std::tan(vertical_fov_deg * static_cast<float>(M_PI) / 360.0f);
+  const float f = 1.0f / std::tan(DegToRad(vertical_fov_deg) / 2.0f);
   Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
   p(0, 0) = f / aspect;
   p(1, 1) = f;
@@ -182,8 +185,7 @@ void PointRenderer::DrawEyes(GLuint buffer, const Eigen::Isometry3f& T_world_hea
   const int eyes = o.stereo ? 2 : 1;
   const int eye_w = w / eyes;
   const float px_per_unit =
-      static_cast<float>(h) /
-      (2.0f * std::tan(o.vertical_fov_deg * static_cast<float>(M_PI) / 360.0f));
+      static_cast<float>(h) / (2.0f * std::tan(DegToRad(o.vertical_fov_deg) / 2.0f));
   gl.Uniform1f(u_px_, px_per_unit);
   gl.Uniform1f(u_min_px_, min_px);
   const Eigen::Matrix4f proj =
@@ -199,6 +201,17 @@ void PointRenderer::DrawEyes(GLuint buffer, const Eigen::Isometry3f& T_world_hea
     gl.DrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count));
   }
   gl.UseProgram(0);
+}
+
+Status RenderViewOptions::Validate() const {
+  FR_RETURN_IF_ERROR(RequireInRange("view.vertical_fov_deg", vertical_fov_deg, 1.0, 179.0));
+  FR_RETURN_IF_ERROR(RequireInRange("view.ipd_m", ipd_m, 0.0, 0.2));
+  FR_RETURN_IF_ERROR(RequireInRange("view.min_point_px", min_point_px, 0.0, 64.0));
+  FR_RETURN_IF_ERROR(RequireInRange("view.splat_scale", splat_scale, 0.0, 16.0));
+  FR_RETURN_IF_ERROR(RequirePositive("view.near_m", near_m));
+  if (!(far_m > near_m)) return InvalidArgumentError("view.far_m must exceed near_m");
+  for (float c : background) FR_RETURN_IF_ERROR(RequireInRange("view.background", c, 0.0, 1.0));
+  return Status::Ok();
 }
 
 }  // namespace fr::gl

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "core/point_cloud.h"
+#include "core/status.h"
 #include "user_client/render/gaze_overlay.h"
 #include "user_client/render/render_context.h"
 
@@ -37,6 +38,7 @@ struct RenderViewOptions {
   float splat_scale = 1.75f;
   float near_m = 0.05f, far_m = 100.0f;
   std::array<float, 3> background{0.08f, 0.08f, 0.1f};
+  Status Validate() const;
 };
 
 class PointRenderer {
@@ -74,7 +76,7 @@ class PointRenderer {
                 float min_px, std::size_t count);
 };
 
-// View and projection for one eye, exposed for tests.
+// View and projection for one eye (OpenGL conventions; tests/client/point_renderer_math_test.cc).
 Eigen::Matrix4f ViewMatrixGl(const Eigen::Isometry3f& T_world_eye);
 Eigen::Matrix4f ProjectionGl(float vertical_fov_deg, float aspect, float near_m, float far_m);
 

@@ -14,7 +14,7 @@
 #include "core/status.h"
 #include "remote_server/sources/source_options.h"
 
-namespace fr::internal {
+namespace fr::dataset_io {
 
 // Loads a 16-bit single-channel depth PNG and converts it to metres (CV_32FC1): value / scale,
 // 0 and every value in `invalid_raw` (e.g. 65535 for 7-Scenes) become 0. Checks the size
@@ -67,4 +67,4 @@ bool FileExists(const std::string& path);
 // Whole-file read; kNotFound / kIoError name the file.
 StatusOr<std::string> ReadTextFile(const std::string& path);
 
-}  // namespace fr::internal
+}  // namespace fr::dataset_io

@@ -1,4 +1,4 @@
-#include "remote_server/sources/internal/dataset_io.h"
+#include "remote_server/sources/dataset_io.h"
 
 #include <cmath>
 #include <filesystem>
@@ -8,7 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-namespace fr::internal {
+namespace fr::dataset_io {
 namespace {
 
 std::string SizeString(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
@@ -290,4 +290,4 @@ StatusOr<CameraIntrinsics> ResolveIntrinsicsOverride(const std::string& spec, in
   return preset;
 }
 
-}  // namespace fr::internal
+}  // namespace fr::dataset_io

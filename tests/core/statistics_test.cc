@@ -1,10 +1,10 @@
-#include "bench/statistics.h"
+#include "core/statistics.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-namespace fr::bench {
+namespace fr {
 namespace {
 
 TEST(StatisticsTest, StudentTMatchesTableValues) {
@@ -14,7 +14,8 @@ TEST(StatisticsTest, StudentTMatchesTableValues) {
   EXPECT_NEAR(StudentTwoSidedP(2.086, 20), 0.05, 5e-4);
   EXPECT_NEAR(StudentTwoSidedP(1.960, 1e6), 0.05, 5e-4);
   EXPECT_NEAR(StudentTwoSidedP(0.0, 5), 1.0, 1e-12);
-  EXPECT_NEAR(RegularisedIncompleteBeta(2, 3, 0.4), 0.5248, 1e-4);
+  EXPECT_NEAR(StudentTwoSidedP(-2.228, 10), 0.05, 5e-4);  // two-sided: symmetric
+  EXPECT_DOUBLE_EQ(StudentTwoSidedP(std::nan(""), 10), 1.0);
 }
 
 TEST(StatisticsTest, WelchTestOnTheTextbookExample) {
@@ -23,7 +24,7 @@ TEST(StatisticsTest, WelchTestOnTheTextbookExample) {
                                  21.9, 22.6, 23.1, 19.6, 19.0, 21.7, 21.4};
   const std::vector<double> b = {27.1, 22.0, 20.8, 23.4, 23.4, 23.5, 25.8, 22.0,
                                  24.8, 20.2, 21.9, 22.1, 22.9, 20.5, 24.4};
-  const TTest r = WelchTTest(a, b);
+  const WelchTTestResult r = WelchTTest(a, b);
   ASSERT_TRUE(r.valid);
   EXPECT_NEAR(r.t, -2.4554, 1e-3);
   EXPECT_NEAR(r.df, 24.9885, 1e-3);
@@ -31,13 +32,26 @@ TEST(StatisticsTest, WelchTestOnTheTextbookExample) {
   EXPECT_FALSE(WelchTTest({1.0}, b).valid);
 }
 
-TEST(StatisticsTest, DescribeComputesMeanSdMedianAndP95) {
-  const Describe d = Summarise({1, 2, 3, 4, 5});
+TEST(StatisticsTest, QuantilesInterpolateBetweenOrderStatistics) {
+  // Type 7: the median of an even count is the mean of the two middle values, and the
+  // input order does not matter.
+  EXPECT_DOUBLE_EQ(Median({4, 1, 3, 2}), 2.5);
+  EXPECT_DOUBLE_EQ(Quantile({10, 0}, 0.25), 2.5);
+  EXPECT_DOUBLE_EQ(Quantile({7}, 0.95), 7);
+  EXPECT_DOUBLE_EQ(Median({}), 0);
+  EXPECT_DOUBLE_EQ(QuantileOfSorted({1, 2, 3}, 1.5), 3);  // q clamped to [0, 1]
+}
+
+TEST(StatisticsTest, SummariseComputesMeanSdMedianAndP95) {
+  const Summary d = Summarise({5, 1, 4, 2, 3});
   EXPECT_DOUBLE_EQ(d.mean, 3);
   EXPECT_NEAR(d.sd, std::sqrt(2.5), 1e-12);
   EXPECT_DOUBLE_EQ(d.median, 3);
   EXPECT_NEAR(d.p95, 4.8, 1e-12);
+  EXPECT_DOUBLE_EQ(d.min, 1);
+  EXPECT_DOUBLE_EQ(d.max, 5);
+  EXPECT_EQ(d.n, 5u);
 }
 
 }  // namespace
-}  // namespace fr::bench
+}  // namespace fr
