@@ -80,11 +80,17 @@ void BM_Track(benchmark::State& state) {
   ModelPrediction prediction;
   s.map.Predict(s.T_last, s.k, false, 2, &prediction);
   FrameToModelTracker tracker({}, &s.pool);
+  int iterations = 0;
   for (auto _ : state) {
     const TrackResult r = tracker.Track(s.next, prediction, s.T_last, s.T_last);
     benchmark::DoNotOptimize(r.T_world_camera);
     if (!r.ok) state.SkipWithError(r.reason.c_str());
+    iterations = r.iterations;
+    state.counters["inliers"] = r.inlier_fraction;
+    state.counters["rmse_mm"] = r.icp_rmse_m * 1e3;
   }
+  // Gauss-Newton iterations the tracker ran (the convergence step can end a level early).
+  state.counters["iterations"] = iterations;
 }
 BENCHMARK(BM_Track)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -42,9 +42,10 @@ struct CodecOptions {
   double step_fraction = 0.5;
   int min_position_bits = 6;   // range 1..30
   int max_position_bits = 20;  // range min..30
-  // Draco encoder/decoder speed 0 (best compression) .. 10 (fastest). Default 10: on this
-  // 2-core machine speed 10 encodes 307k points in ~35 ms against ~85 ms at the default 7
-  // (docs/architecture.md).
+  // Draco encoder/decoder speed 0 (best compression) .. 10 (fastest). Default 10: on a whole
+  // 300 k-point ICL-NUIM frame (11 bits, one thread) it encodes in 85 ms median against 98 ms at
+  // Draco's default 7, and into 712 kB against 873 kB (foveation_bench BM_DracoEncodeFref/10
+  // and /7; docs/benchmarks.md).
   int draco_speed = 10;
   bool encode_normals = false;
   Status Validate() const;

@@ -165,6 +165,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
       const Eigen::Matrix3f R = T_rel.linear();
       const Eigen::Vector3f t = T_rel.translation();
       const auto body = [&](std::size_t w, std::size_t begin, std::size_t end) {
+        // Copies on the worker's stack: the stores into the accumulator cannot alias them, so
+        // the intrinsics stay in registers (BM_Track).
+        const PinholeProjection model_cam = model_camera, level_cam = level_camera;
         Accumulator& a = acc[w];
         for (int v = static_cast<int>(begin); v < static_cast<int>(end); ++v) {
           const cv::Vec3f* vert = f.vertex.ptr<cv::Vec3f>(v);
@@ -175,8 +178,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             ++a.valid;
             const Eigen::Vector3f p = Rotate(R, vert[u]) + t;
             if (p.z() <= 0.0f) continue;
+            const float iz = 1.0f / p.z();
             // ICP: projective association in the full-resolution model maps.
-            const Eigen::Vector2f model_px = model_camera.Project(p);
+            const Eigen::Vector2f model_px = model_cam.Project(p, iz);
             const int mu = cvRound(model_px.x());
             const int mv = cvRound(model_px.y());
             if (mu >= 0 && mv >= 0 && mu < mk.width && mv < mk.height && norm[u][2] != 0.0f) {
@@ -199,9 +203,8 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             }
             if (!options_.use_rgb || options_.rgb_weight <= 0.0f) continue;
             // Photometric: the frame's intensity against the model's at the projected point.
-            const Eigen::Vector2f level_px = level_camera.Project(p);
+            const Eigen::Vector2f level_px = level_cam.Project(p, iz);
             const float x = level_px.x(), y = level_px.y();
-            const float iz = 1.0f / p.z();
             if (x < 1.0f || y < 1.0f || x >= ml.intensity.cols - 2 || y >= ml.intensity.rows - 2)
               continue;
             const int xi = static_cast<int>(x + 0.5f), yi = static_cast<int>(y + 0.5f);
