@@ -72,7 +72,7 @@ RayTable::RayTable(const CameraIntrinsics& k) : intrinsics_(k) {
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
       // Double here, float in the table: the same ray the float pinhole gives to < 1e-7.
-      Eigen::Vector2d x((u - k.cx) / k.fx, (v - k.cy) / k.fy);
+      Eigen::Vector2d x = PixelToNormalised(k, u, v);
       const std::size_t i = Index(u, v);
       if (k.HasDistortion()) {
         const auto undistorted = UndistortNormalised(k, x);

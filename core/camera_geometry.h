@@ -56,6 +56,19 @@ struct PinholeProjection {
   float PixelSizeAt(float z) const { return z / (0.5f * (fx + fy)); }
 };
 
+// The pinhole model in double, for the code outside the per-pixel hot loops (the sensor model,
+// the synthetic renderer, the lens maps): pixel -> normalised coordinate (the ray at z = 1),
+// camera-frame point -> pixel, normalised coordinate -> pixel.
+inline Eigen::Vector2d PixelToNormalised(const CameraIntrinsics& k, double u, double v) {
+  return {(u - k.cx) / k.fx, (v - k.cy) / k.fy};
+}
+inline Eigen::Vector2d ProjectToPixel(const CameraIntrinsics& k, const Eigen::Vector3d& p) {
+  return {k.fx * p.x() / p.z() + k.cx, k.fy * p.y() / p.z() + k.cy};
+}
+inline Eigen::Vector2d NormalisedToPixel(const CameraIntrinsics& k, const Eigen::Vector2d& x) {
+  return {x.x() * k.fx + k.cx, x.y() * k.fy + k.cy};
+}
+
 // Where the lens images the ideal normalised coordinate `x` (the model above).
 Eigen::Vector2d DistortNormalised(const CameraIntrinsics& k, const Eigen::Vector2d& x);
 // The model is one-to-one only while the distorted radius r (1 + k1 r² + k2 r⁴) still grows with

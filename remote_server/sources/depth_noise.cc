@@ -4,6 +4,7 @@
 #include <cmath>
 #include <random>
 
+#include "core/camera_geometry.h"
 #include "core/units.h"
 #include "core/validate.h"
 
@@ -16,7 +17,8 @@ double IncidenceRad(const cv::Mat& z, const CameraIntrinsics& k, int u, int v) {
   if (u < 1 || v < 1 || u + 1 >= z.cols || v + 1 >= z.rows) return -1.0;
   auto point = [&](int uu, int vv) {
     const double d = z.at<float>(vv, uu);
-    return cv::Vec3d((uu - k.cx) / k.fx * d, (vv - k.cy) / k.fy * d, d);
+    const Eigen::Vector2d x = PixelToNormalised(k, uu, vv);
+    return cv::Vec3d(x.x() * d, x.y() * d, d);
   };
   for (const auto& [du, dv] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
     if (z.at<float>(v + dv, u + du) <= 0.0f) return -1.0;

@@ -21,14 +21,14 @@ RgbdFrame LensUndistorter::Apply(const RgbdFrame& frame) {
       float* mx = map_x_.ptr<float>(v);
       float* my = map_y_.ptr<float>(v);
       for (int u = 0; u < k.width; ++u) {
-        const Eigen::Vector2d x((u - k.cx) / k.fx, (v - k.cy) / k.fy);
+        const Eigen::Vector2d x = PixelToNormalised(k, u, v);
         if (x.squaredNorm() >= max_r2) {
           mx[u] = my[u] = -1.0f;  // outside the model: the border value
           continue;
         }
-        const Eigen::Vector2d d = DistortNormalised(k, x);
-        mx[u] = static_cast<float>(d.x() * k.fx + k.cx);
-        my[u] = static_cast<float>(d.y() * k.fy + k.cy);
+        const Eigen::Vector2d d = NormalisedToPixel(k, DistortNormalised(k, x));
+        mx[u] = static_cast<float>(d.x());
+        my[u] = static_cast<float>(d.y());
       }
     }
     maps_for_ = k;

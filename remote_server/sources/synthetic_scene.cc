@@ -6,6 +6,7 @@
 #include <random>
 #include <thread>
 
+#include "core/camera_geometry.h"
 #include "core/units.h"
 #include "core/validate.h"
 
@@ -268,7 +269,8 @@ std::vector<SyntheticScene::Candidates> SyntheticScene::TileCandidates(double t_
         t[0] = 0, t[1] = *tiles_x - 1, t[2] = 0, t[3] = tiles_y - 1;
         return;
       }
-      const double u = k.fx * p.x() / p.z() + k.cx, v = k.fy * p.y() / p.z() + k.cy;
+      const Eigen::Vector2d px = ProjectToPixel(k, p);
+      const double u = px.x(), v = px.y();
       u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
     }
     // One pixel of margin for rounding; then clamp to the image.
@@ -315,7 +317,7 @@ void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Ei
     auto* label_row = labels ? labels->ptr<std::uint16_t>(v) : nullptr;
     const Candidates* tile_row = &tiles[static_cast<std::size_t>(v / kTilePx) * tiles_x];
     for (int u = 0; u < k.width; ++u) {
-      const Eigen::Vector3d ray_cam((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+      const Eigen::Vector3d ray_cam = PixelToNormalised(k, u, v).homogeneous();
       const double norm = ray_cam.norm();
       const Eigen::Vector3d dir = R * (ray_cam / norm);
       const auto hit = CastRayAmong(o, dir, t_s, &tile_row[u / kTilePx]);
