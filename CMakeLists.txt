@@ -48,6 +48,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(OpenSSL 1.1 REQUIRED)
 find_package(fmt 9 REQUIRED)
 find_package(spdlog 1.10 REQUIRED)
+find_package(nanoflann 1.4 REQUIRED)
 # PCL only for the octree comparison codec and the VoxelGrid benchmark baseline.
 find_package(PCL 1.12 QUIET COMPONENTS common io octree filters)
 

@@ -1,4 +1,3 @@
-find_package(nanoflann QUIET)
 fr_add_library(foveation
   SOURCES
     acuity.cc
@@ -10,5 +9,6 @@ fr_add_library(foveation
     metrics.cc
     quality_ladder.cc
     region_byte_model.cc
-  PUBLIC_DEPS fr::core Eigen3::Eigen)
-# nanoflann is header-only (Debian: /usr/include/nanoflann.hpp).
+  PUBLIC_DEPS fr::core Eigen3::Eigen
+  # The kd-tree of the quality metrics (header-only; behind KdTree's pimpl, so private).
+  PRIVATE_DEPS nanoflann::nanoflann)
