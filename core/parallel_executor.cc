@@ -19,6 +19,16 @@ void ParallelExecutor::ForEachLargestFirst(const std::vector<std::size_t>& sizes
   });
 }
 
+void ParallelExecutor::RunChunks(std::size_t n, std::size_t chunks, const ChunkFn& fn) {
+  if (chunks == 0 || n == 0) return;
+  chunks = std::min(chunks, n);
+  std::atomic<std::size_t> next{0};
+  Run(std::min(workers(), chunks), [&](std::size_t, std::size_t, std::size_t) {
+    for (std::size_t c = next++; c < chunks; c = next++)
+      fn(c, n * c / chunks, n * (c + 1) / chunks);
+  });
+}
+
 ParallelExecutor::ParallelExecutor(std::size_t workers) {
   if (workers == 0) workers = std::max(1u, std::thread::hardware_concurrency());
   for (std::size_t w = 1; w < workers; ++w) threads_.emplace_back([this, w] { WorkerLoop(w); });

@@ -34,6 +34,13 @@ class ParallelExecutor {
   using ItemFn = std::function<void(std::size_t worker, std::size_t item)>;
   void ForEachLargestFirst(const std::vector<std::size_t>& sizes, const ItemFn& fn);
 
+  // Splits [0, n) into `chunks` contiguous ranges of (nearly) equal length and calls
+  // fn(chunk, begin, end) once per range, ranges pulled by whichever worker is free. The split
+  // depends on `chunks` only, never on the number of workers, so per-chunk partial results
+  // merged in chunk order are the same on every machine; and rows that cost 10x more than
+  // others (the image half with the scene in it) no longer leave a worker idle.
+  void RunChunks(std::size_t n, std::size_t chunks, const ChunkFn& fn);
+
  private:
   void WorkerLoop(std::size_t worker);
 

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/camera_geometry.h"
+#include "core/hot_path_math.h"
 #include "core/units.h"
 #include "core/validate.h"
 
@@ -16,21 +17,37 @@ namespace {
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
+// One image row's normal equations in float, [H | g] for the full 6×6: every term is six rows
+// of eight lanes, which the compiler vectorises, and the sums stay in a small local block.
+// Adding each term into the double 6×6 directly went through memory per element (27 loads and
+// stores per term: the stores were 20 % of the pixel loop in perf). A row has at most a few
+// thousand terms, so float's rounding (about 1e-7 per term, growing as √n) stays far below the
+// Gauss–Newton step's own precision; the rows are summed in double.
+struct RowSums {
+  alignas(32) float a[6][8];  // a[i][j] = Σ w J_i J_j (j < 6); a[i][6] = Σ w r J_i; a[i][7] = 0
+  RowSums() { Clear(); }
+  void Clear() {
+    for (auto& row : a)
+      for (float& x : row) x = 0.0f;
+  }
+  void Add(const Eigen::Matrix<float, 6, 1>& J, float r, float weight) {
+    alignas(32) const float jr[8] = {J[0], J[1], J[2], J[3], J[4], J[5], r, 0.0f};
+    for (int i = 0; i < 6; ++i) {
+      const float wi = weight * J[i];
+      for (int j = 0; j < 8; ++j) a[i][j] += wi * jr[j];
+    }
+  }
+};
+
 struct Accumulator {
-  Mat6 H = Mat6::Zero();
+  Mat6 H = Mat6::Zero();  // upper triangle
   Vec6 g = Vec6::Zero();
   double icp_sq = 0.0;
   std::size_t icp_inliers = 0, valid = 0;
-  // H += w J Jᵀ (upper triangle) and g += w r J, written out: Eigen's rankUpdate on a fixed 6×6
-  // went through its general product kernel, 4.7 % of rgbd_log fuse in perf on 7-Scenes
-  // (reconstruction_bench BM_Track, docs/reconstruction.md).
-  void Add(const Eigen::Matrix<float, 6, 1>& J, float r, float weight) {
-    double wj[6];
-    for (int i = 0; i < 6; ++i) wj[i] = static_cast<double>(weight) * J[i];
+  void AddRow(const RowSums& row) {
     for (int j = 0; j < 6; ++j) {
-      const double jj = J[j];
-      for (int i = 0; i <= j; ++i) H(i, j) += wj[i] * jj;
-      g[j] += wj[j] * r;
+      for (int i = 0; i <= j; ++i) H(i, j) += row.a[i][j];
+      g[j] += row.a[j][6];
     }
   }
   void Merge(const Accumulator& o) {
@@ -42,22 +59,46 @@ struct Accumulator {
   }
 };
 
-// R·v written out (the Eigen 3×3 product was an out-of-line call in the pixel loop: 2.9 % of
-// rgbd_log fuse in perf on 7-Scenes).
-inline Eigen::Vector3f Rotate(const Eigen::Matrix3f& R, const cv::Vec3f& v) {
-  return {R(0, 0) * v[0] + R(0, 1) * v[1] + R(0, 2) * v[2],
-          R(1, 0) * v[0] + R(1, 1) * v[1] + R(1, 2) * v[2],
-          R(2, 0) * v[0] + R(2, 1) * v[1] + R(2, 2) * v[2]};
+// Bilinear interpolation at one point of several images of the same size: the weights and the
+// offsets are computed once for the intensity and its two gradients (a function called per
+// image was 10.6 % of BM_Track in perf).
+struct BilinearAt {
+  BilinearAt(float x, float y) : x0(static_cast<int>(x)), y0(static_cast<int>(y)) {
+    const float ax = x - x0, ay = y - y0;
+    w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+  }
+  float operator()(const cv::Mat& img) const {
+    const float* r0 = img.ptr<float>(y0);
+    const float* r1 = img.ptr<float>(y0 + 1);
+    return w00 * r0[x0] + w01 * r0[x0 + 1] + w10 * r1[x0] + w11 * r1[x0 + 1];
+  }
+  int x0, y0;
+  float w00, w01, w10, w11;
+};
+
+// RobustWeight, inlined into the pixel loop (an out-of-line call: 2.4 % of BM_Track in perf).
+inline float Weight(RobustLoss loss, float r, float sigma) {
+  const float a = std::fabs(r);
+  switch (loss) {
+    case RobustLoss::kHuber:
+      return a <= sigma ? 1.0f : sigma / a;
+    case RobustLoss::kCauchy: {
+      const float x = r / (2.3849f * sigma);
+      return 1.0f / (1.0f + x * x);
+    }
+    case RobustLoss::kTukey: {
+      const float x = r / (4.6851f * sigma);
+      if (std::fabs(x) >= 1.0f) return 0.0f;
+      const float y = 1.0f - x * x;
+      return y * y;
+    }
+  }
+  return 1.0f;
 }
 
-float Bilinear(const cv::Mat& img, float x, float y) {
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const float ax = x - x0, ay = y - y0;
-  const float* r0 = img.ptr<float>(y0);
-  const float* r1 = img.ptr<float>(y0 + 1);
-  return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
-         ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
-}
+// Row chunks per Gauss-Newton pass, pulled by free workers; the partial sums are merged in chunk
+// order, so an estimate does not depend on how many cores ran it.
+constexpr std::size_t kRowChunks = 16;
 
 // Exponential map used as the retraction: rotation from the axis-angle part, translation
 // added directly (consistent with the Jacobian [I, -[p]x] at the identity).
@@ -108,24 +149,7 @@ StatusOr<RobustLoss> RobustLossFromString(const std::string& s) {
   return InvalidArgumentError("robust loss '" + s + "': expected 'huber', 'cauchy' or 'tukey'");
 }
 
-float RobustWeight(RobustLoss loss, float r, float sigma) {
-  const float a = std::fabs(r);
-  switch (loss) {
-    case RobustLoss::kHuber:
-      return a <= sigma ? 1.0f : sigma / a;
-    case RobustLoss::kCauchy: {
-      const float x = r / (2.3849f * sigma);
-      return 1.0f / (1.0f + x * x);
-    }
-    case RobustLoss::kTukey: {
-      const float x = r / (4.6851f * sigma);
-      if (std::fabs(x) >= 1.0f) return 0.0f;
-      const float y = 1.0f - x * x;
-      return y * y;
-    }
-  }
-  return 1.0f;
-}
+float RobustWeight(RobustLoss loss, float r, float sigma) { return Weight(loss, r, sigma); }
 
 Eigen::Isometry3f Orthonormalized(const Eigen::Isometry3f& T) {
   Eigen::Isometry3f out = T;
@@ -148,7 +172,6 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   const float cos_normal = std::cos(DegToRad(options_.max_normal_deg));
   const float inv_icp_sigma2 = 1.0f / (options_.icp_sigma_m * options_.icp_sigma_m);
   const float rgb_scale = options_.rgb_weight / (options_.rgb_sigma * options_.rgb_sigma);
-  const std::size_t workers = pool_ != nullptr ? pool_->workers() : 1;
 
   // T_rel maps the frame's camera into the model's camera.
   Eigen::Isometry3f T_rel = T_wm.inverse() * initial;
@@ -161,14 +184,15 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
     // Coarse levels accept larger residuals: the first guess may be centimetres off.
     const float gate = options_.max_distance_m * (level == 0 ? 1.0f : 1.5f);
     for (int it = 0; it < options_.iterations[level]; ++it) {
-      std::vector<Accumulator> acc(workers);
+      std::vector<Accumulator> acc(kRowChunks);
       const Eigen::Matrix3f R = T_rel.linear();
       const Eigen::Vector3f t = T_rel.translation();
-      const auto body = [&](std::size_t w, std::size_t begin, std::size_t end) {
+      const auto body = [&](std::size_t chunk, std::size_t begin, std::size_t end) {
         // Copies on the worker's stack: the stores into the accumulator cannot alias them, so
         // the intrinsics stay in registers (BM_Track).
         const PinholeProjection model_cam = model_camera, level_cam = level_camera;
-        Accumulator& a = acc[w];
+        Accumulator& a = acc[chunk];
+        RowSums row;
         for (int v = static_cast<int>(begin); v < static_cast<int>(end); ++v) {
           const cv::Vec3f* vert = f.vertex.ptr<cv::Vec3f>(v);
           const cv::Vec3f* norm = f.normal.ptr<cv::Vec3f>(v);
@@ -176,7 +200,7 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
           for (int u = 0; u < f.vertex.cols; ++u) {
             if (vert[u][2] <= 0.0f) continue;
             ++a.valid;
-            const Eigen::Vector3f p = Rotate(R, vert[u]) + t;
+            const Eigen::Vector3f p = Rotate(R, vert[u][0], vert[u][1], vert[u][2]) + t;
             if (p.z() <= 0.0f) continue;
             const float iz = 1.0f / p.z();
             // ICP: projective association in the full-resolution model maps.
@@ -188,14 +212,13 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
               const cv::Vec3f& qn = model.normal.at<cv::Vec3f>(mv, mu);
               if (qv[2] > 0.0f) {
                 const Eigen::Vector3f q(qv[0], qv[1], qv[2]), n(qn[0], qn[1], qn[2]);
-                const Eigen::Vector3f np = Rotate(R, norm[u]);
+                const Eigen::Vector3f np = Rotate(R, norm[u][0], norm[u][1], norm[u][2]);
                 if ((p - q).norm() < gate && np.dot(n) > cos_normal) {
                   const float r = n.dot(p - q);
                   Eigen::Matrix<float, 6, 1> J;
                   J.head<3>() = n;
                   J.tail<3>() = p.cross(n);
-                  a.Add(J, r,
-                        RobustWeight(options_.loss, r, options_.icp_sigma_m) * inv_icp_sigma2);
+                  row.Add(J, r, Weight(options_.loss, r, options_.icp_sigma_m) * inv_icp_sigma2);
                   a.icp_sq += r * r;
                   ++a.icp_inliers;
                 }
@@ -209,23 +232,28 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
               continue;
             const int xi = static_cast<int>(x + 0.5f), yi = static_cast<int>(y + 0.5f);
             if (!ml.valid.at<std::uint8_t>(yi, xi)) continue;
-            const float gx = Bilinear(ml.grad_x, x, y), gy = Bilinear(ml.grad_y, x, y);
+            const BilinearAt at(x, y);
+            const float gx = at(ml.grad_x), gy = at(ml.grad_y);
             if (gx * gx + gy * gy < options_.min_gradient * options_.min_gradient) continue;
-            const float r = Bilinear(ml.intensity, x, y) - inten[u];
+            const float r = at(ml.intensity) - inten[u];
             // d(intensity)/d(p) = grad · dπ/dp; then dp/dξ = [I, -[p]x].
             const Eigen::Vector3f dIdp(gx * lfx * iz, gy * lfy * iz,
                                        -(gx * lfx * p.x() + gy * lfy * p.y()) * iz * iz);
             Eigen::Matrix<float, 6, 1> J;
             J.head<3>() = dIdp;
             J.tail<3>() = p.cross(dIdp);
-            a.Add(J, r, RobustWeight(options_.loss, r, options_.rgb_sigma) * rgb_scale);
+            row.Add(J, r, Weight(options_.loss, r, options_.rgb_sigma) * rgb_scale);
           }
+          a.AddRow(row);
+          row.Clear();
         }
       };
+      const auto rows = static_cast<std::size_t>(f.vertex.rows);
       if (pool_ != nullptr) {
-        pool_->Run(static_cast<std::size_t>(f.vertex.rows), body);
+        pool_->RunChunks(rows, kRowChunks, body);
       } else {
-        body(0, 0, static_cast<std::size_t>(f.vertex.rows));
+        for (std::size_t c = 0; c < kRowChunks; ++c)
+          body(c, rows * c / kRowChunks, rows * (c + 1) / kRowChunks);
       }
       Accumulator total;
       for (const auto& a : acc) total.Merge(a);

@@ -1,7 +1,9 @@
 #include "remote_server/reconstruction/reconstruction_run.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <future>
 
 #include "core/clock.h"
 #include "core/log.h"
@@ -27,14 +29,32 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   std::vector<double> pyr, pred, track, fuse, total, opencv_ms;
   bool all_truth = true;
   std::vector<Eigen::Isometry3d> opencv_estimate;
+  // Frame i + 1 is read, decoded and prepared (undistortion, pyramid) on a second thread while
+  // frame i is tracked and fused: those steps depend on the frame alone, and the second core
+  // has idle time while the map's serial parts run.
+  struct Loaded {
+    StatusOr<RgbdFrame> frame = UnavailableError("not read");
+    StatusOr<PreparedFrame> prepared = UnavailableError("not prepared");
+  };
+  const auto load = [source, fusion](std::int64_t i) {
+    Loaded l;
+    l.frame = source->ReadFrame(i);
+    if (l.frame.ok()) l.prepared = fusion->Prepare(*l.frame);
+    return l;
+  };
+  const auto started = std::chrono::steady_clock::now();
+  std::future<Loaded> next = std::async(std::launch::async, load, o.first);
   for (std::int64_t i = o.first; i < end; ++i) {
-    auto frame = source->ReadFrame(i);
+    Loaded loaded = next.get();
+    if (i + 1 < end) next = std::async(std::launch::async, load, i + 1);
+    auto& frame = loaded.frame;
     if (!frame.ok()) {
       log::Warn("reconstruction: skipped frame {}: {}", i, frame.status().ToString());
       ++run.bad_frames;
       continue;
     }
-    auto r = fusion->Process(*frame);
+    if (!loaded.prepared.ok()) return loaded.prepared.status();
+    auto r = fusion->Process(*loaded.prepared);
     if (!r.ok()) return r.status();
     if (r->predicted_all) ++run.predicted_all;
     if (r->lost) {
@@ -61,6 +81,9 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
     }
     if (o.progress) o.progress(i - o.first + 1, end - o.first);
   }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  run.wall_fps = wall_s > 0 ? static_cast<double>(run.frames.size()) / wall_s : 0.0;
   double sum = 0;
   for (double t : total) sum += t;
   run.fps = sum > 0 ? 1000.0 * total.size() / sum : 0.0;

@@ -37,7 +37,8 @@ struct ReconstructionRun {
   std::optional<TrajectoryError> error;     // when the source has poses
   std::int64_t lost = 0, bad_frames = 0;
   std::int64_t predicted_all = 0;  // frames tracked against every surfel (too little stable map)
-  double fps = 0;                  // tracking + fusion only (not reading)
+  double fps = 0;                  // tracking + fusion only (the stages' times, not reading)
+  double wall_fps = 0;  // frames processed per second of wall-clock, reading and decoding included
   StageMedians median;
   std::size_t surfels = 0, stable_surfels = 0, memory_bytes = 0;
   // OpenCV's RgbdICPOdometry on the same frames (when requested).

@@ -28,10 +28,13 @@ SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor*
       tracker_(options.tracker, pool_),
       options_status_(options.Validate()) {}
 
-StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
+StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
+  FR_ASSIGN_OR_RETURN(PreparedFrame prepared, Prepare(frame));
+  return Process(prepared);
+}
+
+StatusOr<PreparedFrame> SurfelFusion::Prepare(const RgbdFrame& input) {
   FR_RETURN_IF_ERROR(options_status_);
-  FusionFrameResult r;
-  r.source_index = input.index;
   if (input.depth_m.empty() || input.depth_m.type() != CV_32FC1) {
     return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 ": no CV_32FC1 depth image");
@@ -41,28 +44,44 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& input) {
     return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 ": colour image does not match depth");
   }
-  const bool has_gt = input.T_world_camera.has_value();
-  if (options_.pose == PoseMode::kGroundTruth && !has_gt) {
+  if (options_.pose == PoseMode::kGroundTruth && !input.T_world_camera.has_value()) {
     return InvalidArgumentError("frame " + std::to_string(input.index) +
                                 " has no ground-truth pose (pose mode 'gt')");
   }
+  PreparedFrame p;
   // Every later step — the pyramid's back-projection, the tracker's and the map's projections
   // — uses the pinhole model, so a distorted camera's images are resampled onto the pinhole grid
   // first (the raw cloud's BackProjector undistorts per ray: the same model).
-  const RgbdFrame frame = undistorter_.Apply(input);
+  p.frame = undistorter_.Apply(input);
   StageTimer timer;
-  CameraIntrinsics k = frame.intrinsics;
-  k.width = frame.width();
-  k.height = frame.height();
+  p.intrinsics = p.frame.intrinsics;
+  p.intrinsics.width = p.frame.width();
+  p.intrinsics.height = p.frame.height();
   // Only the frame-to-model tracker uses the coarse levels; fusion needs level 0 alone.
   FramePyramidOptions pyramid_options = options_.pyramid;
   if (options_.pose == PoseMode::kGroundTruth ||
       options_.tracker_backend == TrackerBackend::kOpenCv) {
     pyramid_options.levels = 1;
   }
-  const FramePyramid pyramid = BuildFramePyramid(frame.depth_m, frame.rgb, k, pyramid_options);
+  p.pyramid = BuildFramePyramid(p.frame.depth_m, p.frame.rgb, p.intrinsics, pyramid_options);
+  p.pyramid_ms = timer.ElapsedMs();
+  return p;
+}
+
+StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared) {
+  FR_RETURN_IF_ERROR(options_status_);
+  const RgbdFrame& frame = prepared.frame;
+  const FramePyramid& pyramid = prepared.pyramid;
+  const CameraIntrinsics& k = prepared.intrinsics;
+  FusionFrameResult r;
+  r.source_index = frame.index;
+  r.pyramid_ms = prepared.pyramid_ms;
+  const bool has_gt = frame.T_world_camera.has_value();
+  if (options_.pose == PoseMode::kGroundTruth && !has_gt) {
+    return InvalidArgumentError("frame " + std::to_string(frame.index) +
+                                " has no ground-truth pose (pose mode 'gt')");
+  }
   level0_ = pyramid.levels[0];  // shares the maps: handed on to the object layer
-  r.pyramid_ms = timer.ElapsedMs();
 
   Eigen::Isometry3f pose = pose_;
   if (options_.pose == PoseMode::kGroundTruth) {

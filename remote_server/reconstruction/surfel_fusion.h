@@ -69,11 +69,26 @@ struct FusionFrameResult {
   double total_ms() const { return pyramid_ms + predict_ms + track_ms + fuse_ms; }
 };
 
+// A frame checked, resampled onto the pinhole grid and turned into its pyramid: the part of
+// processing that depends on the frame alone.
+struct PreparedFrame {
+  RgbdFrame frame;  // undistorted
+  CameraIntrinsics intrinsics;
+  FramePyramid pyramid;
+  double pyramid_ms = 0.0;
+};
+
 class SurfelFusion {
  public:
   explicit SurfelFusion(const SurfelFusionOptions& options = {}, ParallelExecutor* pool = nullptr);
 
+  // Process(frame) = Process(Prepare(frame)). Prepare touches no map or pose state, so a caller
+  // may prepare the next frame on another thread while the current one is processed (one
+  // Prepare at a time): RunReconstruction does, and reading, decoding and the pyramid overlap
+  // tracking and fusion.
   StatusOr<FusionFrameResult> Process(const RgbdFrame& frame);
+  StatusOr<PreparedFrame> Prepare(const RgbdFrame& frame);
+  StatusOr<FusionFrameResult> Process(const PreparedFrame& prepared);
 
   const SurfelMap& map() const { return map_; }
   std::int64_t frames_fused() const { return fused_; }

@@ -101,8 +101,7 @@ class SurfelMap {
 
  private:
   void ProjectIndex(const Eigen::Isometry3f& T_camera_world, const CameraIntrinsics& k,
-                    cv::Mat* index, cv::Mat* depth) const;
-  bool Wins(float z, float confidence, float current_z, int current) const;
+                    cv::Mat* index, cv::Mat* depth, cv::Mat* footprint) const;
   std::size_t RemoveUnstable(std::int32_t time);
   std::size_t MakeRoom(std::size_t wanted);
 

@@ -247,6 +247,47 @@ TEST(SurfelFusionTest, AMovingObjectDoesNotDragTheTracker) {
   EXPECT_LT(run->predicted_all, 40);
 }
 
+// The map's projections, fusion and the tracker split their work into a fixed number of chunks
+// and merge them in order, so the reconstruction does not depend on how many cores ran it: the
+// same poses and the same map, bit for bit, with one, two or three workers.
+TEST(SurfelFusionTest, TheReconstructionIsTheSameForAnyNumberOfWorkers) {
+  struct Result {
+    std::vector<Eigen::Matrix4f> poses;
+    std::vector<Surfel> surfels;
+  };
+  const auto reconstruct = [](std::size_t workers) {
+    auto source = testing::ValueOrDie(
+        OpenSource("synthetic:room?width=320&height=240&noise=kinect&frames=25"), "synthetic");
+    ParallelExecutor pool(workers);
+    SurfelFusion fusion({}, &pool);
+    Result r;
+    for (std::int64_t i = 0; i < 25; ++i) {
+      const RgbdFrame frame = testing::ValueOrDie(source->ReadFrame(i), "frame");
+      const FusionFrameResult f = testing::ValueOrDie(fusion.Process(frame), "process");
+      r.poses.push_back(f.T_world_camera.matrix());
+    }
+    r.surfels = fusion.map().surfels();
+    return r;
+  };
+  const Result one = reconstruct(1);
+  ASSERT_GT(one.surfels.size(), 1000u);
+  for (std::size_t workers : {2u, 3u}) {
+    const Result many = reconstruct(workers);
+    ASSERT_EQ(many.poses.size(), one.poses.size());
+    for (std::size_t i = 0; i < one.poses.size(); ++i)
+      EXPECT_EQ(many.poses[i], one.poses[i]) << "frame " << i << ", " << workers << " workers";
+    ASSERT_EQ(many.surfels.size(), one.surfels.size()) << workers << " workers";
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < one.surfels.size(); ++i) {
+      const Surfel &a = one.surfels[i], &b = many.surfels[i];
+      if (a.position != b.position || a.normal != b.normal || a.colour != b.colour ||
+          a.confidence != b.confidence || a.radius != b.radius)
+        ++differing;
+    }
+    EXPECT_EQ(differing, 0u) << workers << " workers";
+  }
+}
+
 TEST(SurfelFusionTest, OpenCvBackendAlsoTracksTheSyntheticTrajectory) {
   auto source = OpenSource("synthetic:room-static?frames=60");
   ASSERT_TRUE(source.ok());

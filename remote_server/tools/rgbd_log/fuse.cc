@@ -101,11 +101,12 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
               run->surfels, run->stable_surfels, run->memory_bytes / 1e6,
               static_cast<double>(sizeof(recon::Surfel)), map.size(), out.c_str());
   std::printf(
-      "speed: %.1f frames/s (tracking + fusion); median ms: pyramid %.1f, predict %.1f, track "
-      "%.1f, "
-      "fuse %.1f, total %.1f\n",
-      run->fps, run->median.pyramid_ms, run->median.predict_ms, run->median.track_ms,
-      run->median.fuse_ms, run->median.total_ms);
+      "speed: %.1f frames/s wall-clock (reading and decoding included%s), %.1f frames/s "
+      "tracking + fusion; median ms: pyramid %.1f, predict %.1f, track %.1f, fuse %.1f, total "
+      "%.1f\n",
+      run->wall_fps, compare_opencv ? ", and the OpenCV comparison" : "", run->fps,
+      run->median.pyramid_ms, run->median.predict_ms, run->median.track_ms, run->median.fuse_ms,
+      run->median.total_ms);
   if (run->error) {
     std::printf(
         "trajectory vs source poses: ATE RMSE %.2f cm (median %.2f, max %.2f), RPE %.2f cm / %.3f "
@@ -143,6 +144,7 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
                         {"predicted_all", run->predicted_all},
                         {"bad_frames", run->bad_frames},
                         {"fps", run->fps},
+                        {"wall_fps", run->wall_fps},
                         {"median_ms",
                          {{"pyramid", run->median.pyramid_ms},
                           {"predict", run->median.predict_ms},
