@@ -1,6 +1,7 @@
 // Google Benchmark: the stages of frame-to-model tracking on a real 640x480 frame pair —
-// prediction of the stable map, the tracker's Gauss-Newton, and fusion — so that a change to one
-// kernel is measured on its own (rgbd_log fuse reports the same stages over a whole sequence).
+// prediction of the stable map, the tracker's Gauss-Newton, fusion and the pyramid — so that a
+// change to one kernel is measured on its own (rgbd_log fuse reports the same stages over a whole
+// sequence).
 //
 //   build/bench/reconstruction_bench [--benchmark_repetitions=5 --benchmark_report_aggregates_only]
 //
@@ -93,6 +94,21 @@ void BM_Track(benchmark::State& state) {
   state.counters["iterations"] = iterations;
 }
 BENCHMARK(BM_Track)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Fuse(benchmark::State& state) {
+  Scene& s = TheScene();
+  const Eigen::Isometry3f T = s.next_frame.T_world_camera->cast<float>();
+  for (auto _ : state) {
+    state.PauseTiming();
+    SurfelMap map = s.map;  // fusing changes the map: each iteration fuses into the same one
+    state.ResumeTiming();
+    const FuseStats stats = map.Fuse(s.next.levels[0], s.next_frame.rgb, T, kMapFrames);
+    benchmark::DoNotOptimize(stats.fused);
+    state.counters["fused"] = static_cast<double>(stats.fused);
+    state.counters["added"] = static_cast<double>(stats.added);
+  }
+}
+BENCHMARK(BM_Fuse)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Pyramid(benchmark::State& state) {
   Scene& s = TheScene();

@@ -3,8 +3,9 @@
 #   scripts/build-and-test.sh            RelWithDebInfo build in build/
 #   scripts/build-and-test.sh --asan     AddressSanitizer + UBSan build in build-asan/
 #   scripts/build-and-test.sh --tsan     ThreadSanitizer build in build-tsan/ of the streaming
-#                                        tests (the multi-threaded server and client), with
-#                                        tests/tsan.supp for the uninstrumented libraries
+#                                        tests (the multi-threaded server and client) and of the
+#                                        parallel reconstruction, with tests/tsan.supp for the
+#                                        uninstrumented libraries
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -20,8 +21,8 @@ case "${1:-}" in
   --tsan)
     build_dir=build-tsan
     flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF)
-    targets=(--target streaming_test hardening_test tls_test rate_control_test)
-    tests="StreamModeTest|StreamingTest|ObjectStreamingTest|HardeningTest|HostileServerTest|TlsModeTest|TlsTest|RateControllerTest"
+    targets=(--target streaming_test hardening_test tls_test rate_control_test core_test reconstruction_test)
+    tests="StreamModeTest|StreamingTest|ObjectStreamingTest|HardeningTest|HostileServerTest|TlsModeTest|TlsTest|RateControllerTest|ParallelExecutorTest|TheReconstructionIsTheSameForAnyNumberOfWorkers"
     ;;
   "") ;;
   *) echo "usage: $0 [--asan|--tsan]" >&2; exit 2 ;;

@@ -86,7 +86,7 @@ void ComputeNormalMap(const cv::Mat& vertex, float max_jump, cv::Mat* normal) {
         continue;
       }
       cv::Vec3f n = (r - l).cross(b - t);
-      const float len = static_cast<float>(cv::norm(n));
+      const float len = std::sqrt(n.dot(n));  // cv::norm is an out-of-line generic call
       if (len <= 0.0f) continue;
       n /= len;
       if (n.dot(c) > 0.0f) n = -n;

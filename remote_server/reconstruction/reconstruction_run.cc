@@ -26,7 +26,7 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   }
   std::optional<OpenCvOdometry> opencv;
   if (o.compare_opencv) opencv.emplace(source->info().intrinsics, o.fusion.pyramid.max_depth_m);
-  std::vector<double> pyr, pred, track, fuse, total, opencv_ms;
+  std::vector<double> pyr, pred, track, fuse, total, opencv_ms, read, wait;
   bool all_truth = true;
   std::vector<Eigen::Isometry3d> opencv_estimate;
   // Frame i + 1 is read, decoded and prepared (undistortion, pyramid) on a second thread while
@@ -35,17 +35,23 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   struct Loaded {
     StatusOr<RgbdFrame> frame = UnavailableError("not read");
     StatusOr<PreparedFrame> prepared = UnavailableError("not prepared");
+    double read_ms = 0.0;
   };
   const auto load = [source, fusion](std::int64_t i) {
     Loaded l;
+    StageTimer timer;
     l.frame = source->ReadFrame(i);
+    l.read_ms = timer.ElapsedMs();
     if (l.frame.ok()) l.prepared = fusion->Prepare(*l.frame);
     return l;
   };
   const auto started = std::chrono::steady_clock::now();
   std::future<Loaded> next = std::async(std::launch::async, load, o.first);
   for (std::int64_t i = o.first; i < end; ++i) {
+    StageTimer wait_timer;
     Loaded loaded = next.get();
+    wait.push_back(wait_timer.ElapsedMs());
+    read.push_back(loaded.read_ms);
     if (i + 1 < end) next = std::async(std::launch::async, load, i + 1);
     auto& frame = loaded.frame;
     if (!frame.ok()) {
@@ -88,6 +94,8 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   for (double t : total) sum += t;
   run.fps = sum > 0 ? 1000.0 * total.size() / sum : 0.0;
   run.median = {Median(pyr), Median(pred), Median(track), Median(fuse), Median(total)};
+  run.median_read_ms = Median(read);
+  run.median_wait_ms = Median(wait);
   run.surfels = fusion->map().size();
   run.stable_surfels = fusion->map().stable_count();
   run.memory_bytes = fusion->map().memory_bytes();

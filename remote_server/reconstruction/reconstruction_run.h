@@ -40,6 +40,10 @@ struct ReconstructionRun {
   double fps = 0;                  // tracking + fusion only (the stages' times, not reading)
   double wall_fps = 0;  // frames processed per second of wall-clock, reading and decoding included
   StageMedians median;
+  // Reading a frame (decoding, or rendering a synthetic one), done on a second thread beside
+  // the previous frame's tracking and fusion, and how long the pipeline waited for it: a wait
+  // near the read time means the source, not the reconstruction, sets the frame rate.
+  double median_read_ms = 0, median_wait_ms = 0;
   std::size_t surfels = 0, stable_surfels = 0, memory_bytes = 0;
   // OpenCV's RgbdICPOdometry on the same frames (when requested).
   std::optional<TrajectoryError> opencv_error;

@@ -249,37 +249,43 @@ TEST(SurfelFusionTest, AMovingObjectDoesNotDragTheTracker) {
 
 // The map's projections, fusion and the tracker split their work into a fixed number of chunks
 // and merge them in order, so the reconstruction does not depend on how many cores ran it: the
-// same poses and the same map, bit for bit, with one, two or three workers.
+// same poses and the same map, bit for bit, with one worker frame by frame, and with two or three
+// workers through RunReconstruction, which prepares the next frame on a second thread meanwhile.
 TEST(SurfelFusionTest, TheReconstructionIsTheSameForAnyNumberOfWorkers) {
+  constexpr const char* kUri = "synthetic:room?width=320&height=240&noise=kinect&frames=25";
   struct Result {
     std::vector<Eigen::Matrix4f> poses;
     std::vector<Surfel> surfels;
   };
-  const auto reconstruct = [](std::size_t workers) {
-    auto source = testing::ValueOrDie(
-        OpenSource("synthetic:room?width=320&height=240&noise=kinect&frames=25"), "synthetic");
-    ParallelExecutor pool(workers);
+  Result one;
+  {
+    auto source = testing::ValueOrDie(OpenSource(kUri), kUri);
+    ParallelExecutor pool(1);
     SurfelFusion fusion({}, &pool);
-    Result r;
     for (std::int64_t i = 0; i < 25; ++i) {
       const RgbdFrame frame = testing::ValueOrDie(source->ReadFrame(i), "frame");
       const FusionFrameResult f = testing::ValueOrDie(fusion.Process(frame), "process");
-      r.poses.push_back(f.T_world_camera.matrix());
+      one.poses.push_back(f.T_world_camera.matrix());
     }
-    r.surfels = fusion.map().surfels();
-    return r;
-  };
-  const Result one = reconstruct(1);
+    one.surfels = fusion.map().surfels();
+  }
   ASSERT_GT(one.surfels.size(), 1000u);
   for (std::size_t workers : {2u, 3u}) {
-    const Result many = reconstruct(workers);
-    ASSERT_EQ(many.poses.size(), one.poses.size());
-    for (std::size_t i = 0; i < one.poses.size(); ++i)
-      EXPECT_EQ(many.poses[i], one.poses[i]) << "frame " << i << ", " << workers << " workers";
-    ASSERT_EQ(many.surfels.size(), one.surfels.size()) << workers << " workers";
+    auto source = testing::ValueOrDie(OpenSource(kUri), kUri);
+    ParallelExecutor pool(workers);
+    SurfelFusion fusion({}, &pool);
+    const ReconstructionRun run =
+        testing::ValueOrDie(RunReconstruction(source.get(), &fusion, {}), "run");
+    ASSERT_EQ(run.estimate.size(), one.poses.size());
+    for (std::size_t i = 0; i < one.poses.size(); ++i) {
+      EXPECT_EQ(run.estimate[i].cast<float>().matrix(), one.poses[i])
+          << "frame " << i << ", " << workers << " workers";
+    }
+    const std::vector<Surfel>& surfels = fusion.map().surfels();
+    ASSERT_EQ(surfels.size(), one.surfels.size()) << workers << " workers";
     std::size_t differing = 0;
-    for (std::size_t i = 0; i < one.surfels.size(); ++i) {
-      const Surfel &a = one.surfels[i], &b = many.surfels[i];
+    for (std::size_t i = 0; i < surfels.size(); ++i) {
+      const Surfel &a = one.surfels[i], &b = surfels[i];
       if (a.position != b.position || a.normal != b.normal || a.colour != b.colour ||
           a.confidence != b.confidence || a.radius != b.radius)
         ++differing;

@@ -103,10 +103,10 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   std::printf(
       "speed: %.1f frames/s wall-clock (reading and decoding included%s), %.1f frames/s "
       "tracking + fusion; median ms: pyramid %.1f, predict %.1f, track %.1f, fuse %.1f, total "
-      "%.1f\n",
+      "%.1f; reading %.1f beside them, waited for %.1f\n",
       run->wall_fps, compare_opencv ? ", and the OpenCV comparison" : "", run->fps,
       run->median.pyramid_ms, run->median.predict_ms, run->median.track_ms, run->median.fuse_ms,
-      run->median.total_ms);
+      run->median.total_ms, run->median_read_ms, run->median_wait_ms);
   if (run->error) {
     std::printf(
         "trajectory vs source poses: ATE RMSE %.2f cm (median %.2f, max %.2f), RPE %.2f cm / %.3f "
@@ -145,6 +145,8 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
                         {"bad_frames", run->bad_frames},
                         {"fps", run->fps},
                         {"wall_fps", run->wall_fps},
+                        {"median_read_ms", run->median_read_ms},
+                        {"median_wait_ms", run->median_wait_ms},
                         {"median_ms",
                          {{"pyramid", run->median.pyramid_ms},
                           {"predict", run->median.predict_ms},
