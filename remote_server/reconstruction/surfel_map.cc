@@ -14,6 +14,9 @@ namespace {
 
 constexpr float kSqrt2 = 1.41421356f;
 constexpr int kPrefetchAhead = 8;  // pixels
+// Surfels nearer the camera than this are not projected: no depth sensor sees them, and their
+// image coordinates would leave the range RoundToInt converts.
+constexpr float kNearPlaneM = 0.01f;
 
 float Luma(const Rgb8& c) { return (0.299f * c[0] + 0.587f * c[1] + 0.114f * c[2]) / 255.0f; }
 
@@ -129,7 +132,7 @@ void SurfelMap::ProjectIndex(const Eigen::Isometry3f& T_cw, const CameraIntrinsi
   projection.Reset(k.height, surfels_.size());
   projection.Project(pool_, surfels_.size(), [&](std::size_t i, const auto& file) {
     const Eigen::Vector3f p = Rotate(R, surfels_[i].position) + t;
-    if (p.z() <= 0.0f) return;
+    if (p.z() < kNearPlaneM) return;
     const Eigen::Vector2f px = camera.Project(p, 1.0f / p.z());
     const int u = RoundToInt(px.x());
     const int v = RoundToInt(px.y());
@@ -346,7 +349,7 @@ void SurfelMap::Predict(const Eigen::Isometry3f& T_wc, const CameraIntrinsics& k
     const Surfel& s = surfels_[i];
     if (stable_only && !IsStable(s)) return;
     const Eigen::Vector3f p = Rotate(R, s.position) + t;
-    if (p.z() <= 0.0f) return;
+    if (p.z() < kNearPlaneM) return;
     const float iz = 1.0f / p.z();
     const Eigen::Vector2f centre = camera.Project(p, iz);
     const int u0 = RoundToInt(centre.x()), v0 = RoundToInt(centre.y());
