@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -11,9 +12,12 @@
 #include "core/units.h"
 #include "core/validate.h"
 #include "foveation/condition.h"
-#include "foveation/foveated_sampler.h"
+#include "remote_server/objects/object_pipeline.h"
+#include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/frame_encoder.h"
+#include "user_client/decoder_pool.h"
 #include "user_client/render/render_context.h"
 
 namespace fr::bench {
@@ -25,18 +29,47 @@ struct Rendered {
   Summary draw_ms;
 };
 
+// The server's points for one condition as the client decodes them: FrameEncoder (the sampler of
+// the plain conditions, the per-object path of the object conditions) with the raw codec, then
+// the client's DecoderPool.
+class ServerPoints {
+ public:
+  StatusOr<DecodedFrame> Foveate(const SceneFrame& scene, const foveation::Gaze& gaze,
+                                 const std::string& condition_name) {
+    FR_ASSIGN_OR_RETURN(foveation::Condition condition, foveation::ParseCondition(condition_name));
+    FrameEncoderOptions options;
+    options.codec = codec::CodecId::kRaw;
+    FrameEncoder encoder(options, &pool_);
+    EncodedFrame encoded;
+    FR_RETURN_IF_ERROR(encoder.Encode(scene, gaze, condition, &encoded));
+    AssembledFrame assembled;
+    assembled.frame_id = encoded.frame_id;
+    assembled.region_count = static_cast<std::uint16_t>(encoded.chunks.size());
+    assembled.chunks = std::move(encoded.chunks);
+    assembled.complete = true;
+    DecodedFrame decoded;
+    decoder_.Decode(assembled, &decoded);
+    for (const auto& r : decoded.regions) {
+      if (!r.status.ok()) return r.status.WithContext(condition_name + " region");
+    }
+    return decoded;
+  }
+
+ private:
+  ParallelExecutor pool_{2};
+  DecoderPool decoder_{2};
+};
+
 StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* renderer,
-                          const PointCloud& cloud, const foveation::Gaze& gaze,
-                          const std::string& condition_name, const Eigen::Isometry3f& head,
-                          const gl::RenderViewOptions& view, int repeats) {
-  FR_ASSIGN_OR_RETURN(foveation::Condition condition, foveation::ParseCondition(condition_name));
-  foveation::FoveatedSampler sampler(foveation::FoveationOptions{});
-  foveation::FoveatedFrame frame;
-  sampler.Run(cloud, gaze, condition, &frame);
+                          ServerPoints* server, const SceneFrame& scene,
+                          const foveation::Gaze& gaze, const std::string& condition_name,
+                          const Eigen::Isometry3f& head, const gl::RenderViewOptions& view,
+                          int repeats) {
+  FR_ASSIGN_OR_RETURN(const DecodedFrame decoded, server->Foveate(scene, gaze, condition_name));
   std::vector<gl::RenderRegion> regions;
   Rendered out;
-  for (const auto& r : frame.regions) {
-    regions.push_back({&r.cloud, static_cast<float>(r.voxel_size_m)});
+  for (const auto& r : decoded.regions) {
+    regions.push_back({&r.cloud, r.voxel_size_m});
     out.points += r.cloud.size();
   }
   renderer->Upload(regions, view);
@@ -51,6 +84,14 @@ StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* rendere
   return out;
 }
 
+bool UsesObjects(const std::vector<std::string>& conditions) {
+  for (const std::string& c : conditions) {
+    auto parsed = foveation::ParseCondition(c);
+    if (parsed.ok() && parsed->objects != foveation::ObjectSelection::kNone) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 cv::Mat CoveredMask(const cv::Mat& rgb, const std::array<float, 3>& background) {
@@ -63,12 +104,40 @@ cv::Mat CoveredMask(const cv::Mat& rgb, const std::array<float, 3>& background) 
   return covered;
 }
 
+StatusOr<std::string> ReferenceCondition(const std::string& condition_name) {
+  FR_ASSIGN_OR_RETURN(const foveation::Condition c, foveation::ParseCondition(condition_name));
+  if (c.objects == foveation::ObjectSelection::kNone ||
+      c.kind == foveation::ConditionKind::kReference) {
+    return std::string("FREF");
+  }
+  switch (c.objects) {
+    case foveation::ObjectSelection::kSemantic:
+      return std::string("SEMA");
+    case foveation::ObjectSelection::kGeometric:
+      return std::string("GEOM");
+    case foveation::ObjectSelection::kMerged:
+      return std::string("MERG");
+    default:
+      return std::string("REF");
+  }
+}
+
 StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
   FR_RETURN_IF_ERROR(o.Validate());
   FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
   FR_ASSIGN_OR_RETURN(RgbdFrame frame, source->ReadFrame(o.frame));
-  PointCloud cloud;
-  BackProjector(frame.intrinsics).Project(frame, {}, &cloud);
+  SceneFrame scene;
+  scene.frame_id = static_cast<std::uint64_t>(o.frame + 1);
+  std::vector<std::uint32_t> pixels;
+  BackProjector(frame.intrinsics).Project(frame, {}, &scene.cloud, &pixels);
+  if (UsesObjects(o.conditions)) {
+    objects::ObjectPipelineOptions object_options;
+    object_options.detector.model_path = o.detector_model;
+    object_options.synchronous_detection = true;
+    FR_ASSIGN_OR_RETURN(auto pipeline, objects::ObjectPipeline::Create(object_options));
+    FR_ASSIGN_OR_RETURN(const objects::FrameObjects fo, pipeline->Process(frame));
+    scene.objects = std::make_shared<objects::SceneObjects>(objects::MakeSceneObjects(fo, pixels));
+  }
   // The eye at the camera, looking along its axis; the head is the camera.
   const Eigen::Isometry3f head =
       frame.T_world_camera ? frame.T_world_camera->cast<float>() : Eigen::Isometry3f::Identity();
@@ -84,27 +153,41 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     cv::imwrite((std::filesystem::path(o.save_dir) / (name + ".png")).string(), bgr);
   };
+  ServerPoints server;
+  auto render = [&](const std::string& c, int repeats) {
+    return Render(context.get(), renderer.get(), &server, scene, gaze, c, head, o.view, repeats);
+  };
   RenderEvalResult result;
-  FR_ASSIGN_OR_RETURN(Rendered reference, Render(context.get(), renderer.get(), cloud, gaze, "FREF",
-                                                 head, o.view, o.timing_repeats));
-  const cv::Mat reference_covered = CoveredMask(reference.rgb, o.view.background);
+  FR_ASSIGN_OR_RETURN(Rendered reference, render("FREF", o.timing_repeats));
   result.reference_points = reference.points;
-  result.reference_covered_px = static_cast<std::size_t>(cv::countNonZero(reference_covered));
+  result.reference_covered_px =
+      static_cast<std::size_t>(cv::countNonZero(CoveredMask(reference.rgb, o.view.background)));
   result.reference_draw_ms = reference.draw_ms;
   save("FREF", reference.rgb);
+  // Covered masks of the references, each rendered once.
+  std::map<std::string, cv::Mat> reference_covered = {
+      {"FREF", CoveredMask(reference.rgb, o.view.background)}};
   for (const std::string& c : o.conditions) {
-    FR_ASSIGN_OR_RETURN(Rendered r, Render(context.get(), renderer.get(), cloud, gaze, c, head,
-                                           o.view, o.timing_repeats));
+    FR_ASSIGN_OR_RETURN(const std::string ref_name, ReferenceCondition(c));
+    if (reference_covered.count(ref_name) == 0) {
+      FR_ASSIGN_OR_RETURN(Rendered ref, render(ref_name, 1));
+      reference_covered[ref_name] = CoveredMask(ref.rgb, o.view.background);
+      save(ref_name, ref.rgb);
+    }
+    const cv::Mat& ref_covered = reference_covered[ref_name];
+    FR_ASSIGN_OR_RETURN(Rendered r, render(c, o.timing_repeats));
     const cv::Mat covered = CoveredMask(r.rgb, o.view.background);
     cv::Mat holes;
-    cv::bitwise_and(reference_covered, ~covered, holes);
+    cv::bitwise_and(ref_covered, ~covered, holes);
     RenderEvalRow row;
     row.condition = c;
+    row.reference = ref_name;
     row.points = r.points;
     row.covered_px = static_cast<std::size_t>(cv::countNonZero(covered));
     row.hole_px = static_cast<std::size_t>(cv::countNonZero(holes));
-    row.hole_fraction = result.reference_covered_px > 0
-                            ? static_cast<double>(row.hole_px) / result.reference_covered_px
+    row.reference_covered_px = static_cast<std::size_t>(cv::countNonZero(ref_covered));
+    row.hole_fraction = row.reference_covered_px > 0
+                            ? static_cast<double>(row.hole_px) / row.reference_covered_px
                             : 0.0;
     row.draw_ms = r.draw_ms;
     result.rows.push_back(row);
@@ -130,8 +213,11 @@ StatusOr<std::vector<SeamRow>> MeasureSeams(const std::string& condition_name, i
   foveation::Gaze gaze;  // at the origin, along +z
   FR_ASSIGN_OR_RETURN(auto context, gl::CreateOffscreenContext(width, height));
   FR_ASSIGN_OR_RETURN(auto renderer, gl::PointRenderer::Create(context.get()));
-  FR_ASSIGN_OR_RETURN(Rendered r, Render(context.get(), renderer.get(), wall, gaze, condition_name,
-                                         Eigen::Isometry3f::Identity(), view, 1));
+  SceneFrame scene;
+  scene.cloud = std::move(wall);
+  ServerPoints server;
+  FR_ASSIGN_OR_RETURN(Rendered r, Render(context.get(), renderer.get(), &server, scene, gaze,
+                                         condition_name, Eigen::Isometry3f::Identity(), view, 1));
   cv::Mat grey;
   cv::cvtColor(r.rgb, grey, cv::COLOR_RGB2GRAY);
   // Each pixel's eccentricity from the view's optical axis (the gaze).

@@ -1,8 +1,12 @@
 // What the user sees, measured off-screen: a source frame foveated for a fixed gaze and drawn by
-// the client's renderer (OSMesa), per condition — the holes (pixels the full-resolution FREF
+// the client's renderer (OSMesa), per condition — the holes (pixels the condition's reference
 // render covers and the condition's render leaves as background), and the time to draw; and a
-// seam profile across the band boundaries on a flat wall. No network and no codec: the same
-// points the client would decode (Draco's quantisation moves them by under a millimetre).
+// seam profile across the band boundaries on a flat wall. The points are the server's
+// (FrameEncoder: the plain conditions' sampler, the object conditions' per-object path) decoded
+// by the client's decoder; no network, and the raw codec (Draco's quantisation moves points by
+// under a millimetre). The reference of a plain condition is FREF; that of an object condition
+// with foveation (X_FOV) is the same objects untouched (X; FOV's is REF), so that the objects a
+// condition leaves out on purpose are not counted as holes.
 // fr_render_eval (render_eval_main.cc) prints and writes them; docs/rendering.md.
 #pragma once
 
@@ -24,6 +28,9 @@ struct RenderEvalOptions {
   int width = 720, height = 800;
   gl::RenderViewOptions view;
   std::vector<std::string> conditions = {"F1", "F2", "F3", "continuous"};
+  // Object conditions: the COCO detector (Darknet directory or .onnx); empty = geometric
+  // segments only (SEMA and SEMA_FOV are then empty).
+  std::string detector_model;
   int timing_repeats = 10;
   std::string save_dir;  // when set: every render as PNG
   Status Validate() const;
@@ -31,10 +38,12 @@ struct RenderEvalOptions {
 
 struct RenderEvalRow {
   std::string condition;
+  std::string reference;  // the condition its holes are counted against (ReferenceCondition)
   std::size_t points = 0;
   std::size_t covered_px = 0, hole_px = 0;
-  double hole_fraction = 0;  // hole_px / the FREF render's covered pixels
-  Summary draw_ms;           // Draw + the finished frame, over the repeats
+  std::size_t reference_covered_px = 0;  // 0: the reference shows nothing (no holes to count)
+  double hole_fraction = 0;              // hole_px / reference_covered_px
+  Summary draw_ms;                       // Draw + the finished frame, over the repeats
 };
 
 struct RenderEvalResult {
@@ -44,6 +53,11 @@ struct RenderEvalResult {
 };
 
 StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& options);
+
+// The condition whose render `condition`'s holes are counted against: FREF for the plain
+// conditions and for REF, SEMA, GEOM and MERG (what they leave out is their selection, not a
+// hole, and is reported as coverage); X for X_FOV, REF for FOV.
+StatusOr<std::string> ReferenceCondition(const std::string& condition);
 
 // Pixels of `image` that are not the background colour.
 cv::Mat CoveredMask(const cv::Mat& rgb, const std::array<float, 3>& background);

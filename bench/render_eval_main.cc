@@ -24,7 +24,12 @@ int main(int argc, char** argv) {
   app.add_option("--fov", o.view.vertical_fov_deg, "vertical field of view, degrees (110)");
   app.add_option("--splat-scale", o.view.splat_scale,
                  "splat footprint over the voxel's projected size (renderer default)");
-  app.add_option("--conditions", conditions, "comma-separated conditions (F1,F2,F3,continuous)");
+  app.add_option("--conditions", conditions,
+                 "comma-separated conditions (F1,F2,F3,continuous); object conditions (FOV, "
+                 "SEMA_FOV, ...) are counted against their objects untouched");
+  app.add_option("--detector-model", o.detector_model,
+                 "object conditions: COCO detector (Darknet directory or .onnx); none = "
+                 "geometric segments only");
   app.add_option("--repeats", o.timing_repeats, "draws timed per condition (10)");
   app.add_option("--seam-condition", seam_condition, "condition of the seam test (F2)");
   app.add_option("--save", o.save_dir, "write every render as PNG into this directory");
@@ -51,8 +56,8 @@ int main(int argc, char** argv) {
       o.source.c_str(), static_cast<long long>(o.frame), o.width, o.height, o.view.splat_scale,
       r->reference_points, r->reference_covered_px, r->reference_draw_ms.median);
   std::printf(
-      "| condition | points | holes %% of FREF-covered | draw ms median / p95 |\n"
-      "|---|---|---|---|\n");
+      "| condition | points | reference | holes %% of the reference's covered pixels | draw ms "
+      "median / p95 |\n|---|---|---|---|---|\n");
   nlohmann::json j = {{"source", o.source},
                       {"frame", o.frame},
                       {"width", o.width},
@@ -61,9 +66,15 @@ int main(int argc, char** argv) {
                       {"reference_covered_px", r->reference_covered_px},
                       {"reference_draw_ms", r->reference_draw_ms.median}};
   for (const auto& row : r->rows) {
-    std::printf("| %s | %zu | %.2f | %.1f / %.1f |\n", row.condition.c_str(), row.points,
-                100 * row.hole_fraction, row.draw_ms.median, row.draw_ms.p95);
+    char holes[48] = "- (the reference shows nothing)";
+    if (row.reference_covered_px > 0) {
+      std::snprintf(holes, sizeof holes, "%.2f", 100 * row.hole_fraction);
+    }
+    std::printf("| %s | %zu | %s | %s | %.1f / %.1f |\n", row.condition.c_str(), row.points,
+                row.reference.c_str(), holes, row.draw_ms.median, row.draw_ms.p95);
     j["conditions"][row.condition] = {{"points", row.points},
+                                      {"reference", row.reference},
+                                      {"reference_covered_px", row.reference_covered_px},
                                       {"hole_fraction", row.hole_fraction},
                                       {"draw_ms_median", row.draw_ms.median},
                                       {"draw_ms_p95", row.draw_ms.p95}};
