@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   fr::SourceCli source_cli;
   source_cli.playback.rate_hz = 0.0;  // the source's own rate
   source_cli.playback.loop = true;    // a server keeps serving: --no-loop to stop at the end
+  // The synthetic camera renders beneath the pipeline it feeds (a real camera costs no CPU).
+  source_cli.source.synthetic_render_nice = 10;
   fr::StreamServerOptions& options = app_options.server;
   int port = 7878;
   app.add_option(
@@ -132,6 +134,10 @@ int main(int argc, char** argv) {
   app.add_option("--detector-confidence", object_options.detector.confidence,
                  "keep detections above this (default 0.5)");
   source_cli.AddTo(&app);
+  app.add_option("--synthetic-nice", source_cli.source.synthetic_render_nice,
+                 "synthetic source: the nice value its frames are ray cast at (default 10, below "
+                 "the pipeline; 0 = the server's own priority)")
+      ->check(CLI::Range(0, 19));
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
 

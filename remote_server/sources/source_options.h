@@ -30,6 +30,10 @@ struct SourceOptions {
   std::int64_t synthetic_frames = 900;
   std::string synthetic_noise = "none";
   double synthetic_speed = 1.0;
+  // The synthetic scene renders its frames at this nice value (0 = the caller's priority;
+  // SyntheticSceneOptions::render_nice). remote_server sets it: the emulated camera, unlike a
+  // real one, costs the host CPU, and should not take it from the pipeline.
+  int synthetic_render_nice = 0;
 
   Status Validate() const;
 };

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/camera_geometry.h"
+#include "core/thread_priority.h"
 #include "core/units.h"
 #include "core/validate.h"
 
@@ -344,15 +345,29 @@ void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera,
   int tiles_x = 0;
   const std::vector<Candidates> tiles = TileCandidates(t_s, T_world_camera, &tiles_x);
   const int mid = k.height / 2;
-  std::thread lower([&] {
-    RenderRows(mid, k.height, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
-  });
-  RenderRows(0, mid, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
+  auto rows = [&](int begin, int end) {
+    RenderRows(begin, end, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
+  };
+  if (options_.render_nice > 0) {
+    // Fresh threads each frame: a thread's nice value cannot be lowered back without privilege.
+    // (A failure leaves the thread at the caller's priority: the frame is the same.)
+    auto background = [&](int begin, int end) {
+      (void)LowerThisThreadsPriority(options_.render_nice);
+      rows(begin, end);
+    };
+    std::thread upper(background, 0, mid), lower(background, mid, k.height);
+    upper.join();
+    lower.join();
+    return;
+  }
+  std::thread lower(rows, mid, k.height);
+  rows(0, mid);
   lower.join();
 }
 
 Status SyntheticSceneOptions::Validate() const {
   FR_RETURN_IF_ERROR(intrinsics.Validate());
+  FR_RETURN_IF_ERROR(RequireInRange("synthetic.render_nice", render_nice, 0, 19));
   return RequireInRange("synthetic.rate_hz", rate_hz, 1e-3, 1000.0);
 }
 

@@ -28,6 +28,10 @@ struct SyntheticSceneOptions {
   bool with_ball = true;        // false: a fully static scene ("room-static")
   CameraIntrinsics intrinsics;  // default 640x480, 525/525/319.5/239.5
   double rate_hz = 30.0;        // frame rate the trajectory is sampled at
+  // > 0: Render() ray casts on threads of this lower scheduling priority (nice value, 1..19).
+  // The server's live source: a camera's own hardware makes its frames at no cost to the host,
+  // so the emulated sensor should not take the CPU from the pipeline it feeds (docs/rendering.md).
+  int render_nice = 0;
   Status Validate() const;
 };
 

@@ -11,6 +11,7 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
                                                                  const std::string& uri) {
   FR_ASSIGN_OR_RETURN(SyntheticSceneOptions o, SyntheticScene::OptionsForScene(scene));
   o.seed = options.seed;
+  o.render_nice = options.synthetic_render_nice;
   o.intrinsics.width = options.width;
   o.intrinsics.height = options.height;
   // Keep the field of view of the 640x480 default when another size is asked for.

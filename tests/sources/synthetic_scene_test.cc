@@ -25,6 +25,23 @@ TEST(SyntheticSceneTest, DeterministicForASeed) {
   EXPECT_GT(cv::norm(fa->rgb, fc->rgb, cv::NORM_L1), 0.0);
 }
 
+TEST(SyntheticSceneTest, RenderingBeneathThePipelineGivesTheSameFrame) {
+  // remote_server ray casts at nice 10 (SourceOptions::synthetic_render_nice): other threads,
+  // the same pixels.
+  SourceOptions background;
+  background.synthetic_render_nice = 10;
+  auto low = SyntheticSource::Open("room", background, "synthetic");
+  ASSERT_TRUE(low.ok()) << low.status();
+  auto normal = OpenRoom();
+  auto fl = (*low)->ReadFrame(40), fn = normal->ReadFrame(40);
+  ASSERT_TRUE(fl.ok() && fn.ok());
+  EXPECT_GT(cv::countNonZero(fn->depth_m), 1000);
+  EXPECT_EQ(cv::norm(fl->depth_m, fn->depth_m, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(fl->rgb, fn->rgb, cv::NORM_INF), 0.0);
+  background.synthetic_render_nice = 20;
+  EXPECT_FALSE(SyntheticSource::Open("room", background, "synthetic").ok());
+}
+
 TEST(SyntheticSceneTest, TileCullingSeesEveryHitARayCastSees) {
   // The renderer tests only the boxes whose projection overlaps a pixel's tile; casting every
   // pixel's ray against every box must give the same depth and labels, frame after frame
