@@ -163,7 +163,7 @@ StatusOr<ExperimentResult> RunExperiment(const ExperimentOptions& o) {
     const std::string gaze =
         o.gaze_csv.empty() ? "scanpath:" + std::to_string(o.seed + p) : "csv:" + o.gaze_csv;
     for (const std::string& condition : o.conditions) {
-      FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
+      FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source, ServerSourceOptions()));
       SceneProducerOptions producer_options;
       producer_options.playback.rate_hz = o.rate_hz;
       producer_options.playback.frame_count = o.frames;

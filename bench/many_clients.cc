@@ -26,7 +26,7 @@ bool IsSharedStream(const std::string& stream) { return stream == "blocks" || st
 
 StatusOr<ManyClientsRun> RunOnce(const ManyClientsOptions& o, const std::string& stream,
                                  int clients) {
-  FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
+  FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source, ServerSourceOptions()));
   SceneProducerOptions producer_options;
   producer_options.playback.rate_hz = o.rate_hz;
   producer_options.playback.loop = true;  // the clients stop after their frames

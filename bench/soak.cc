@@ -205,8 +205,12 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   std::snprintf(hello_timeout, sizeof(hello_timeout), "%g", o.hello_timeout_s);
   std::snprintf(write_timeout, sizeof(write_timeout), "%g", o.write_timeout_s);
   const pid_t server =
+      // The synthetic camera at the server's own priority: the soak measures what hostile peers
+      // cost the client, and a camera rendered beneath them (the default, --synthetic-nice)
+      // would slow with every busy neighbour on the machine, which a real camera does not.
       Spawn({o.server_binary, "--source", o.source, "--port", "0", "--port-file", port_file,
-             "--hello-timeout", hello_timeout, "--write-timeout", write_timeout},
+             "--hello-timeout", hello_timeout, "--write-timeout", write_timeout, "--synthetic-nice",
+             "0"},
             (dir / "server.out").string(), (dir / "server.err").string());
   if (server < 0) return UnavailableError(o.server_binary + ": cannot start");
   std::uint16_t port = 0;

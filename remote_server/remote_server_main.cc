@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   source_cli.playback.rate_hz = 0.0;  // the source's own rate
   source_cli.playback.loop = true;    // a server keeps serving: --no-loop to stop at the end
   // The synthetic camera renders beneath the pipeline it feeds (a real camera costs no CPU).
-  source_cli.source.synthetic_render_nice = 10;
+  source_cli.source = fr::ServerSourceOptions();
   fr::StreamServerOptions& options = app_options.server;
   int port = 7878;
   app.add_option(

@@ -31,11 +31,23 @@ struct SourceOptions {
   std::string synthetic_noise = "none";
   double synthetic_speed = 1.0;
   // The synthetic scene renders its frames at this nice value (0 = the caller's priority;
-  // SyntheticSceneOptions::render_nice). remote_server sets it: the emulated camera, unlike a
-  // real one, costs the host CPU, and should not take it from the pipeline.
+  // SyntheticSceneOptions::render_nice). Servers set kServerSyntheticRenderNice: the emulated
+  // camera, unlike a real one, costs the host CPU, and should not take it from the pipeline.
   int synthetic_render_nice = 0;
 
   Status Validate() const;
 };
+
+// The nice value a server's synthetic camera renders at (remote_server, and fr_bench's
+// in-process servers, which measure it): beneath the pipeline (docs/rendering.md).
+inline constexpr int kServerSyntheticRenderNice = 10;
+
+// The options a server opens its source with: the defaults, the synthetic camera beneath the
+// pipeline.
+inline SourceOptions ServerSourceOptions() {
+  SourceOptions o;
+  o.synthetic_render_nice = kServerSyntheticRenderNice;
+  return o;
+}
 
 }  // namespace fr
