@@ -1,8 +1,10 @@
-// fr_render_eval: holes and drawing time of each condition's render against the FREF render,
-// off-screen, on one source frame with the gaze along the camera axis; and the seam profile
-// across band boundaries on a flat wall (bench/render_eval.h, docs/rendering.md).
+// fr_render_eval: holes and drawing time of each condition's render against its reference render
+// (FREF; an object condition's selection untouched), off-screen, on one source frame with the
+// gaze along the camera axis; and the seam profile across band boundaries on a flat wall
+// (bench/render_eval.h, docs/rendering.md).
 //   fr_render_eval --source icl:../shared/datasets/icl_nuim_livingroom1 --frame 100
 //                  --width 720 --height 800 [--save out/render] [--json out.json]
+//                  [--conditions F2,FOV,MERG_FOV --detector-model ../shared/models/yolo-fastest-1.1-xl]
 #include <cstdio>
 #include <fstream>
 #include <sstream>
