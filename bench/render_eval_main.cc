@@ -4,7 +4,8 @@
 // (bench/render_eval.h, docs/rendering.md).
 //   fr_render_eval --source icl:../shared/datasets/icl_nuim_livingroom1 --frame 100
 //                  --width 720 --height 800 [--save out/render] [--json out.json]
-//                  [--conditions F2,FOV,MERG_FOV --detector-model ../shared/models/yolo-fastest-1.1-xl]
+//                  [--conditions F2,FOV,MERG_FOV
+//                   --detector-model ../shared/models/yolo-fastest-1.1-xl]
 #include <cstdio>
 #include <fstream>
 #include <sstream>
