@@ -72,7 +72,7 @@ StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* rendere
     regions.push_back({&r.cloud, r.voxel_size_m});
     out.points += r.cloud.size();
   }
-  renderer->Upload(regions, view);
+  renderer->Upload(regions, view, head);
   std::vector<double> ms;
   for (int i = 0; i < std::max(1, repeats); ++i) {
     StageTimer t;

@@ -27,6 +27,8 @@ int main(int argc, char** argv) {
   app.add_option("--fov", o.view.vertical_fov_deg, "vertical field of view, degrees (110)");
   app.add_option("--splat-scale", o.view.splat_scale,
                  "splat footprint over the voxel's projected size (renderer default)");
+  std::string rasteriser = "auto";
+  app.add_option("--rasteriser", rasteriser, "auto (the CPU splatter on software GL) | gl | cpu");
   app.add_option("--conditions", conditions,
                  "comma-separated conditions (F1,F2,F3,continuous); object conditions (FOV, "
                  "SEMA_FOV, ...) are counted against their objects untouched");
@@ -39,6 +41,12 @@ int main(int argc, char** argv) {
   app.add_option("--json", json_path, "write the results as JSON");
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
+  auto parsed_rasteriser = fr::gl::RasteriserFromString(rasteriser);
+  if (!parsed_rasteriser.ok()) {
+    std::fprintf(stderr, "fr_render_eval: %s\n", parsed_rasteriser.status().ToString().c_str());
+    return 1;
+  }
+  o.view.rasteriser = *parsed_rasteriser;
   o.conditions.clear();
   std::stringstream cs(conditions);
   for (std::string c; std::getline(cs, c, ',');) o.conditions.push_back(c);

@@ -16,6 +16,9 @@ fr_add_library(user_client
     render/glfw_context.cc
     render/osmesa_context.cc
     render/point_renderer.cc
+    render/view_culler.cc
+    render/cpu_splatter.cc
+    render/render_context.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::net fr::gaze Boost::headers nlohmann_json::nlohmann_json
               opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
               Threads::Threads

@@ -117,7 +117,10 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   DecoderPool decoder(static_cast<std::size_t>(o.decode_threads), {}, o.trust_octree);
   ClientBlockMap block_map;  // delta map streaming
   ClientReport report;
-  if (context) report.renderer = context->description();
+  if (context) {
+    report.renderer = context->description();
+    report.rasteriser = renderer->Resolve(o.view.rasteriser);
+  }
   std::int64_t last_progress_us = SteadyNowMicros();
   int rendered = 0;
   double g2p_average_ms = -1.0;
@@ -248,6 +251,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     const std::int64_t offset = session.clock_offset_us();
     rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
     if (renderer) {
+      // The head pose of this display, sampled once: the upload keeps what it can see.
+      const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
       StageTimer convert;
       std::vector<gl::RenderRegion> regions;
       if (rec.map_frame) {
@@ -255,10 +260,11 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       } else {
         for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
       }
-      renderer->Upload(regions, o.view);
+      renderer->Upload(regions, o.view, g.T_world_head);
+      rec.drawn = true;
+      rec.points_drawn = renderer->uploaded_points();
       rec.conversion_client_ms = convert.ElapsedMs();
       StageTimer draw;
-      const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
       renderer->Draw(g.T_world_head, o.view);
       if (!o.offscreen && controls.overlay()) {
         renderer->DrawOverlay(gl::GazeOverlayPoints(g.origin_m, g.direction, overlay_bounds()),

@@ -55,7 +55,8 @@ struct ClientReport {
   ClientSummary summary;
   std::vector<FrameRecord> frames;
   std::string close_reason;
-  std::string renderer;  // GL renderer description
+  std::string renderer;                             // GL renderer description
+  gl::Rasteriser rasteriser = gl::Rasteriser::kGl;  // who drew the points (kGl or kCpu)
   // The client stopped itself (--frames reached, --max-run, window closed).
   bool stopped_by_client = false;
   SessionEnd end;  // how the session ended otherwise

@@ -17,7 +17,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
   std::vector<double> e2e, points, bytes, g2p, rate, quality, gaze_error, uncertainty;
-  std::vector<double> map_points, map_blocks;
+  std::vector<double> map_points, map_blocks, drawn;
   std::size_t hits = 0, hits_unwidened = 0;
   int last_stage = -1;
   std::map<std::string, std::vector<double>> stages;
@@ -41,6 +41,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
       last_stage = f.quality_stage;
     }
     points.push_back(static_cast<double>(f.points));
+    if (f.drawn) drawn.push_back(static_cast<double>(f.points_drawn));
     bytes.push_back(static_cast<double>(f.payload_bytes));
     if (f.map_frame) {
       s.map_delta = true;
@@ -82,6 +83,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   s.map_points = fr::Summarise(map_points);
   s.map_blocks = fr::Summarise(map_blocks);
   s.points_per_frame = fr::Summarise(points);
+  s.points_drawn = fr::Summarise(drawn);
   s.bytes_per_frame = fr::Summarise(bytes);
   for (auto& [name, v] : stages) s.stage_ms[name] = fr::Summarise(v);
   for (auto& v : per_region) s.points_per_region_median.push_back(fr::Summarise(v).median);
@@ -118,6 +120,7 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"stage_ms", stage_median},
                       {"stage_ms_p95", stage_p95},
                       {"points_per_frame", pct(s.points_per_frame)},
+                      {"points_drawn", pct(s.points_drawn)},
                       {"bytes_per_frame", pct(s.bytes_per_frame)},
                       {"points_per_region_median", s.points_per_region_median}};
   if (s.gaze_error_frames > 0) {
@@ -162,6 +165,7 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"points_per_region", f.points_per_region},
                       {"map_points", f.map_points},
                       {"map_blocks", f.map_blocks},
+                      {"points_drawn", f.points_drawn},
                       {"e2e_ms", f.e2e_ms},
                       {"rendered_at_s", f.rendered_at_s},
                       {"gaze_to_photon_ms", f.gaze_to_photon_ms},

@@ -52,6 +52,10 @@ struct FrameRecord {
   // Delta map streaming: a map frame, and the client's block map after it (blocks, points).
   bool map_frame = false;
   std::size_t map_blocks = 0, map_points = 0;
+  // Drawn (not --no-render), and the points handed to the rasteriser: those of the frame (or
+  // held map) the head could see.
+  bool drawn = false;
+  std::size_t points_drawn = 0;
 };
 
 // Each quantity's median, p95 and mean (core/statistics.h: one definition of the quantiles).
@@ -66,6 +70,7 @@ struct ClientSummary {
   double rx_bytes_per_s = 0, tx_bytes_per_s = 0;
   double clock_offset_ms = 0, best_rtt_ms = 0;
   Percentiles e2e_ms, points_per_frame, bytes_per_frame;
+  Percentiles points_drawn;  // frames that were rendered
   Percentiles gaze_to_photon_ms;
   // Frames with a known gaze error: the error, and the share of frames whose true gaze lay in
   // the displayed fovea (5° + the uncertainty it was widened by; and without the widening).

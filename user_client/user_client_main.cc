@@ -70,6 +70,10 @@ int main(int argc, char** argv) {
   app.add_option("--splat-scale", o.view.splat_scale,
                  "splat size over the voxel's projected size (default 1.75: no holes, "
                  "docs/rendering.md)");
+  std::string rasteriser = "auto";
+  app.add_option("--rasteriser", rasteriser,
+                 "auto | gl | cpu: who turns points into pixels (auto: the CPU splatter when GL "
+                 "is a software rasteriser such as llvmpipe, else GL; the same pixels)");
   app.add_option("--frames", o.frames, "stop after N rendered frames (0 = until the stream ends)");
   app.add_option("--timeout", o.timeout_s, "give up after this many seconds without a frame");
   app.add_option("--max-run", o.max_run_s, "stop after this many seconds in any case");
@@ -100,6 +104,9 @@ int main(int argc, char** argv) {
     if (!context.ok()) return Fail(context.status());
     o.session.tls = *context;
   }
+  auto parsed_rasteriser = fr::gl::RasteriserFromString(rasteriser);
+  if (!parsed_rasteriser.ok()) return Fail(parsed_rasteriser.status());
+  o.view.rasteriser = *parsed_rasteriser;
   if (!objects.empty()) {
     auto filter = fr::proto::ParseObjectFilter(objects);
     if (!filter.ok()) return Fail(filter.status().WithContext("--objects"));
@@ -125,7 +132,10 @@ int main(int argc, char** argv) {
   auto report = fr::RunClient(o);
   if (!report.ok()) return Fail(report.status());
   std::printf("%s", fr::SummaryTable(report->summary).c_str());
-  if (!report->renderer.empty()) std::printf("renderer: %s\n", report->renderer.c_str());
+  if (!report->renderer.empty()) {
+    std::printf("renderer: %s; points rasterised by %s (--rasteriser)\n", report->renderer.c_str(),
+                fr::gl::RasteriserToString(report->rasteriser).c_str());
+  }
   std::printf("stream ended: %s\n", report->close_reason.c_str());
   // Success only when the client stopped itself or the server ended the stream; a session
   // ended for any other reason (refused, protocol error, timeout, shutdown) is an error.

@@ -73,34 +73,40 @@ TEST(WindowTest, TheWindowShowsTheSceneAndTheGazeOverlay) {
   VirtualDisplay display;
   ASSERT_TRUE(display.ok()) << "Xvfb did not start on " << display.display();
   setenv("DISPLAY", display.display().c_str(), 1);
-  testing::TestServer server(testing::kSmallScene);
-  ClientAppOptions o = testing::SmallClient(server.port(), "F2");
-  o.offscreen = false;
-  o.width = 480;
-  o.height = 400;
-  o.gaze = "fixed";
-  o.frames = 12;
-  o.save_every = 11;
-  o.save_frames_dir = fr::testing::MakeScratchDir("window");
-  auto report = RunClient(o);
-  ASSERT_TRUE(report.ok()) << report.status().ToString();
-  EXPECT_EQ(report->renderer, "GLFW window");
-  EXPECT_EQ(report->frames.size(), 12u);
-  const cv::Mat bgr = cv::imread(o.save_frames_dir + "/frame_000011.png");
-  ASSERT_FALSE(bgr.empty());
-  ASSERT_EQ(bgr.cols, 480);
-  int scene = 0, ring = 0;
-  for (int v = 0; v < bgr.rows; ++v) {
-    for (int u = 0; u < bgr.cols; ++u) {
-      const cv::Vec3b p = bgr.at<cv::Vec3b>(v, u);  // B, G, R
-      const bool background = std::abs(p[2] - 20) <= 2 && std::abs(p[1] - 20) <= 2;
-      scene += !background;
-      ring += p[2] > 230 && p[1] > 200 && p[0] < 40;  // the fovea's yellow ring
+  // Both rasterisers: GL's splats, and the CPU's image drawn into the window, the overlay on top.
+  for (const gl::Rasteriser rasteriser : {gl::Rasteriser::kGl, gl::Rasteriser::kCpu}) {
+    SCOPED_TRACE(gl::RasteriserToString(rasteriser));
+    testing::TestServer server(testing::kSmallScene);
+    ClientAppOptions o = testing::SmallClient(server.port(), "F2");
+    o.offscreen = false;
+    o.width = 480;
+    o.height = 400;
+    o.gaze = "fixed";
+    o.frames = 12;
+    o.save_every = 11;
+    o.view.rasteriser = rasteriser;
+    o.save_frames_dir = fr::testing::MakeScratchDir("window");
+    auto report = RunClient(o);
+    ASSERT_TRUE(report.ok()) << report.status().ToString();
+    EXPECT_EQ(report->renderer, "GLFW window");
+    EXPECT_EQ(report->rasteriser, rasteriser);
+    EXPECT_EQ(report->frames.size(), 12u);
+    const cv::Mat bgr = cv::imread(o.save_frames_dir + "/frame_000011.png");
+    ASSERT_FALSE(bgr.empty());
+    ASSERT_EQ(bgr.cols, 480);
+    int scene = 0, ring = 0;
+    for (int v = 0; v < bgr.rows; ++v) {
+      for (int u = 0; u < bgr.cols; ++u) {
+        const cv::Vec3b p = bgr.at<cv::Vec3b>(v, u);  // B, G, R
+        const bool background = std::abs(p[2] - 20) <= 2 && std::abs(p[1] - 20) <= 2;
+        scene += !background;
+        ring += p[2] > 230 && p[1] > 200 && p[0] < 40;  // the fovea's yellow ring
+      }
     }
+    // The sensor's 58° view fills the middle of the 110° window.
+    EXPECT_GT(scene, bgr.rows * bgr.cols / 20) << "the window shows no scene";
+    EXPECT_GT(ring, 30) << "no gaze overlay";
   }
-  // The sensor's 58° view fills the middle of the 110° window.
-  EXPECT_GT(scene, bgr.rows * bgr.cols / 20) << "the window shows no scene";
-  EXPECT_GT(ring, 30) << "no gaze overlay";
 }
 
 }  // namespace

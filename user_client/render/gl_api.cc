@@ -11,6 +11,9 @@ StatusOr<GlApi> GlApi::Load(ProcLoader loader) {
     fn = reinterpret_cast<std::remove_reference_t<decltype(fn)>>(p);
   };
   load(api.Viewport, "glViewport");
+  load(api.Scissor, "glScissor");
+  load(api.WindowPos2i, "glWindowPos2i");
+  load(api.DrawPixels, "glDrawPixels");
   load(api.ClearColor, "glClearColor");
   load(api.Clear, "glClear");
   load(api.Enable, "glEnable");

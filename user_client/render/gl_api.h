@@ -16,6 +16,7 @@ namespace fr::gl {
 
 struct GlApi {
   void(APIENTRY* Viewport)(GLint, GLint, GLsizei, GLsizei) = nullptr;
+  void(APIENTRY* Scissor)(GLint, GLint, GLsizei, GLsizei) = nullptr;
   void(APIENTRY* ClearColor)(GLfloat, GLfloat, GLfloat, GLfloat) = nullptr;
   void(APIENTRY* Clear)(GLbitfield) = nullptr;
   void(APIENTRY* Enable)(GLenum) = nullptr;
@@ -50,6 +51,8 @@ struct GlApi {
   void(APIENTRY* BufferData)(GLenum, std::ptrdiff_t, const void*, GLenum) = nullptr;
   void(APIENTRY* DeleteBuffers)(GLsizei, const GLuint*) = nullptr;
   void(APIENTRY* DrawArrays)(GLenum, GLint, GLsizei) = nullptr;
+  void(APIENTRY* WindowPos2i)(GLint, GLint) = nullptr;
+  void(APIENTRY* DrawPixels)(GLsizei, GLsizei, GLenum, GLenum, const void*) = nullptr;
 
   using ProcLoader = void* (*)(const char* name);
   // Loads every entry point; kUnavailable names the first one missing.

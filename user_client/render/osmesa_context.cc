@@ -2,6 +2,8 @@
 // compatibility profile), rendering into memory we own.
 #include <GL/osmesa.h>
 
+#include <cstring>
+
 #include <opencv2/imgproc.hpp>
 
 #include "user_client/render/render_context.h"
@@ -54,6 +56,10 @@ class OsMesaContext final : public RenderContext {
     cv::cvtColor(flipped, *out, cv::COLOR_RGBA2RGB);
   }
   void Present() override { api_.Finish(); }
+  void ShowRgba(const std::uint32_t* rgba) override {
+    api_.Finish();
+    std::memcpy(buffer_.data(), rgba, buffer_.size());
+  }
   bool PollEvents() override { return true; }
   std::string description() const override { return description_; }
 

@@ -5,11 +5,13 @@
 
 #include "core/units.h"
 #include "core/validate.h"
+#include "user_client/render/cpu_splatter.h"
+#include "user_client/render/view_culler.h"
 
 namespace fr::gl {
 namespace {
 
-constexpr GLenum kVertexProgramPointSize = 0x8642;
+constexpr GLenum kVertexProgramPointSize = 0x8642, kScissorTest = 0x0C11;
 constexpr GLenum kArrayBuffer = 0x8892, kStreamDraw = 0x88E0;
 constexpr GLenum kVertexShader = 0x8B31, kFragmentShader = 0x8B30;
 constexpr GLenum kCompileStatus = 0x8B81, kLinkStatus = 0x8B82;
@@ -22,12 +24,13 @@ uniform mat4 u_view;
 uniform mat4 u_proj;
 uniform float u_px_per_unit;
 uniform float u_min_px;
+uniform float u_max_px;
 varying vec3 v_colour;
 void main() {
   vec4 eye = u_view * vec4(a_position, 1.0);
   gl_Position = u_proj * eye;
   float depth = max(-eye.z, 0.01);
-  gl_PointSize = clamp(a_size * u_px_per_unit / depth, u_min_px, 48.0);
+  gl_PointSize = clamp(a_size * u_px_per_unit / depth, u_min_px, u_max_px);
   v_colour = a_colour;
 }
 )";
@@ -73,6 +76,52 @@ Eigen::Matrix4f ProjectionGl(float vertical_fov_deg, float aspect, float near_m,
   return p;
 }
 
+float PxPerUnit(int height, const RenderViewOptions& o) {
+  return static_cast<float>(height) / (2.0f * std::tan(DegToRad(o.vertical_fov_deg) / 2.0f));
+}
+
+std::vector<EyeView> EyeViews(const Eigen::Isometry3f& T_world_head, const RenderViewOptions& o,
+                              int width, int height) {
+  const int eyes = o.stereo ? 2 : 1;
+  const int eye_w = width / eyes;
+  const Eigen::Matrix4f proj =
+      ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / height, o.near_m, o.far_m);
+  std::vector<EyeView> out;
+  for (int e = 0; e < eyes; ++e) {
+    Eigen::Isometry3f eye = T_world_head;
+    if (o.stereo)
+      eye = T_world_head * Eigen::Translation3f((e == 0 ? -0.5f : 0.5f) * o.ipd_m, 0, 0);
+    out.push_back({e * eye_w, eye_w, height, ViewMatrixGl(eye), proj});
+  }
+  return out;
+}
+
+StatusOr<Rasteriser> RasteriserFromString(const std::string& name) {
+  if (name == "auto") return Rasteriser::kAuto;
+  if (name == "gl") return Rasteriser::kGl;
+  if (name == "cpu") return Rasteriser::kCpu;
+  return InvalidArgumentError("--rasteriser must be auto, gl or cpu, got '" + name + "'");
+}
+
+std::string RasteriserToString(Rasteriser r) {
+  switch (r) {
+    case Rasteriser::kGl:
+      return "gl";
+    case Rasteriser::kCpu:
+      return "cpu";
+    default:
+      return "auto";
+  }
+}
+
+bool IsSoftwareRenderer(const std::string& gl_renderer) {
+  for (const char* name : {"llvmpipe", "softpipe", "swrast", "Software Rasterizer"})
+    if (gl_renderer.find(name) != std::string::npos) return true;
+  return false;
+}
+
+PointRenderer::PointRenderer(RenderContext* context) : context_(context) {}
+
 StatusOr<std::unique_ptr<PointRenderer>> PointRenderer::Create(RenderContext* context) {
   auto r = std::unique_ptr<PointRenderer>(new PointRenderer(context));
   FR_RETURN_IF_ERROR(r->Init());
@@ -81,6 +130,8 @@ StatusOr<std::unique_ptr<PointRenderer>> PointRenderer::Create(RenderContext* co
 
 Status PointRenderer::Init() {
   const GlApi& gl = context_->api();
+  const char* name = reinterpret_cast<const char*>(gl.GetString(GL_RENDERER));
+  software_gl_ = IsSoftwareRenderer(name ? name : "");
   FR_ASSIGN_OR_RETURN(const GLuint vs, Compile(gl, kVertexShader, kVertexSource));
   FR_ASSIGN_OR_RETURN(const GLuint fs, Compile(gl, kFragmentShader, kFragmentSource));
   program_ = gl.CreateProgram();
@@ -103,6 +154,7 @@ Status PointRenderer::Init() {
   u_proj_ = gl.GetUniformLocation(program_, "u_proj");
   u_px_ = gl.GetUniformLocation(program_, "u_px_per_unit");
   u_min_px_ = gl.GetUniformLocation(program_, "u_min_px");
+  u_max_px_ = gl.GetUniformLocation(program_, "u_max_px");
   gl.GenBuffers(1, &buffer_);
   gl.GenBuffers(1, &overlay_buffer_);
   return Status::Ok();
@@ -115,32 +167,43 @@ PointRenderer::~PointRenderer() {
   if (program_ != 0) gl.DeleteProgram(program_);
 }
 
-void PointRenderer::Upload(const std::vector<RenderRegion>& regions,
-                           const RenderViewOptions& view) {
+void PointRenderer::Upload(const std::vector<RenderRegion>& regions, const RenderViewOptions& view,
+                           const Eigen::Isometry3f& T_world_head) {
+  const ViewCuller culler(T_world_head, view, context_->width(), context_->height());
   std::size_t n = 0;
   for (const auto& r : regions) n += r.cloud->size();
   staging_.resize(n);
   std::size_t k = 0;
   for (const auto& r : regions) {
     const PointCloud& c = *r.cloud;
-    for (std::size_t i = 0; i < c.size(); ++i, ++k) {
-      Vertex& v = staging_[k];
+    const float voxel = r.splat_size_m * view.splat_scale;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (!culler.MayBeSeen(c.positions[i])) continue;
+      Vertex& v = staging_[k++];
       v.x = c.positions[i].x(), v.y = c.positions[i].y(), v.z = c.positions[i].z();
       v.r = c.colours_rgb[i][0], v.g = c.colours_rgb[i][1], v.b = c.colours_rgb[i][2];
       v.pad = 255;
-      const float voxel = r.splat_size_m * view.splat_scale;
       v.size = c.has_radii() ? std::max(r.splat_size_m, 2.0f * c.radii_m[i]) : voxel;
     }
   }
-  count_ = n;
+  count_ = k;
+  offered_ = n;
   const GlApi& gl = context_->api();
   gl.BindBuffer(kArrayBuffer, buffer_);
-  gl.BufferData(kArrayBuffer, static_cast<std::ptrdiff_t>(n * sizeof(Vertex)), staging_.data(),
+  gl.BufferData(kArrayBuffer, static_cast<std::ptrdiff_t>(k * sizeof(Vertex)), staging_.data(),
                 kStreamDraw);
 }
 
 void PointRenderer::Draw(const Eigen::Isometry3f& T_world_head, const RenderViewOptions& o) {
   const GlApi& gl = context_->api();
+  if (Resolve(o.rasteriser) == Rasteriser::kCpu) {
+    if (!splatter_) splatter_ = std::make_unique<CpuSplatter>();
+    const int w = context_->width(), h = context_->height();
+    splatter_->Draw(staging_, count_, EyeViews(T_world_head, o, w, h), w, h, PxPerUnit(h, o),
+                    o.min_point_px, o.background);
+    context_->ShowRgba(splatter_->rgba().data());
+    return;
+  }
   gl.ClearColor(o.background[0], o.background[1], o.background[2], 1.0f);
   gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   gl.Enable(GL_DEPTH_TEST);
@@ -169,7 +232,6 @@ void PointRenderer::DrawOverlay(const std::vector<OverlayPoint>& points,
 void PointRenderer::DrawEyes(GLuint buffer, const Eigen::Isometry3f& T_world_head,
                              const RenderViewOptions& o, float min_px, std::size_t count) {
   const GlApi& gl = context_->api();
-  const int w = context_->width(), h = context_->height();
   gl.Enable(kVertexProgramPointSize);
   gl.UseProgram(program_);
   gl.BindBuffer(kArrayBuffer, buffer);
@@ -182,24 +244,22 @@ void PointRenderer::DrawEyes(GLuint buffer, const Eigen::Isometry3f& T_world_hea
                          reinterpret_cast<const void*>(offsetof(Vertex, r)));
   gl.VertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                          reinterpret_cast<const void*>(offsetof(Vertex, size)));
-  const int eyes = o.stereo ? 2 : 1;
-  const int eye_w = w / eyes;
-  const float px_per_unit =
-      static_cast<float>(h) / (2.0f * std::tan(DegToRad(o.vertical_fov_deg) / 2.0f));
-  gl.Uniform1f(u_px_, px_per_unit);
+  gl.Uniform1f(u_px_, PxPerUnit(context_->height(), o));
   gl.Uniform1f(u_min_px_, min_px);
-  const Eigen::Matrix4f proj =
-      ProjectionGl(o.vertical_fov_deg, static_cast<float>(eye_w) / h, o.near_m, o.far_m);
-  gl.UniformMatrix4fv(u_proj_, 1, GL_FALSE, proj.data());
-  for (int e = 0; e < eyes; ++e) {
-    Eigen::Isometry3f eye = T_world_head;
-    if (o.stereo)
-      eye = T_world_head * Eigen::Translation3f((e == 0 ? -0.5f : 0.5f) * o.ipd_m, 0, 0);
-    const Eigen::Matrix4f view = ViewMatrixGl(eye);
-    gl.UniformMatrix4fv(u_view_, 1, GL_FALSE, view.data());
-    gl.Viewport(e * eye_w, 0, eye_w, h);
+  gl.Uniform1f(u_max_px_, kMaxSplatPx);
+  const std::vector<EyeView> eyes =
+      EyeViews(T_world_head, o, context_->width(), context_->height());
+  // Each eye's splats stay in its half: a wide point near the middle would otherwise spill into
+  // the other eye's image (GL's viewport does not clip fragments).
+  if (eyes.size() > 1) gl.Enable(kScissorTest);
+  for (const EyeView& e : eyes) {
+    gl.UniformMatrix4fv(u_proj_, 1, GL_FALSE, e.proj.data());
+    gl.UniformMatrix4fv(u_view_, 1, GL_FALSE, e.view.data());
+    gl.Viewport(e.x, 0, e.width, e.height);
+    if (eyes.size() > 1) gl.Scissor(e.x, 0, e.width, e.height);
     gl.DrawArrays(GL_POINTS, 0, static_cast<GLsizei>(count));
   }
+  if (eyes.size() > 1) gl.Disable(kScissorTest);
   gl.UseProgram(0);
 }
 

@@ -2,6 +2,7 @@
 // OSMesa (off-screen, software: llvmpipe) and a GLFW window. The renderer only talks to this.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
@@ -28,8 +29,12 @@ class RenderContext {
   virtual const GlApi& api() const = 0;
   // Reads the finished frame as CV_8UC3 RGB, top row first.
   virtual void ReadRgb(cv::Mat* out) = 0;
-  // Shows the frame (window) or does nothing (off-screen).
+  // Shows the frame (window) or waits for it (off-screen).
   virtual void Present() = 0;
+  // Makes `rgba` (width x height RGBA, bottom row first) the frame, in place of what GL drew:
+  // the image of CpuSplatter. A window draws it with glDrawPixels, so GL can draw over it; the
+  // off-screen context copies it into its buffer, and GL drawing after it is not shown.
+  virtual void ShowRgba(const std::uint32_t* rgba);
   // Window events; false when the window wants to close.
   virtual bool PollEvents() = 0;
   virtual std::string description() const = 0;
