@@ -18,6 +18,7 @@
 #include "bench/many_clients.h"
 #include "bench/report.h"
 #include "core/files.h"
+#include "core/frame_memory_cli.h"
 #include "core/log_cli.h"
 
 namespace {
@@ -105,8 +106,11 @@ int main(int argc, char** argv) {
                  "remote_server --raw-stream)");
   app.add_option("--map-stream", map_streams,
                  "with --clients in map mode: delta, full or both (remote_server --map-stream)");
+  fr::FrameMemoryOption frame_memory;
+  frame_memory.AddTo(&app);
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
+  frame_memory.Apply();
   o.conditions = SplitCommas(conditions);
   const auto scene_mode = fr::SceneModeFromString(mode);
   const auto stream_mode = fr::proto::StreamModeFromString(streams);

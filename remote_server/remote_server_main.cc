@@ -8,6 +8,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/frame_memory_cli.h"
 #include "core/log_cli.h"
 #include "net/secrets.h"
 #include "net/tls.h"
@@ -138,8 +139,11 @@ int main(int argc, char** argv) {
                  "synthetic source: the nice value its frames are ray cast at (default 10, below "
                  "the pipeline; 0 = the server's own priority)")
       ->check(CLI::Range(0, 19));
+  fr::FrameMemoryOption frame_memory;
+  frame_memory.AddTo(&app);
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
+  frame_memory.Apply();
 
   auto scene_mode = fr::SceneModeFromString(mode);
   if (!scene_mode.ok()) return Fail(scene_mode.status().WithContext("--mode"));

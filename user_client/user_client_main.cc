@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/frame_memory_cli.h"
 #include "core/log_cli.h"
 #include "net/secrets.h"
 #include "net/tls.h"
@@ -94,8 +95,11 @@ int main(int argc, char** argv) {
                  "object-level conditions: all | priority:LIST | drop:LIST | only:LIST | "
                  "background-only (LIST: object ids or class names, e.g. drop:background, "
                  "only:chair, priority:person,7)");
+  fr::FrameMemoryOption frame_memory;
+  frame_memory.AddTo(&app);
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
+  frame_memory.Apply();
   auto token = fr::net::LoadAuthToken(token_file, fr::net::kAuthTokenEnv);
   if (!token.ok()) return Fail(token.status().WithContext("--auth-token-file"));
   o.session.hello.auth_token = *token;
