@@ -3,7 +3,8 @@
 // min_point_px), so the thinned periphery still reads as closed surfaces. Viewed from the head pose
 // with an HMD-like field of view; optional side-by-side stereo. Conversion (Upload) and drawing
 // (Draw) are separate so the client can time them as the thesis' "conversion" and "rendering"
-// stages.
+// stages. Upload keeps only the points the head can see (ViewCuller); Draw hands them to GL or,
+// where GL is a software rasteriser, to CpuSplatter (the same pixels; view.rasteriser).
 #pragma once
 
 #include <cstdint>
