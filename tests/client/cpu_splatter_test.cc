@@ -99,7 +99,7 @@ TEST(CpuSplatterTest, OverlappingSplatsAtRandomDepthsMatchGl) {
     cloud.colours_rgb.push_back({static_cast<std::uint8_t>(c(rng)),
                                  static_cast<std::uint8_t>(c(rng)),
                                  static_cast<std::uint8_t>(c(rng))});
-    // Radii give each point its own splat: 2 * radius, here 1 to 40 px at its depth.
+    // Radii give each point its own splat: 2 * radius, here 0.3 to 6.5 px at 360 px height.
     cloud.radii_m.push_back(0.5f * z * (0.002f + 0.05f * (0.5f + 0.5f * u(rng))));
   }
   Eigen::Isometry3f head = Eigen::Isometry3f::Identity();
