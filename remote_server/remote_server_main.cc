@@ -75,6 +75,9 @@ int main(int argc, char** argv) {
                  "needs, at the level it needs (default 1; -1 never)");
   app.add_option("--map-frame-bytes", options.delta_map.max_frame_bytes,
                  "delta map: payload bytes per frame at most (default 1 MiB)");
+  app.add_option("--block-encode-share", options.delta_map.encode_share_of_frame,
+                 "block streams: encoding uncached blocks takes at most this share of the source's "
+                 "frame interval per frame, the rest waits (default 1/3; 0 unbounded)");
   app.add_option("--bind", options.bind_address, "address to listen on (default 127.0.0.1)");
   app.add_option("--port", port, "TCP port (0 = any free port; see --port-file)");
   app.add_option("--port-file", app_options.port_file,

@@ -23,7 +23,8 @@ DeltaFrameBuilder::DeltaFrameBuilder(const FrameEncoderOptions& encoder,
 }
 
 Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& request,
-                                std::size_t budget_bytes, EncodedFrame* out) {
+                                std::size_t budget_bytes, EncodedFrame* out,
+                                double encode_budget_ms) {
   FR_RETURN_IF_ERROR(init_status_);
   if (scene.blocks == nullptr) return InternalError("delta map frame without a block snapshot");
   if (!SupportsDeltaMap(request.condition)) {
@@ -81,7 +82,22 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     // limit (a dense block at level 0 may not fit a small limit).
     std::shared_ptr<const EncodedBlock> encoded;
     int level = u.level;
-    for (; level <= options_.max_level; ++level) {
+    const auto fits = [&](const std::shared_ptr<const EncodedBlock>& e) {
+      return e != nullptr && e->payload.size() + 256 <= request.max_message_bytes;
+    };
+    if (stats_.updates > 0 && encode_budget_ms > 0.0 &&
+        encode_timer.ElapsedMs() >= encode_budget_ms) {
+      // The encode budget is spent: a cached encoding still goes out, a miss waits.
+      encoded = cache_->Find(
+          {u.block->key, static_cast<std::uint8_t>(level), codec_id, u.block->version});
+      if (!fits(encoded)) {
+        ++stats_.deferred;
+        ++stats_.deferred_for_time;
+        continue;
+      }
+      ++stats_.cache_hits;
+    }
+    for (; !fits(encoded) && level <= options_.max_level; ++level) {
       const BlockEncodeCache::Key key{u.block->key, static_cast<std::uint8_t>(level), codec_id,
                                       u.block->version};
       bool encoded_here = false;
@@ -94,7 +110,7 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
       FR_RETURN_IF_ERROR(found.status());
       encoded = std::move(found).value();
       ++(encoded_here ? stats_.encoded : stats_.cache_hits);
-      if (encoded->payload.size() + 256 <= request.max_message_bytes) break;
+      if (fits(encoded)) break;
     }
     if (level > options_.max_level) {
       return ResourceExhaustedError(

@@ -14,7 +14,8 @@ namespace fr {
 
 struct DeltaFrameStats {
   std::size_t removals = 0, updates = 0, cache_hits = 0, encoded = 0;
-  std::size_t deferred = 0;  // updates left for later frames (budget or block count)
+  std::size_t deferred = 0;           // updates left for later frames (budget or block count)
+  std::size_t deferred_for_time = 0;  // of which: not cached when the encode budget was spent
   std::size_t held_blocks = 0;
 };
 
@@ -25,8 +26,12 @@ class DeltaFrameBuilder {
                     std::shared_ptr<BlockEncodeCache> cache);
 
   // The next delta frame; `scene.blocks` must be set and the condition SupportsDeltaMap.
+  // `encode_budget_ms` > 0 bounds the time spent encoding blocks the shared cache lacks: once
+  // it is spent, only cached encodings are sent and the other updates wait for later frames
+  // (fovea first, so what waits is the periphery). A saccade onto unseen blocks otherwise
+  // makes one frame encode for several frame intervals and the frames behind it are skipped.
   Status Build(const SceneFrame& scene, const EncodeRequest& request, std::size_t budget_bytes,
-               EncodedFrame* out);
+               EncodedFrame* out, double encode_budget_ms = 0.0);
   // The client emptied its block map: everything is sent again.
   void Resync() { state_.Reset(); }
   const DeltaMapState& state() const { return state_; }

@@ -32,6 +32,8 @@ Status DeltaMapOptions::Validate() const {
     return InvalidArgumentError("delta map: level-0 quantisation voxel must be > 0");
   if (coarsen_margin_levels < -1)
     return InvalidArgumentError("delta map: coarsen margin must be >= 0 levels, or -1 (never)");
+  if (!(encode_share_of_frame >= 0.0 && encode_share_of_frame <= 1.0))
+    return InvalidArgumentError("delta map: encode share of the frame interval must be in [0, 1]");
   if (max_frame_bytes < 1024) return InvalidArgumentError("delta map: frame budget under 1 KiB");
   if (max_blocks_per_frame < 1 || max_blocks_per_frame + 1 > proto::kMaxRegions)
     return InvalidArgumentError("delta map: blocks per frame must be in [1, " +

@@ -43,6 +43,11 @@ struct DeltaMapOptions {
   // Per frame, when the condition is not `auto` (whose budget is the rate controller's).
   std::size_t max_frame_bytes = std::size_t{1} << 20;
   std::size_t max_blocks_per_frame = 1024;
+  // Per frame, encoding what the shared cache lacks may take at most this share of the source's
+  // frame interval; the rest waits for later frames (fovea first). A session must finish a frame
+  // within one interval to keep up with the source, and the plan, the send and, on a small
+  // machine, the capture and a client share that interval; 0: unbounded.
+  double encode_share_of_frame = 1.0 / 3.0;
   std::size_t cache_bytes = std::size_t{256} << 20;
   // A held block finer than its required level by more than this many levels is sent again at
   // the required level, so that what a client renders stays near what its gaze needs (each

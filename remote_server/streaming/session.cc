@@ -168,7 +168,8 @@ void Session::Start() {
     }
     std::uint64_t last = 0;
     std::int64_t last_capture_us = 0;
-    double frame_interval_s = 1.0 / 30.0;
+    double frame_interval_s = 1.0 / 30.0;   // between the scenes this session sends
+    double source_interval_s = 1.0 / 30.0;  // between the scenes the producer publishes
     double processing_s = 0.0;
     while (!inputs->stop) {
       auto scene = ctx.producer->WaitNewer(last, inputs->stop);
@@ -194,11 +195,13 @@ void Session::Start() {
       if (auto newer = ctx.producer->Latest(); newer && newer->frame_id > scene->frame_id) {
         scene = std::move(newer);
       }
-      last = scene->frame_id;
       if (last_capture_us > 0 && scene->capture_time_us > last_capture_us) {
         const double dt = (scene->capture_time_us - last_capture_us) * 1e-6;
         frame_interval_s += 0.1 * (std::clamp(dt, 0.002, 1.0) - frame_interval_s);
+        const double per_source_frame = dt / static_cast<double>(scene->frame_id - last);
+        source_interval_s += 0.1 * (std::clamp(per_source_frame, 0.002, 1.0) - source_interval_s);
       }
+      last = scene->frame_id;
       last_capture_us = scene->capture_time_us;
       EncodeRequest request;
       std::deque<LinkEvent> events;
@@ -248,7 +251,8 @@ void Session::Start() {
       if (use_delta && (!last_was_delta || resync)) delta.Resync();
       last_was_delta = use_delta;
       const Status s =
-          use_delta ? delta.Build(*scene, request, ctx.delta_map.max_frame_bytes, frame.get())
+          use_delta ? delta.Build(*scene, request, ctx.delta_map.max_frame_bytes, frame.get(),
+                                  1e3 * ctx.delta_map.encode_share_of_frame * source_interval_s)
                     : encoder.Encode(*scene, request, frame.get());
       if (!s.ok()) {
         const std::string reason = "encoding failed: " + s.message();

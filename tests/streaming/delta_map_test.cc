@@ -285,6 +285,40 @@ TEST(DeltaFrameBuilderTest, TheBudgetSpreadsTheMapOverFramesFoveaFirst) {
   EXPECT_LT(first_max_ecc, 30.0);  // the first frame holds the blocks nearest the gaze
 }
 
+TEST(DeltaFrameBuilderTest, AnEncodeBudgetSendsCachedBlocksAndDefersTheRest) {
+  BlockTracker tracker;
+  const auto snap = tracker.Update(Room());
+  const std::size_t n = snap->blocks.size();
+  ASSERT_GT(n, 4u);
+  auto cache = std::make_shared<BlockEncodeCache>(std::size_t{64} << 20);
+  DeltaFrameBuilder warm({}, {}, cache),
+      cold({}, {}, std::make_shared<BlockEncodeCache>(std::size_t{64} << 20)), late({}, {}, cache);
+  const EncodeRequest request = RequestFor(GazeAt({0.0f, -1.0f, 1.6f}, {0.0f, 3.0f, 1.0f}));
+  const std::size_t bytes = std::size_t{64} << 20;
+  // A budget spent by the first encoding: one block a frame, fovea first, the others deferred.
+  const double spent_at_once_ms = 1e-9;
+  EncodedFrame f;
+  ASSERT_TRUE(cold.Build(SceneOf(snap, 1), request, bytes, &f, spent_at_once_ms).ok());
+  EXPECT_EQ(cold.last_stats().updates, 1u);
+  EXPECT_EQ(cold.last_stats().encoded, 1u);
+  EXPECT_EQ(cold.last_stats().deferred_for_time, n - 1);
+  std::size_t frames = 1;
+  while (cold.state().held_blocks() < n && frames < 2 * n) {
+    ASSERT_TRUE(cold.Build(SceneOf(snap, ++frames), request, bytes, &f, spent_at_once_ms).ok());
+    ASSERT_EQ(cold.last_stats().updates, 1u);
+  }
+  EXPECT_EQ(frames, n);  // every block arrived, one a frame
+  // Unbounded (0), everything in one frame; a client after it on the same cache gets all of it
+  // from the cache whatever its budget.
+  ASSERT_TRUE(warm.Build(SceneOf(snap, 1), request, bytes, &f).ok());
+  EXPECT_EQ(warm.last_stats().updates, n);
+  EXPECT_EQ(warm.last_stats().deferred, 0u);
+  ASSERT_TRUE(late.Build(SceneOf(snap, 1), request, bytes, &f, spent_at_once_ms).ok());
+  EXPECT_EQ(late.last_stats().updates, n);
+  EXPECT_EQ(late.last_stats().encoded, 0u);
+  EXPECT_EQ(late.last_stats().deferred_for_time, 0u);
+}
+
 // A client's block map over a made-up delta stream: updates, removals, a heartbeat, a gap.
 DecodedFrame MapFrame(std::uint32_t sequence, std::vector<DecodedRegion> regions,
                       bool complete = true) {

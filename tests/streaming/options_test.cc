@@ -16,6 +16,9 @@ TEST(ServerOptionsTest, DefaultsAreValidAndNonsenseIsRefused) {
   o.object_pipeline.detector.model_path = "model.onnx";  // without objects
   EXPECT_NE(o.Validate().message().find("--objects"), std::string::npos);
   o = {};
+  o.server.delta_map.encode_share_of_frame = 1.5;  // more than the frame interval
+  EXPECT_NE(o.Validate().message().find("encode share"), std::string::npos);
+  o = {};
   o.producer.scene = SceneMode::kMap;
   o.producer.fusion.map.stable_confidence = 0.0f;
   EXPECT_NE(o.Validate().message().find("stable_confidence"), std::string::npos);
