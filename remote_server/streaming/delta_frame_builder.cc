@@ -85,7 +85,9 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     const auto fits = [&](const std::shared_ptr<const EncodedBlock>& e) {
       return e != nullptr && e->payload.size() + 256 <= request.max_message_bytes;
     };
-    if (stats_.updates > 0 && encode_budget_ms > 0.0 &&
+    // The fovea never waits for time (only for bytes): it is what the user looks at.
+    const bool foveal = u.eccentricity_deg < fovea_deg + request.gaze.uncertainty_deg;
+    if (stats_.updates > 0 && !foveal && encode_budget_ms > 0.0 &&
         encode_timer.ElapsedMs() >= encode_budget_ms) {
       // The encode budget is spent: a cached encoding still goes out, a miss waits.
       encoded = cache_->Find(

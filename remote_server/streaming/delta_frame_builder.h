@@ -28,8 +28,9 @@ class DeltaFrameBuilder {
   // The next delta frame; `scene.blocks` must be set and the condition SupportsDeltaMap.
   // `encode_budget_ms` > 0 bounds the time spent encoding blocks the shared cache lacks: once
   // it is spent, only cached encodings are sent and the other updates wait for later frames
-  // (fovea first, so what waits is the periphery). A saccade onto unseen blocks otherwise
-  // makes one frame encode for several frame intervals and the frames behind it are skipped.
+  // (fovea first; blocks inside the fovea, widened by the gaze's uncertainty, never wait). A
+  // saccade onto unseen blocks otherwise makes one frame encode for several frame intervals and the
+  // frames behind it are skipped.
   Status Build(const SceneFrame& scene, const EncodeRequest& request, std::size_t budget_bytes,
                EncodedFrame* out, double encode_budget_ms = 0.0);
   // The client emptied its block map: everything is sent again.

@@ -295,19 +295,26 @@ TEST(DeltaFrameBuilderTest, AnEncodeBudgetSendsCachedBlocksAndDefersTheRest) {
       cold({}, {}, std::make_shared<BlockEncodeCache>(std::size_t{64} << 20)), late({}, {}, cache);
   const EncodeRequest request = RequestFor(GazeAt({0.0f, -1.0f, 1.6f}, {0.0f, 3.0f, 1.0f}));
   const std::size_t bytes = std::size_t{64} << 20;
-  // A budget spent by the first encoding: one block a frame, fovea first, the others deferred.
+  // A budget spent by the first encoding: the fovea's blocks all go (they never wait for time),
+  // then one block a frame, nearest first.
   const double spent_at_once_ms = 1e-9;
+  const double fovea_deg = request.condition.bounds_deg.front();
   EncodedFrame f;
   ASSERT_TRUE(cold.Build(SceneOf(snap, 1), request, bytes, &f, spent_at_once_ms).ok());
-  EXPECT_EQ(cold.last_stats().updates, 1u);
-  EXPECT_EQ(cold.last_stats().encoded, 1u);
-  EXPECT_EQ(cold.last_stats().deferred_for_time, n - 1);
+  const std::size_t first = cold.last_stats().updates;
+  EXPECT_GT(first, 1u);  // the gaze's fovea covers more than one block
+  for (std::size_t i = 1; i < f.chunks.size(); ++i) {
+    EXPECT_LT(f.chunks[i].eccentricity_lo_deg, fovea_deg);
+  }
+  EXPECT_EQ(cold.last_stats().encoded, first);
+  EXPECT_EQ(cold.last_stats().deferred_for_time, n - first);
   std::size_t frames = 1;
   while (cold.state().held_blocks() < n && frames < 2 * n) {
     ASSERT_TRUE(cold.Build(SceneOf(snap, ++frames), request, bytes, &f, spent_at_once_ms).ok());
     ASSERT_EQ(cold.last_stats().updates, 1u);
+    EXPECT_GE(f.chunks[0].eccentricity_lo_deg, fovea_deg);
   }
-  EXPECT_EQ(frames, n);  // every block arrived, one a frame
+  EXPECT_EQ(frames, 1 + n - first);  // every other block arrived, one a frame
   // Unbounded (0), everything in one frame; a client after it on the same cache gets all of it
   // from the cache whatever its budget.
   ASSERT_TRUE(warm.Build(SceneOf(snap, 1), request, bytes, &f).ok());
