@@ -40,7 +40,8 @@ out = sys.argv[1]
 f2, ref = (json.load(open(f"{out}/{c}.json")) for c in ("F2", "FREF"))
 print("\n== summary (medians; this machine, one run)")
 print(f"{'':24}{'F2':>12}{'FREF':>12}")
-for label, key in (("end to end (ms)", "e2e_ms"), ("points sent / frame", "points_per_frame"),
+for label, key in (("end to end (ms)", "e2e_ms"), ("capture to photon (ms)", "capture_to_photon_ms"),
+                   ("points sent / frame", "points_per_frame"),
                    ("points shown", "map_points")):
     if key in f2 and key in ref:  # points shown: the client's block map (raw blocks, the default)
         print(f"{label:24}{f2[key]['median']:12.1f}{ref[key]['median']:12.1f}")

@@ -16,7 +16,8 @@ const std::vector<std::string>& StageNames() {
 ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   ClientSummary s;
   s.frames_rendered = frames.size();
-  std::vector<double> e2e, points, bytes, g2p, rate, quality, gaze_error, uncertainty;
+  std::vector<double> e2e, capture_to_photon, points, bytes, g2p, rate, quality, gaze_error,
+      uncertainty;
   std::vector<double> map_points, map_blocks, drawn;
   std::size_t hits = 0, hits_unwidened = 0;
   int last_stage = -1;
@@ -26,6 +27,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     s.frames_partial += !f.complete;
     s.failed_regions += f.failed_regions;
     e2e.push_back(f.e2e_ms);
+    capture_to_photon.push_back(f.CaptureToPhotonMs());
     if (f.gaze_to_photon_ms >= 0) g2p.push_back(f.gaze_to_photon_ms);
     if (f.gaze_error_deg >= 0) {
       gaze_error.push_back(f.gaze_error_deg);
@@ -67,6 +69,7 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
     }
   }
   s.e2e_ms = fr::Summarise(e2e);
+  s.capture_to_photon_ms = fr::Summarise(capture_to_photon);
   s.gaze_to_photon_ms = fr::Summarise(g2p);
   s.gaze_error_frames = gaze_error.size();
   if (!gaze_error.empty()) {
@@ -116,6 +119,7 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"clock_offset_ms", s.clock_offset_ms},
                       {"best_rtt_ms", s.best_rtt_ms},
                       {"e2e_ms", pct(s.e2e_ms)},
+                      {"capture_to_photon_ms", pct(s.capture_to_photon_ms)},
                       {"gaze_to_photon_ms", pct(s.gaze_to_photon_ms)},
                       {"stage_ms", stage_median},
                       {"stage_ms_p95", stage_p95},
@@ -215,6 +219,9 @@ std::string SummaryTable(const ClientSummary& s) {
   }
   std::snprintf(line, sizeof(line), "| end to end | %.2f | %.2f |\n", s.e2e_ms.median,
                 s.e2e_ms.p95);
+  os << line;
+  std::snprintf(line, sizeof(line), "| capture to photon | %.2f | %.2f |\n",
+                s.capture_to_photon_ms.median, s.capture_to_photon_ms.p95);
   os << line;
   std::snprintf(line, sizeof(line), "| gaze to photon | %.2f | %.2f |\n",
                 s.gaze_to_photon_ms.median, s.gaze_to_photon_ms.p95);

@@ -34,7 +34,12 @@ struct FrameRecord {
          encoding_ms = 0;
   // Network and client stages (ms)
   double transfer_ms = 0, decoding_ms = 0, conversion_client_ms = 0, rendering_ms = 0;
-  double e2e_ms = 0;         // capture (server clock) -> frame rendered (client clock + offset)
+  // The scene's publication on the server (after reading and conversion, server clock) ->
+  // frame rendered (client clock + offset).
+  double e2e_ms = 0;
+  // Capture -> rendered: e2e plus the server's conversion stage (back-projection and block
+  // binning, or tracking, fusion and map extraction) that precedes the publication.
+  double CaptureToPhotonMs() const { return e2e_ms + conversion_server_ms; }
   double rendered_at_s = 0;  // since the client started
   // Display time minus the time of the Gaze message the frame was foveated with (client clock);
   // < 0 when the frame was foveated before the server had any gaze.
@@ -70,7 +75,8 @@ struct ClientSummary {
   double rx_bytes_per_s = 0, tx_bytes_per_s = 0;
   double clock_offset_ms = 0, best_rtt_ms = 0;
   Percentiles e2e_ms, points_per_frame, bytes_per_frame;
-  Percentiles points_drawn;  // frames that were rendered
+  Percentiles capture_to_photon_ms;  // FrameRecord::CaptureToPhotonMs
+  Percentiles points_drawn;          // frames that were rendered
   Percentiles gaze_to_photon_ms;
   // Frames with a known gaze error: the error, and the share of frames whose true gaze lay in
   // the displayed fovea (5° + the uncertainty it was widened by; and without the widening).

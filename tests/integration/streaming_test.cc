@@ -15,6 +15,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/clock.h"
+#include "core/statistics.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/stream_server.h"
 #include "tests/support/streaming_test_support.h"
@@ -629,6 +630,18 @@ TEST(StreamingTest, StatsJsonHoldsWhatScriptsRead) {
   EXPECT_EQ(j["frames_rendered"], 4);
   EXPECT_GT(j["e2e_ms"]["median"].get<double>(), 0.0);
   EXPECT_GT(j["e2e_ms"]["p95"].get<double>(), 0.0);
+  // Capture to photon is e2e plus the server's conversion, frame by frame.
+  const auto& frames = j["frames"];
+  ASSERT_EQ(frames.size(), 4u);
+  std::vector<double> with_conversion;
+  for (const auto& f : frames) {
+    EXPECT_GT(f["stage_ms"]["conversion_server"].get<double>(), 0.0);
+    with_conversion.push_back(f["e2e_ms"].get<double>() +
+                              f["stage_ms"]["conversion_server"].get<double>());
+  }
+  EXPECT_NEAR(j["capture_to_photon_ms"]["median"].get<double>(), Summarise(with_conversion).median,
+              1e-3);
+  EXPECT_GT(j["capture_to_photon_ms"]["median"].get<double>(), j["e2e_ms"]["median"].get<double>());
   EXPECT_GT(j["points_per_frame"]["median"].get<double>(), 0.0);
   EXPECT_TRUE(j["stage_ms"].contains("encoding"));
   EXPECT_TRUE(j["stage_ms"].contains("rendering"));
