@@ -66,12 +66,18 @@ const PointCloud& TheLaterFrame() {
   return cloud;
 }
 
-// Raw-mode block streaming bins every frame (SceneProducer): its cost is on the capture thread.
+ParallelExecutor& Pool() {
+  static ParallelExecutor pool(2);
+  return pool;
+}
+
+// Raw-mode block streaming bins every frame (SceneProducer): its cost is on the capture thread
+// (pool:1 = with the two-worker pool the producer uses).
 void BM_BlockTrackerUpdate(benchmark::State& state) {
   BlockTrackerOptions options;
   options.measure =
       state.range(0) == 0 ? BlockChangeMeasure::kPoints : BlockChangeMeasure::kCoverage;
-  BlockTracker tracker(options);
+  BlockTracker tracker(options, state.range(1) != 0 ? &Pool() : nullptr);
   const PointCloud* clouds[2] = {&TheFrame().cloud, &TheLaterFrame()};
   std::size_t i = 0;
   for (auto _ : state) {
@@ -81,16 +87,12 @@ void BM_BlockTrackerUpdate(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(TheFrame().cloud.size());
 }
 BENCHMARK(BM_BlockTrackerUpdate)
-    ->ArgName("coverage")
-    ->Arg(0)
-    ->Arg(1)
+    ->ArgNames({"coverage", "pool"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({1, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
-
-ParallelExecutor& Pool() {
-  static ParallelExecutor pool(2);
-  return pool;
-}
 
 void BM_PartitionF2(benchmark::State& state) {
   const Frame& f = TheFrame();

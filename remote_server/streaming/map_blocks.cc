@@ -67,14 +67,18 @@ Status BlockTrackerOptions::Validate() const {
   return Status::Ok();
 }
 
-BlockTracker::BlockTracker(const BlockTrackerOptions& options) : options_(options) {}
+BlockTracker::BlockTracker(const BlockTrackerOptions& options, ParallelExecutor* pool)
+    : options_(options), pool_(pool) {}
 
 std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map) {
   // Bin the points by block in two linear passes: a slot per point, then each slot's sums. Points
   // arrive in image or map order, so consecutive points mostly share a block and the hash map
   // (one entry per block, a few hundred) is consulted only when the key changes. This replaced
   // a map of per-block index vectors that cost ~17 % of the server's CPU with 8 raw-mode clients
-  // (perf, scripts/many-clients.sh; docs/delta_streaming.md).
+  // (perf, scripts/many-clients.sh; docs/delta_streaming.md). The points are binned in
+  // kBinChunks ranges (in parallel with a pool), whose bins are merged in range order: the same
+  // sums, hence the same versions, whatever the number of workers (BM_BlockTrackerUpdate:
+  // 9.5 -> 5.4 ms on two cores).
   struct Bin {
     BlockKey key{};
     std::size_t count = 0;
@@ -82,39 +86,80 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
     std::size_t measured() const { return cells != nullptr ? cells->count() : count; }
     std::unique_ptr<BlockCells> cells;  // kCoverage: the occupied cells
   };
+  constexpr std::size_t kBinChunks = 8;
   const bool coverage = options_.measure == BlockChangeMeasure::kCoverage;
   const float cells_per_m = static_cast<float>(kCoverageCellsPerAxis / options_.block_size_m);
   constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
+  slot_per_point_.assign(map.size(), kNoSlot);
+  std::vector<std::vector<Bin>> chunk_bins(kBinChunks);
+  const auto bin_range = [&](std::size_t chunk, std::size_t begin, std::size_t end) {
+    std::vector<Bin>& local = chunk_bins[chunk];
+    std::unordered_map<BlockKey, std::uint32_t, BlockKeyHash> local_slot;
+    BlockKey last_key{};
+    std::uint32_t last_slot = kNoSlot;
+    for (std::size_t i = begin; i < end; ++i) {
+      const Eigen::Vector3f& p = map.positions[i];
+      if (!p.allFinite()) continue;
+      const GridCell g = GridCellOf(p, cells_per_m);
+      const BlockKey key = BlockOfCell(g);
+      if (last_slot == kNoSlot || key != last_key) {
+        auto [it, inserted] = local_slot.try_emplace(key, static_cast<std::uint32_t>(local.size()));
+        if (inserted) {
+          Bin& b = local.emplace_back();
+          b.key = key;
+          if (coverage) b.cells = std::make_unique<BlockCells>();
+        }
+        last_key = key;
+        last_slot = it->second;
+      }
+      slot_per_point_[i] = last_slot;
+      Bin& b = local[last_slot];
+      ++b.count;
+      b.sum += p.cast<double>();
+      const Rgb8& c = map.colours_rgb[i];
+      b.colour += Eigen::Vector3d(c[0], c[1], c[2]);
+      if (coverage) b.cells->set(CellInBlock(g));
+    }
+  };
+  if (pool_ != nullptr) {
+    pool_->RunChunks(map.size(), kBinChunks, bin_range);
+  } else {
+    for (std::size_t c = 0; c < kBinChunks; ++c)
+      bin_range(c, map.size() * c / kBinChunks, map.size() * (c + 1) / kBinChunks);
+  }
+  // Merge the ranges' bins in range order; each range's slots map to the merged ones.
   std::vector<Bin> bins;
   std::unordered_map<BlockKey, std::uint32_t, BlockKeyHash> slot_of;
   slot_of.reserve(references_.size() + 16);
-  slot_per_point_.assign(map.size(), kNoSlot);
-  BlockKey last_key{};
-  std::uint32_t last_slot = kNoSlot;
-  for (std::uint32_t i = 0; i < map.size(); ++i) {
-    const Eigen::Vector3f& p = map.positions[i];
-    if (!p.allFinite()) continue;
-    const GridCell g = GridCellOf(p, cells_per_m);
-    const BlockKey key = BlockOfCell(g);
-    if (last_slot == kNoSlot || key != last_key) {
-      auto [it, inserted] = slot_of.try_emplace(key, static_cast<std::uint32_t>(bins.size()));
+  std::vector<std::vector<std::uint32_t>> merged_slot(kBinChunks);
+  for (std::size_t c = 0; c < kBinChunks; ++c) {
+    merged_slot[c].resize(chunk_bins[c].size());
+    for (std::size_t l = 0; l < chunk_bins[c].size(); ++l) {
+      Bin& from = chunk_bins[c][l];
+      auto [it, inserted] = slot_of.try_emplace(from.key, static_cast<std::uint32_t>(bins.size()));
+      merged_slot[c][l] = it->second;
       if (inserted) {
-        Bin& b = bins.emplace_back();
-        b.key = key;
-        if (coverage) b.cells = std::make_unique<BlockCells>();
+        bins.push_back(std::move(from));
+        continue;
       }
-      last_key = key;
-      last_slot = it->second;
+      Bin& to = bins[it->second];
+      to.count += from.count;
+      to.sum += from.sum;
+      to.colour += from.colour;
+      if (coverage) *to.cells |= *from.cells;
     }
-    slot_per_point_[i] = last_slot;
-    Bin& b = bins[last_slot];
-    ++b.count;
-    b.sum += p.cast<double>();
-    const Rgb8& c = map.colours_rgb[i];
-    b.colour += Eigen::Vector3d(c[0], c[1], c[2]);
-    if (coverage) {
-      b.cells->set(CellInBlock(g));
+  }
+  const auto relabel = [&](std::size_t chunk, std::size_t begin, std::size_t end) {
+    const std::vector<std::uint32_t>& to = merged_slot[chunk];
+    for (std::size_t i = begin; i < end; ++i) {
+      if (slot_per_point_[i] != kNoSlot) slot_per_point_[i] = to[slot_per_point_[i]];
     }
+  };
+  if (pool_ != nullptr) {
+    pool_->RunChunks(map.size(), kBinChunks, relabel);
+  } else {
+    for (std::size_t c = 0; c < kBinChunks; ++c)
+      relabel(c, map.size() * c / kBinChunks, map.size() * (c + 1) / kBinChunks);
   }
   // Which bins start a new version, and their point clouds (sized before the scatter pass).
   std::vector<std::shared_ptr<PointCloud>> fresh(bins.size());
@@ -166,17 +211,29 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
     b.lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
     b.hi = -b.lo;  // the scatter pass below bounds the points
   }
-  for (std::uint32_t i = 0; i < map.size(); ++i) {
-    const std::uint32_t s = slot_per_point_[i];
-    if (s == kNoSlot || fresh[s] == nullptr) continue;
-    PointCloud& to = *fresh[s];
-    MapBlock& b = ref_of[s]->block;
-    b.lo = b.lo.cwiseMin(map.positions[i]);
-    b.hi = b.hi.cwiseMax(map.positions[i]);
-    to.positions.push_back(map.positions[i]);
-    to.colours_rgb.push_back(map.colours_rgb[i]);
-    if (normals) to.normals.push_back(map.normals[i]);
-    if (radii) to.radii_m.push_back(map.radii_m[i]);
+  // The copies: each worker walks every point and copies those of its share of the blocks
+  // (slot mod the group count), so that no two write to one block.
+  const std::size_t groups = pool_ != nullptr ? pool_->workers() : 1;
+  const auto copy_group = [&](std::size_t, std::size_t group_begin, std::size_t group_end) {
+    for (std::uint32_t i = 0; i < map.size(); ++i) {
+      const std::uint32_t s = slot_per_point_[i];
+      if (s == kNoSlot || fresh[s] == nullptr) continue;
+      const std::size_t group = s % groups;
+      if (group < group_begin || group >= group_end) continue;
+      PointCloud& to = *fresh[s];
+      MapBlock& b = ref_of[s]->block;
+      b.lo = b.lo.cwiseMin(map.positions[i]);
+      b.hi = b.hi.cwiseMax(map.positions[i]);
+      to.positions.push_back(map.positions[i]);
+      to.colours_rgb.push_back(map.colours_rgb[i]);
+      if (normals) to.normals.push_back(map.normals[i]);
+      if (radii) to.radii_m.push_back(map.radii_m[i]);
+    }
+  };
+  if (pool_ != nullptr && groups > 1) {
+    pool_->RunChunks(groups, groups, copy_group);
+  } else {
+    copy_group(0, 0, groups);
   }
   auto snapshot = std::make_shared<BlockSnapshot>();
   snapshot->sequence = ++sequence_;

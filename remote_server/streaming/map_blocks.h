@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 
+#include "core/parallel_executor.h"
 #include "core/point_cloud.h"
 #include "core/status.h"
 
@@ -82,7 +83,9 @@ struct BlockTrackerOptions {
 
 class BlockTracker {
  public:
-  explicit BlockTracker(const BlockTrackerOptions& options = {});
+  // `pool` (not owned; null: the calling thread alone) splits the binning and the copies of
+  // the changed blocks; the result does not depend on its size.
+  explicit BlockTracker(const BlockTrackerOptions& options = {}, ParallelExecutor* pool = nullptr);
   // The blocks of `map` (world frame); blocks no longer present are gone from the snapshot.
   std::shared_ptr<const BlockSnapshot> Update(const PointCloud& map);
   const BlockTrackerOptions& options() const { return options_; }
@@ -101,6 +104,7 @@ class BlockTracker {
     MapBlock block;
   };
   BlockTrackerOptions options_;
+  ParallelExecutor* pool_;
   std::unordered_map<BlockKey, Reference, BlockKeyHash> references_;
   std::uint64_t sequence_ = 0;
   std::vector<std::uint32_t> slot_per_point_;  // scratch: each point's bin

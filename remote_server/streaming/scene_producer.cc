@@ -20,7 +20,9 @@ SceneProducer::SceneProducer(std::unique_ptr<RgbdSource> source,
     BlockTrackerOptions blocks = options_.blocks;
     blocks.measure = options_.scene == SceneMode::kRaw ? BlockChangeMeasure::kCoverage
                                                        : BlockChangeMeasure::kPoints;
-    block_tracker_ = std::make_unique<BlockTracker>(blocks);
+    // Binning is on the capture path of every frame: both cores (BM_BlockTrackerUpdate).
+    block_pool_ = std::make_unique<ParallelExecutor>(0);
+    block_tracker_ = std::make_unique<BlockTracker>(blocks, block_pool_.get());
   }
 }
 

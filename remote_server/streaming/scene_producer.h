@@ -109,7 +109,8 @@ class SceneProducer {
   std::unique_ptr<recon::SurfelFusion> fusion_;  // map mode
   std::unique_ptr<objects::ObjectPipeline> objects_;
   std::unique_ptr<objects::ObjectMaps> object_maps_;  // map mode with objects
-  std::unique_ptr<BlockTracker> block_tracker_;       // map mode with delta streaming
+  std::unique_ptr<ParallelExecutor> block_pool_;      // the block tracker's (before it)
+  std::unique_ptr<BlockTracker> block_tracker_;       // block streaming (map and raw mode)
   std::vector<std::uint32_t> pixels_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;

@@ -95,6 +95,35 @@ TEST(BlockTrackerTest, VersionsBumpOnlyForBlocksThatChanged) {
   EXPECT_EQ(Versions(*d).at(emptied), 2u);
 }
 
+TEST(BlockTrackerTest, APoolBinsTheSameBlocksAsOneThread) {
+  // Both change measures, over a sequence of edits (noise, a shifted copy): the same keys,
+  // versions, bounds and points, in the same order, with and without workers.
+  for (const BlockChangeMeasure measure :
+       {BlockChangeMeasure::kPoints, BlockChangeMeasure::kCoverage}) {
+    BlockTrackerOptions options;
+    options.measure = measure;
+    ParallelExecutor pool(3);
+    BlockTracker alone(options), pooled(options, &pool);
+    PointCloud map = Room();
+    std::mt19937 rng(3);
+    std::normal_distribution<float> n(0.0f, 0.004f);
+    for (int frame = 0; frame < 4; ++frame) {
+      const auto a = alone.Update(map), b = pooled.Update(map);
+      ASSERT_EQ(a->blocks.size(), b->blocks.size());
+      for (std::size_t i = 0; i < a->blocks.size(); ++i) {
+        const MapBlock &x = a->blocks[i], &y = b->blocks[i];
+        EXPECT_EQ(x.key, y.key);
+        EXPECT_EQ(x.version, y.version);
+        EXPECT_EQ(x.lo, y.lo);
+        EXPECT_EQ(x.hi, y.hi);
+        ASSERT_EQ(x.points->size(), y.points->size());
+        EXPECT_EQ(x.points->positions, y.points->positions);
+      }
+      for (auto& p : map.positions) p += Eigen::Vector3f(n(rng), n(rng), 0.01f * frame);
+    }
+  }
+}
+
 foveation::Gaze GazeAt(const Eigen::Vector3f& eye, const Eigen::Vector3f& target) {
   foveation::Gaze g;
   g.origin_m = eye;
