@@ -77,8 +77,8 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
   // a map of per-block index vectors that cost ~17 % of the server's CPU with 8 raw-mode clients
   // (perf, scripts/many-clients.sh; docs/delta_streaming.md). The points are binned in
   // kBinChunks ranges (in parallel with a pool), whose bins are merged in range order: the same
-  // sums, hence the same versions, whatever the number of workers (BM_BlockTrackerUpdate:
-  // 9.5 -> 5.4 ms on two cores).
+  // sums, hence the same versions, whatever the number of workers (BM_BlockTrackerUpdate/
+  // coverage:1, one run: 8.31 ms alone, 5.80 ms with the two-core pool).
   struct Bin {
     BlockKey key{};
     std::size_t count = 0;
