@@ -236,7 +236,12 @@ TEST(StreamingTest, RawBlockStreamMatchesTheRegionStreamInsideTheFovea) {
   for (int blocks = 0; blocks < 2; ++blocks) {
     SceneProducerOptions p = TestServer::Looped(30.0);
     p.map_blocks = blocks == 1;
-    TestServer server("synthetic:room-static?width=320&height=240&frames=1", p);
+    // The encode budget (DeltaFrameBuilderTest) spreads the first frame's blocks over as many
+    // frames as the machine is slow (under ASan, over more than ten); unbounded here, so that
+    // frames 10-19 see the client holding the whole frame on any machine.
+    StreamServerOptions unbounded;
+    unbounded.delta_map.encode_share_of_frame = 0.0;
+    TestServer server("synthetic:room-static?width=320&height=240&frames=1", p, unbounded);
     ClientAppOptions o = SmallClient(server.port(), "F2");
     o.frames = 20;
     o.save_frames_dir = testing::MakeScratchDir(blocks ? "raw-blocks" : "raw-regions");
