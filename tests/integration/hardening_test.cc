@@ -569,9 +569,8 @@ TEST(HardeningTest, ChunksFitTheClientsMessageLimit) {
   o.session.max_incoming_bytes = 64 * 1024;
   o.render = false;
   o.frames = 3;
-  // The split is under test, not the assembly deadline: a sanitized build's 18+ chunks of one
-  // frame can take longer than the default 100 ms to arrive (seen under TSan).
-  o.assembly_deadline_ms = 5000.0;
+  // The split is under test, not the assembly deadline (18+ chunks of one frame).
+  o.assembly_deadline_ms = testing::kWholeFrameDeadlineMs;
   std::size_t most_chunks = 0, points = 0;
   o.on_decoded = [&](const DecodedFrame& f) {
     EXPECT_TRUE(f.complete);

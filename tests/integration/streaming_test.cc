@@ -49,6 +49,7 @@ TEST_P(StreamModeTest, SyntheticFramesArriveCompleteAndRender) {
   TestServer server(kSmallScene);
   ClientAppOptions o = SmallClient(server.port(), "F2", GetParam());
   o.frames = 6;
+  o.assembly_deadline_ms = testing::kWholeFrameDeadlineMs;
   o.save_frames_dir = testing::MakeScratchDir("render");
   int checked = 0;
   o.on_decoded = [&](const DecodedFrame& f) {
@@ -107,6 +108,7 @@ TEST(StreamingTest, IclNuimFramesArrive) {
   for (auto mode : {proto::StreamMode::kSingle, proto::StreamMode::kParallel}) {
     ClientAppOptions o = SmallClient(server.port(), "F1", mode);
     o.frames = 4;
+    o.assembly_deadline_ms = testing::kWholeFrameDeadlineMs;
     o.on_decoded = [](const DecodedFrame& f) {
       EXPECT_TRUE(f.complete);
       EXPECT_EQ(f.failed_regions(), 0);

@@ -39,6 +39,7 @@ TEST_P(TlsModeTest, FramesArriveOverTls) {
   o.session.tls = *ctx;
   o.render = false;
   o.frames = 5;
+  o.assembly_deadline_ms = testing::kWholeFrameDeadlineMs;
   o.on_decoded = [](const DecodedFrame& f) {
     EXPECT_TRUE(f.complete);
     EXPECT_EQ(f.failed_regions(), 0);

@@ -86,6 +86,12 @@ inline ClientAppOptions SmallClient(std::uint16_t port, const std::string& condi
   return o;
 }
 
+// For tests that check every frame arrives whole: the stream is under test, not the client's
+// assembly deadline. A sanitized build can take longer than the default 100 ms between a
+// frame's first and last chunk (seen under TSan, single stream, TLS), and the frame is then
+// handed on partial.
+inline constexpr double kWholeFrameDeadlineMs = 5000.0;
+
 inline const char* kSmallScene = "synthetic?width=320&height=240";
 
 }  // namespace fr::testing
