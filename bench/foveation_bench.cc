@@ -22,6 +22,7 @@
 #include "foveation/foveated_sampler.h"
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/sources/back_projection.h"
+#include "remote_server/sources/depth_noise.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/streaming/map_blocks.h"
 
@@ -276,14 +277,34 @@ void BM_ObjectPipelineGeometricOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_ObjectPipelineGeometricOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// The embedded synthetic source: ray casting one 640×480 frame (the README demo's log_read).
+// The embedded synthetic source: ray casting one 640×480 frame (the README demo's log_read),
+// and with the structured-light noise model (noise:1, the noisy rows of docs/reconstruction.md).
 void BM_SyntheticFrame(benchmark::State& state) {
-  auto source = OpenSource("synthetic");
+  auto source = OpenSource(state.range(0) ? "synthetic?noise=kinect" : "synthetic");
   if (!source.ok()) std::abort();
   std::int64_t i = 0;
   for (auto _ : state) benchmark::DoNotOptimize((*source)->ReadFrame(i++ % 300));
 }
-BENCHMARK(BM_SyntheticFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_SyntheticFrame)
+    ->ArgName("noise")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The structured-light noise model alone, one thread, on the synthetic room's exact depth.
+void BM_StructuredLightNoise(benchmark::State& state) {
+  auto source = OpenSource("synthetic");
+  if (!source.ok()) std::abort();
+  auto frame = (*source)->ReadFrame(40);
+  if (!frame.ok()) std::abort();
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        ApplyStructuredLightNoise(frame->depth_m, frame->intrinsics, DepthNoiseOptions{}, 1, i++));
+  }
+}
+BENCHMARK(BM_StructuredLightNoise)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace fr

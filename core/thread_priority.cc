@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cstring>
 #include <string>
+#include <thread>
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -28,6 +29,25 @@ Status LowerThisThreadsPriority(int nice) {
 int ThisThreadsNice() {
   errno = 0;
   return getpriority(PRIO_PROCESS, ThisThreadId());  // -1 is a valid value; errno tells errors
+}
+
+void RunHalvesOnTwoThreads(int n, int nice, const std::function<void(int, int)>& rows) {
+  const int mid = n / 2;
+  if (nice > 0) {
+    // Fresh threads each call: a thread's nice value cannot be lowered back without privilege.
+    // (A failure leaves the thread at the caller's priority: the work is the same.)
+    auto background = [&](int begin, int end) {
+      (void)LowerThisThreadsPriority(nice);
+      rows(begin, end);
+    };
+    std::thread upper(background, 0, mid), lower(background, mid, n);
+    upper.join();
+    lower.join();
+    return;
+  }
+  std::thread lower(rows, mid, n);
+  rows(0, mid);
+  lower.join();
 }
 
 }  // namespace fr

@@ -2,6 +2,8 @@
 // latency-critical pipeline on the same cores.
 #pragma once
 
+#include <functional>
+
 #include "core/status.h"
 
 namespace fr {
@@ -14,5 +16,11 @@ Status LowerThisThreadsPriority(int nice);
 
 // The calling thread's nice value.
 int ThisThreadsNice();
+
+// Calls rows(begin, end) for the two halves of [0, n) on two threads and returns when both are
+// done. With nice > 0 both halves run on fresh threads lowered to `nice` (the caller is never
+// lowered); otherwise the caller takes the first half. Per-frame image work of the emulated
+// camera (ray casting, its noise model) uses this so it stays beneath the pipeline it feeds.
+void RunHalvesOnTwoThreads(int n, int nice, const std::function<void(int begin, int end)>& rows);
 
 }  // namespace fr

@@ -13,7 +13,9 @@
 //  4. quantisation in disparity, as the sensor measures it: d = f·b / z rounded to 1/8 pixel
 //     (b the projector–camera baseline), z = f·b / d — steps q = z² / (8·f·b) that grow with z²;
 //  5. nothing nearer than the minimum range.
-// Deterministic for (seed, frame): the same frame always gets the same noise.
+// Deterministic for (seed, frame): the same frame always gets the same noise. Each pixel's draws
+// come from a counter-based generator keyed by (seed, frame, pixel), so a pixel's noise depends
+// on no other pixel and rows can be made on any number of threads with the same result.
 #pragma once
 
 #include <cstdint>
@@ -39,5 +41,12 @@ struct DepthNoiseOptions {
 cv::Mat ApplyStructuredLightNoise(const cv::Mat& depth_m, const CameraIntrinsics& k,
                                   const DepthNoiseOptions& options, std::uint64_t seed,
                                   std::int64_t frame);
+
+// Rows [row_begin, row_end) of the same capture, written into `out` (CV_32FC1, the size of
+// `depth_m`, made by the caller); other rows of `out` are left alone. Calls on disjoint row
+// ranges may run concurrently.
+void ApplyStructuredLightNoiseToRows(const cv::Mat& depth_m, const CameraIntrinsics& k,
+                                     const DepthNoiseOptions& options, std::uint64_t seed,
+                                     std::int64_t frame, int row_begin, int row_end, cv::Mat* out);
 
 }  // namespace fr

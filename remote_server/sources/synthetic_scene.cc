@@ -4,7 +4,6 @@
 #include <array>
 #include <cmath>
 #include <random>
-#include <thread>
 
 #include "core/camera_geometry.h"
 #include "core/thread_priority.h"
@@ -344,25 +343,9 @@ void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera,
   if (labels) labels->create(k.height, k.width, CV_16UC1);
   int tiles_x = 0;
   const std::vector<Candidates> tiles = TileCandidates(t_s, T_world_camera, &tiles_x);
-  const int mid = k.height / 2;
-  auto rows = [&](int begin, int end) {
+  RunHalvesOnTwoThreads(k.height, options_.render_nice, [&](int begin, int end) {
     RenderRows(begin, end, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
-  };
-  if (options_.render_nice > 0) {
-    // Fresh threads each frame: a thread's nice value cannot be lowered back without privilege.
-    // (A failure leaves the thread at the caller's priority: the frame is the same.)
-    auto background = [&](int begin, int end) {
-      (void)LowerThisThreadsPriority(options_.render_nice);
-      rows(begin, end);
-    };
-    std::thread upper(background, 0, mid), lower(background, mid, k.height);
-    upper.join();
-    lower.join();
-    return;
-  }
-  std::thread lower(rows, mid, k.height);
-  rows(0, mid);
-  lower.join();
+  });
 }
 
 Status SyntheticSceneOptions::Validate() const {

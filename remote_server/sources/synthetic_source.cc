@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/thread_priority.h"
 #include "remote_server/sources/depth_noise.h"
 
 namespace fr {
@@ -51,8 +52,14 @@ StatusOr<RgbdFrame> SyntheticSource::ReadFrameWithLabels(std::int64_t index, cv:
   f.T_world_camera = scene_.CameraPose(scene_t);
   scene_.Render(scene_t, *f.T_world_camera, &f.rgb, &f.depth_m, labels);
   if (noisy_) {
-    f.depth_m = ApplyStructuredLightNoise(f.depth_m, f.intrinsics, DepthNoiseOptions{},
-                                          scene_.options().seed, index);
+    // On the render's two threads and at its priority (the noise was most of a noisy frame:
+    // BM_SyntheticFrame/noise).
+    cv::Mat noisy(f.depth_m.size(), CV_32FC1);
+    RunHalvesOnTwoThreads(f.depth_m.rows, scene_.options().render_nice, [&](int begin, int end) {
+      ApplyStructuredLightNoiseToRows(f.depth_m, f.intrinsics, DepthNoiseOptions{},
+                                      scene_.options().seed, index, begin, end, &noisy);
+    });
+    f.depth_m = noisy;
   }
   return f;
 }

@@ -93,6 +93,19 @@ TEST(DepthNoiseTest, TheSameFrameGetsTheSameNoiseAndAnotherFrameOther) {
   EXPECT_GT(cv::norm(a, c, cv::NORM_L1), 0.0);
 }
 
+// Each pixel draws its own numbers: any split of the rows (threads) gives the same capture.
+TEST(DepthNoiseTest, RowsMadeSeparatelyAreTheWholeCapture) {
+  const CameraIntrinsics k = Kinect();
+  cv::Mat exact(480, 640, CV_32FC1, cv::Scalar(2.5));
+  exact(cv::Rect(200, 100, 160, 200)).setTo(1.2);  // edges and lateral draws across the splits
+  const cv::Mat whole = ApplyStructuredLightNoise(exact, k, DepthNoiseOptions{}, 3, 9);
+  cv::Mat pieces(exact.size(), CV_32FC1, cv::Scalar(-1));
+  for (const auto& [begin, end] : {std::pair{0, 101}, {101, 102}, {102, 480}})
+    ApplyStructuredLightNoiseToRows(exact, k, DepthNoiseOptions{}, 3, 9, begin, end, &pieces);
+  EXPECT_EQ(cv::norm(whole, pieces, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::countNonZero(whole), 640 * 480 * 9 / 10);
+}
+
 TEST(DepthNoiseTest, TheSyntheticSourceTakesNoiseAndSpeedFromItsUri) {
   auto exact = OpenSource("synthetic?width=160&height=120");
   auto noisy = OpenSource("synthetic?width=160&height=120&noise=kinect");
