@@ -174,28 +174,35 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
     double allowed =
         std::max<double>(options_.change_fraction * ref.measured, options_.min_changed_points);
     double move_allowed = options_.move_threshold_m;
+    double colour_allowed = options_.colour_threshold;
     if (coverage) {
-      // A noisy sensor moves a block's cell count and mean from frame to frame while its
-      // surface stays: only a change beyond kJitterMultiple times that jitter (a running mean
-      // of the frame-to-frame differences) is the surface's.
+      // A noisy sensor moves a block's cell count, mean and mean colour from frame to frame
+      // while its surface stays (the colour: other pixels of a textured surface fall into the
+      // block as the view shifts, and the camera's exposure breathes): only a change beyond
+      // kJitterMultiple times that jitter (a running mean of the frame-to-frame differences)
+      // is the surface's.
       if (ref.seen) {
         const double d_measured =
             std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.last_measured));
         const double d_mean = (mean - ref.last_mean).norm();
+        const double d_colour = (colour - ref.last_colour).cwiseAbs().maxCoeff();
         ref.jitter_measured += kJitterRate * (d_measured - ref.jitter_measured);
         ref.jitter_mean_m += kJitterRate * (d_mean - ref.jitter_mean_m);
+        ref.jitter_colour += kJitterRate * (d_colour - ref.jitter_colour);
       }
       ref.seen = true;
       ref.last_measured = bin.measured();
       ref.last_mean = mean;
+      ref.last_colour = colour;
       allowed = std::max(allowed, kJitterMultiple * ref.jitter_measured);
       move_allowed = std::max(move_allowed, kJitterMultiple * ref.jitter_mean_m);
+      colour_allowed = std::max(colour_allowed, kJitterMultiple * ref.jitter_colour);
     }
     const double difference =
         std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.measured));
     const bool changed = ref.version == 0 || difference > allowed ||
                          (mean - ref.mean).norm() > move_allowed ||
-                         (colour - ref.colour).cwiseAbs().maxCoeff() > options_.colour_threshold;
+                         (colour - ref.colour).cwiseAbs().maxCoeff() > colour_allowed;
     if (!changed) continue;
     auto points = std::make_shared<PointCloud>();
     points->reserve(bin.count);

@@ -94,11 +94,13 @@ class BlockTracker {
   struct Reference {
     std::uint32_t version = 0;
     std::size_t measured = 0;  // points or occupied cells (options_.measure)
-    // kCoverage: the previous frame's measure and mean, and the running mean of their changes.
+    // kCoverage: the previous frame's measure, mean and mean colour, and the running means of
+    // their changes.
     bool seen = false;
     std::size_t last_measured = 0;
     Eigen::Vector3d last_mean = Eigen::Vector3d::Zero();
-    double jitter_measured = 0.0, jitter_mean_m = 0.0;
+    Eigen::Vector3d last_colour = Eigen::Vector3d::Zero();
+    double jitter_measured = 0.0, jitter_mean_m = 0.0, jitter_colour = 0.0;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Vector3d colour = Eigen::Vector3d::Zero();
     MapBlock block;

@@ -548,6 +548,32 @@ TEST(BlockTrackerTest, CoverageIgnoresTheSamplingDensityAndSeesNewSurface) {
   }
 }
 
+// Raw mode: a block's mean colour that flickers from frame to frame (other pixels of a textured
+// surface fall into it as the view shifts, the exposure breathes) is learned as jitter and stops
+// bumping; a real recolouring still bumps every block. (Before the colour's jitter term, a
+// flicker of ±8 against the threshold of 6 bumped every block every frame.)
+TEST(BlockTrackerTest, CoverageLearnsColourFlickerAndStillSeesARecolouring) {
+  BlockTrackerOptions options;
+  options.block_size_m = 0.5;
+  options.measure = BlockChangeMeasure::kCoverage;
+  BlockTracker tracker(options);
+  const auto blue_shifted = [](int shift) {
+    PointCloud c = Room();
+    for (auto& rgb : c.colours_rgb)
+      rgb[2] = static_cast<std::uint8_t>(std::clamp(rgb[2] + shift, 0, 255));
+    return c;
+  };
+  std::shared_ptr<const BlockSnapshot> s;
+  for (int f = 0; f < 10; ++f) s = tracker.Update(blue_shifted(f % 2 ? 8 : -8));
+  const auto learned = Versions(*s);
+  for (int f = 10; f < 30; ++f) s = tracker.Update(blue_shifted(f % 2 ? 8 : -8));
+  EXPECT_EQ(Versions(*s), learned) << "the flicker bumped blocks after it was learned";
+  const auto recoloured = tracker.Update(blue_shifted(100));
+  std::size_t bumped = 0;
+  for (const auto& b : recoloured->blocks) bumped += b.version != learned.at(b.key);
+  EXPECT_EQ(bumped, recoloured->blocks.size());
+}
+
 TEST(BlockEncodeCacheTest, ManyClientsMissingOneBlockEncodeItOnce) {
   BlockEncodeCache cache(std::size_t{1} << 20);
   const BlockEncodeCache::Key key{{1, 2, 3}, 2, 2, 7};
