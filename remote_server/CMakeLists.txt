@@ -16,7 +16,7 @@ install(TARGETS fr_remote_server EXPORT frTargets)
 fr_add_executable(rgbd_log
   SOURCES tools/rgbd_log_main.cc tools/source_cli.cc tools/rgbd_log/common.cc tools/rgbd_log/info.cc
           tools/rgbd_log/convert.cc tools/rgbd_log/cloud.cc tools/rgbd_log/fuse.cc
-          tools/rgbd_log/objects.cc
+          tools/rgbd_log/objects.cc tools/rgbd_log/ate.cc
   DEPS fr::objects CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 fr_add_executable(remote_server

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <Eigen/Geometry>
 
@@ -58,6 +59,46 @@ StatusOr<TrajectoryError> CompareTrajectories(const std::vector<Eigen::Isometry3
     e.rpe_rotation_rmse_deg = std::sqrt(r_sq / pairs);
   }
   return e;
+}
+
+AssociatedTrajectories AssociateByTime(const std::vector<dataset_io::StampedPose>& estimate,
+                                       const std::vector<dataset_io::StampedPose>& reference,
+                                       double max_gap_s) {
+  // Candidate pairs: each estimate sample with its two neighbours in time in the reference
+  // (sorted by time) — the nearest one is among them.
+  std::vector<std::size_t> order(reference.size());
+  for (std::size_t j = 0; j < order.size(); ++j) order[j] = j;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return reference[a].t < reference[b].t; });
+  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;  // gap, estimate, reference
+  for (std::size_t i = 0; i < estimate.size(); ++i) {
+    const double t = estimate[i].t;
+    auto it = std::lower_bound(order.begin(), order.end(), t,
+                               [&](std::size_t j, double time) { return reference[j].t < time; });
+    for (auto c : {it, it == order.begin() ? order.end() : it - 1}) {
+      if (c == order.end()) continue;
+      const double gap = std::abs(reference[*c].t - t);
+      if (gap <= max_gap_s) candidates.emplace_back(gap, i, *c);
+    }
+  }
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<bool> estimate_used(estimate.size(), false), reference_used(reference.size(), false);
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  for (const auto& [gap, i, j] : candidates) {
+    if (estimate_used[i] || reference_used[j]) continue;
+    estimate_used[i] = reference_used[j] = true;
+    pairs.emplace_back(i, j);
+  }
+  std::sort(pairs.begin(), pairs.end(), [&](const auto& a, const auto& b) {
+    return estimate[a.first].t < estimate[b.first].t;
+  });
+  AssociatedTrajectories out;
+  for (const auto& [i, j] : pairs) {
+    out.estimate.push_back(estimate[i].T_world_camera);
+    out.reference.push_back(reference[j].T_world_camera);
+    out.estimate_times.push_back(estimate[i].t);
+  }
+  return out;
 }
 
 }  // namespace fr::recon

@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "core/status.h"
+#include "remote_server/sources/dataset_io.h"
 
 namespace fr::recon {
 
@@ -23,5 +24,17 @@ struct TrajectoryError {
 StatusOr<TrajectoryError> CompareTrajectories(const std::vector<Eigen::Isometry3d>& estimate,
                                               const std::vector<Eigen::Isometry3d>& truth,
                                               int rpe_delta = 1);
+
+// Pairs two timestamped trajectories as the TUM benchmark's associate.py does: every estimate
+// sample with the reference sample nearest in time, kept when they are at most `max_gap_s` apart;
+// greedily by smallest gap first, so that no sample of either is used twice. The pairs come out
+// in the estimate's time order, index-aligned for CompareTrajectories.
+struct AssociatedTrajectories {
+  std::vector<Eigen::Isometry3d> estimate, reference;
+  std::vector<double> estimate_times;
+};
+AssociatedTrajectories AssociateByTime(const std::vector<dataset_io::StampedPose>& estimate,
+                                       const std::vector<dataset_io::StampedPose>& reference,
+                                       double max_gap_s);
 
 }  // namespace fr::recon

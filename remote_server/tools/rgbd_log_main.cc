@@ -10,6 +10,8 @@
 //   rgbd_log objects <uri> [--detector-model M] [--every N] [--json F] [--save-dir D]
 //                                         object layer: what is detected and segmented, and how
 //                                         fast
+//   rgbd_log ate <estimate> <reference> [--max-gap s] [--json F]
+//                                         two TUM-format trajectories: ATE and RPE
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -26,7 +28,8 @@ int main(int argc, char** argv) {
   const std::vector<cmd::Subcommand> commands = {
       cmd::AddInfoCommand(&app, &cli),   cmd::AddConvertCommand(&app, &cli),
       cmd::AddExportCommand(&app, &cli), cmd::AddCloudCommand(&app, &cli),
-      cmd::AddFuseCommand(&app, &cli),   cmd::AddObjectsCommand(&app, &cli)};
+      cmd::AddFuseCommand(&app, &cli),   cmd::AddObjectsCommand(&app, &cli),
+      cmd::AddAteCommand(&app)};
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
   if (const fr::Status s = cli.Finish(); !s.ok()) return cmd::Fail(s);

@@ -452,6 +452,42 @@ TEST(TrajectoryMetricsTest, AteIsInvariantToARigidOffsetAndRpeSeesDrift) {
   EXPECT_FALSE(CompareTrajectories(drift, {truth.begin(), truth.begin() + 10}).ok());
 }
 
+TEST(TrajectoryMetricsTest, AssociationPairsNearestSamplesOnceWithinTheGap) {
+  // Estimate at 0, 0.1, ..., 0.9 s, pose i at x = i, and one more at 0.312 s (x = 100) that
+  // competes with 0.3 s for the same reference sample and loses. The reference has the poses
+  // 5 ms later, none near 0.5 s, in shuffled time order.
+  const auto pose_at_x = [](double x) {
+    dataset_io::StampedPose p;
+    p.T_world_camera.translation() = Eigen::Vector3d(x, 0, 0);
+    return p;
+  };
+  std::vector<dataset_io::StampedPose> estimate, reference;
+  for (int i = 0; i < 10; ++i) {
+    estimate.push_back(pose_at_x(i));
+    estimate.back().t = 0.1 * i;
+    if (i == 5) continue;
+    reference.push_back(pose_at_x(i));
+    reference.back().t = 0.1 * i + 0.005;
+  }
+  estimate.push_back(pose_at_x(100));
+  estimate.back().t = 0.312;
+  std::swap(reference[0], reference[3]);
+  const AssociatedTrajectories pairs = AssociateByTime(estimate, reference, 0.02);
+  ASSERT_EQ(pairs.estimate.size(), 9u);  // 0.5 s has nothing within 20 ms, 0.312 s lost
+  for (std::size_t k = 0; k < pairs.estimate.size(); ++k) {
+    EXPECT_EQ(pairs.estimate[k].translation().x(), pairs.reference[k].translation().x())
+        << "pair " << k << " at " << pairs.estimate_times[k] << " s";
+    if (k > 0) {
+      EXPECT_GT(pairs.estimate_times[k], pairs.estimate_times[k - 1]);
+    }
+  }
+  EXPECT_EQ(AssociateByTime(estimate, reference, 0.001).estimate.size(), 0u);
+  // Paired like this, an estimate shifted in space and time scores as exact.
+  auto e = CompareTrajectories(pairs.estimate, pairs.reference);
+  ASSERT_TRUE(e.ok());
+  EXPECT_LT(e->ate_rmse_m, 1e-9);
+}
+
 TEST(RealDataReconstructionTest, SevenScenesKitchenTracksWithinBound) {
   FR_REQUIRE_DATASET(dir, "7scenes_redkitchen");
   auto source = OpenSource("7scenes:" + dir);

@@ -25,6 +25,7 @@ Subcommand AddExportCommand(CLI::App* app, SourceCli* cli);   // -> ICL-NUIM / T
 Subcommand AddCloudCommand(CLI::App* app, SourceCli* cli);
 Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli);
 Subcommand AddObjectsCommand(CLI::App* app, SourceCli* cli);
+Subcommand AddAteCommand(CLI::App* app);  // two trajectory files, no source
 
 // Prints "rgbd_log: <status>" and returns 1.
 int Fail(const Status& s);
