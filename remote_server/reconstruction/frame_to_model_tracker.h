@@ -39,10 +39,12 @@ StatusOr<RobustLoss> RobustLossFromString(const std::string& s);  // "huber" | "
 float RobustWeight(RobustLoss loss, float r, float sigma);
 
 struct TrackerOptions {
-  // Per pyramid level, finest first. Two each: from the constant-velocity guess Gauss–Newton has
-  // converged by then; more iterations (ElasticFusion's 10/5/4) measured no better on any dataset
-  // and slightly worse on 7-Scenes (docs/reconstruction.md, iteration sweep).
-  std::vector<int> iterations = {2, 2, 2};
+  // Per pyramid level, finest first. From the constant-velocity guess the two coarse levels
+  // converge in two each and one step at full resolution refines what they leave: a second one
+  // changed no ATE on the seven-row table by more than 0.01 cm and cost a third of the tracking
+  // time; more iterations (ElasticFusion's 10/5/4) measured no better on any dataset
+  // (docs/reconstruction.md, iteration sweeps).
+  std::vector<int> iterations = {1, 2, 2};
   float rgb_weight = 0.1f;
   bool use_rgb = true;
   RobustLoss loss = RobustLoss::kHuber;

@@ -16,6 +16,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "core/frame_memory_cli.h"
 #include "core/log_cli.h"
 #include "remote_server/tools/rgbd_log/commands.h"
 #include "remote_server/tools/source_cli.h"
@@ -30,8 +31,11 @@ int main(int argc, char** argv) {
       cmd::AddExportCommand(&app, &cli), cmd::AddCloudCommand(&app, &cli),
       cmd::AddFuseCommand(&app, &cli),   cmd::AddObjectsCommand(&app, &cli),
       cmd::AddAteCommand(&app)};
+  fr::FrameMemoryOption frame_memory;  // fuse and objects allocate frame-sized buffers per frame
+  frame_memory.AddTo(&app);
   fr::log::AddLogLevelOption(&app);
   CLI11_PARSE(app, argc, argv);
+  frame_memory.Apply();
   if (const fr::Status s = cli.Finish(); !s.ok()) return cmd::Fail(s);
   for (const cmd::Subcommand& c : commands) {
     if (c.app->parsed()) return c.run();

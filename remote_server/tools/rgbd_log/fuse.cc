@@ -185,7 +185,7 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
   fuse->add_option("--iterations", a->iterations,
-                   "the model tracker's Gauss-Newton iterations per level, finest first (2,2,2)")
+                   "the model tracker's Gauss-Newton iterations per level, finest first (1,2,2)")
       ->delimiter(',');
   fuse->add_option("--convergence-step", a->convergence_step,
                    "stop a level when the step's norm falls below this (default 1e-6)");
