@@ -4,6 +4,9 @@
 // rgbd_log fuse before the tracker used these).
 #pragma once
 
+#include <cmath>
+#include <cstdint>
+
 #include <Eigen/Core>
 
 namespace fr {
@@ -19,5 +22,23 @@ inline Eigen::Vector3f Rotate(const Eigen::Matrix3f& R, const Eigen::Vector3f& v
 
 // The nearest integer, halves away from zero (std::lround's rule) for |x| < 2^22.
 inline int RoundToInt(float x) { return static_cast<int>(x >= 0.0f ? x + 0.5f : x - 0.5f); }
+// The same for doubles, |x| < 2^31 (std::lround and std::round were 5.1 % and 3.9 % of
+// BM_StructuredLightNoise, libm calls).
+inline int RoundToInt(double x) { return static_cast<int>(x >= 0.0 ? x + 0.5 : x - 0.5); }
+
+// acos(x) for x in [0, 1], within 2e-8 rad: √(1 − x) times a degree-7 polynomial
+// (Abramowitz & Stegun 4.4.46). glibc's acos was 13.6 % of BM_StructuredLightNoise (perf).
+inline double AcosOfUnit(double x) {
+  const double p =
+      ((((((-0.0012624911 * x + 0.0066700901) * x - 0.0170881256) * x + 0.0308918810) * x -
+         0.0501743046) *
+            x +
+        0.0889789874) *
+           x -
+       0.2145988016) *
+          x +
+      1.5707963050;
+  return std::sqrt(1.0 - x) * p;
+}
 
 }  // namespace fr

@@ -30,6 +30,7 @@ fr_add_test(core_test
   SOURCES core/status_test.cc core/camera_intrinsics_test.cc core/ply_io_test.cc
           core/progress_line_test.cc core/statistics_test.cc core/parallel_executor_test.cc
           core/thread_priority_test.cc core/frame_memory_test.cc core/splitmix64_test.cc
+          core/hot_path_math_test.cc
   DEPS fr::core)
 # OpenNI2's drivers are dlopen'ed plugins that leak at shutdown and are unloaded before
 # LeakSanitizer reports, so their frames cannot be suppressed by name: no leak check here.

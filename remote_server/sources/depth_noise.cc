@@ -8,6 +8,7 @@
 #include <boost/random/normal_distribution.hpp>
 
 #include "core/camera_geometry.h"
+#include "core/hot_path_math.h"
 #include "core/splitmix64.h"
 #include "core/units.h"
 #include "core/validate.h"
@@ -26,6 +27,8 @@ cv::Mat ApplyStructuredLightNoise(const cv::Mat& depth_m, const CameraIntrinsics
 // pointers, the rays' normalised coordinates per column and row, border pixels skipped at once,
 // Boost's ziggurat drawing only for pixels that keep a depth): BM_StructuredLightNoise 59.5 and
 // 66.7 → 30.1 and 31.3 ms on one thread (old and new builds alternating, two runs of five).
+// Then the libm calls written out (acos, lround, round: 22.6 % of it in perf), one square root
+// for the incidence angle's cosine instead of two, and the quantisation's constants folded.
 void ApplyStructuredLightNoiseToRows(const cv::Mat& depth_m, const CameraIntrinsics& k,
                                      const DepthNoiseOptions& o, std::uint64_t seed,
                                      std::int64_t frame, int row_begin, int row_end, cv::Mat* out) {
@@ -41,6 +44,10 @@ void ApplyStructuredLightNoiseToRows(const cv::Mat& depth_m, const CameraIntrins
   const double half_pi = kPi / 2;
   const double theta_max = DegToRad(o.grazing_limit_deg);
   const double fb = k.fx * o.baseline_m;
+  // Disparity in 1/steps pixels is fb·steps / z: the quantised depth is fb·steps / round(that).
+  const float fb_steps = static_cast<float>(fb * o.disparity_steps_px);
+  const float inv_fb_steps = 1.0f / fb_steps;
+  const float min_range_m = static_cast<float>(o.min_range_m);
   // The ray through pixel (u, v) is (x[u], y[v], 1).
   std::vector<double> x(cols);
   for (int u = 0; u < cols; ++u) x[u] = PixelToNormalised(k, u, 0).x();
@@ -67,33 +74,35 @@ void ApplyStructuredLightNoiseToRows(const cv::Mat& depth_m, const CameraIntrins
       const Eigen::Vector3d dv(x[u] * (zd - zu), y_down * zd - y_up * zu, zd - zu);
       const Eigen::Vector3d n = du.cross(dv);
       const Eigen::Vector3d ray(x[u] * z, y_mid * z, z);
-      const double nn = n.norm(), rn = ray.norm();
-      if (nn <= 0.0) continue;
-      const double theta = std::acos(std::min(1.0, std::abs(n.dot(ray)) / (nn * rn)));
+      const double nn_rn = n.squaredNorm() * ray.squaredNorm();
+      if (nn_rn <= 0.0) continue;
+      const double theta = AcosOfUnit(std::min(1.0, std::abs(n.dot(ray)) / std::sqrt(nn_rn)));
       if (theta > theta_max) continue;
       const double slant = theta / (half_pi - theta);
       SplitMix64 rng = SplitMix64::Stream(key, static_cast<std::uint64_t>(v) * cols + u);
       // 2. Lateral: the depth of a displaced pixel.
       const double nu = normal(rng), nv = normal(rng);
       const double sigma_l = 0.8 + 0.035 * slant;
-      const int us = std::clamp(static_cast<int>(std::lround(u + sigma_l * nu)), 0, cols - 1);
-      const int vs = std::clamp(static_cast<int>(std::lround(v + sigma_l * nv)), 0, rows - 1);
-      const double zs = depth_m.ptr<float>(vs)[us];
-      if (zs <= 0.0) continue;
+      const int us = std::clamp(RoundToInt(u + sigma_l * nu), 0, cols - 1);
+      const int vs = std::clamp(RoundToInt(v + sigma_l * nv), 0, rows - 1);
+      const float zs = depth_m.ptr<float>(vs)[us];
+      if (zs <= 0.0f) continue;
       // 3. Axial: Nguyen's σ_z was measured on real captures, whose depth was already
       // quantised; the quantisation of step 4 (uniform, variance q²/12) is taken out of it so
-      // that the total spread is σ_z, not more.
-      const double sigma_z =
-          0.0012 + 0.0019 * (zs - 0.4) * (zs - 0.4) + 0.0001 / std::sqrt(zs) * slant * slant;
-      const double q = zs * zs / (fb * o.disparity_steps_px);
-      const double sigma_a = std::sqrt(std::max(0.0, sigma_z * sigma_z - q * q / 12.0));
-      const double nz = normal(rng);
-      const double zn = zs + sigma_a * nz;
-      if (zn < o.min_range_m) continue;
-      // 4. Disparity quantisation.
-      const double d = std::round(fb / zn * o.disparity_steps_px) / o.disparity_steps_px;
-      if (d <= 0.0) continue;
-      out_row[u] = static_cast<float>(fb / d);
+      // that the total spread is σ_z, not more. (In float, as the depth is: the square roots
+      // and divisions of this tail were half of the kernel in double.)
+      const float slant_f = static_cast<float>(slant);
+      const float sigma_z = 0.0012f + 0.0019f * (zs - 0.4f) * (zs - 0.4f) +
+                            0.0001f / std::sqrt(zs) * slant_f * slant_f;
+      const float q = zs * zs * inv_fb_steps;
+      const float sigma_a = std::sqrt(std::max(0.0f, sigma_z * sigma_z - q * q * (1.0f / 12.0f)));
+      const float nz = static_cast<float>(normal(rng));
+      const float zn = zs + sigma_a * nz;
+      if (zn < min_range_m || zn < 1e-3f) continue;  // (1 mm: the disparity stays finite)
+      // 4. Disparity quantisation (zn > 0 here, so rounding is + 0.5 and truncation).
+      const float steps = static_cast<float>(static_cast<std::int32_t>(fb_steps / zn + 0.5f));
+      if (steps <= 0.0f) continue;
+      out_row[u] = fb_steps / steps;
     }
   }
 }
