@@ -112,6 +112,12 @@ StatusOr<std::vector<StampedPose>> LoadTumTrajectory(const std::string& path) {
       return MalformedError(where + ": pose line needs 8 values (t tx ty tz qx qy qz qw), got " +
                             std::to_string(v.size()));
     }
+    for (std::size_t i = 0; i < 4; ++i) {
+      if (!std::isfinite(v[i])) {
+        static const char* const kField[] = {"timestamp", "tx", "ty", "tz"};
+        return MalformedError(where + ": pose line's " + kField[i] + " is not finite");
+      }
+    }
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     const double norm = q.norm();
     if (!std::isfinite(norm) || std::abs(norm - 1.0) > 1e-2) {

@@ -86,6 +86,15 @@ TEST(BadInputTest, UnparsablePoseLineNamesFileAndLine) {
   ExpectMessageHas(s.status(), "groundtruth.txt:8", "'three'");
 }
 
+TEST(BadInputTest, NonFinitePoseNamesFileLineAndField) {
+  const std::string dir = MakeIclDir();
+  const fs::path gt = fs::path(dir) / "groundtruth.txt";
+  std::ofstream(gt, std::ios::app) << "0.5 1 nan 3 0 0 0 1\n";
+  const auto s = OpenSource("icl:" + dir);
+  ASSERT_FALSE(s.ok());
+  ExpectMessageHas(s.status(), "groundtruth.txt:8", "ty is not finite");
+}
+
 TEST(BadInputTest, SkipPolicyCountsAndStopPolicyStops) {
   const std::string dir = MakeIclDir();
   fs::remove(fs::path(dir) / "depth" / "1.png");
