@@ -1,5 +1,6 @@
 #include "core/camera_intrinsics.h"
 
+#include <cmath>
 #include <sstream>
 #include <vector>
 
@@ -14,9 +15,14 @@ Status CameraIntrinsics::Validate() const {
     return InvalidArgumentError("intrinsics: fx and fy must be > 0, got fx=" + std::to_string(fx) +
                                 " fy=" + std::to_string(fy));
   }
-  if (cx < 0.0 || cx > width || cy < 0.0 || cy > height) {
+  if (!(cx >= 0.0 && cx <= width && cy >= 0.0 && cy <= height)) {  // (NaN fails too)
     return InvalidArgumentError("intrinsics: principal point (" + std::to_string(cx) + ", " +
                                 std::to_string(cy) + ") lies outside the image");
+  }
+  if (!std::isfinite(k1) || !std::isfinite(k2) || !std::isfinite(p1) || !std::isfinite(p2)) {
+    return InvalidArgumentError(
+        "intrinsics: distortion coefficients (k1, k2, p1, p2) must be "
+        "finite");
   }
   return Status::Ok();
 }

@@ -89,6 +89,13 @@ TEST(CameraIntrinsicsTest, RejectsBadValuesNamingThem) {
   const auto neg = ParseIntrinsicsValues("-1,525,319.5,239.5");
   ASSERT_FALSE(neg.ok());
   EXPECT_NE(neg.status().message().find("fx"), std::string::npos);
+  // Not-a-number passes a "< 0" test: it must fail the checks all the same.
+  const auto nan_centre = ParseIntrinsicsValues("525,525,nan,239.5");
+  ASSERT_FALSE(nan_centre.ok());
+  EXPECT_NE(nan_centre.status().message().find("principal point"), std::string::npos);
+  const auto nan_k1 = ParseIntrinsicsValues("525,525,319.5,239.5,nan,0,0,0");
+  ASSERT_FALSE(nan_k1.ok());
+  EXPECT_NE(nan_k1.status().message().find("distortion"), std::string::npos);
 }
 
 }  // namespace
