@@ -1,6 +1,7 @@
 #include "remote_server/sources/source_uri.h"
 
 #include <array>
+#include <cmath>
 
 namespace fr {
 namespace {
@@ -12,17 +13,29 @@ StatusOr<double> ParseDouble(const std::string& key, const std::string& value) {
   try {
     std::size_t used = 0;
     double v = std::stod(value, &used);
-    if (used == value.size()) return v;
+    if (used == value.size() && std::isfinite(v)) return v;
   } catch (const std::exception&) {
   }
   return InvalidArgumentError("source URI: query key '" + key + "': '" + value +
                               "' is not a number");
 }
 
+// An integral query value within [lo, hi] (a cast of anything else to an integer is undefined).
+StatusOr<std::int64_t> ParseInteger(const std::string& key, const std::string& value, double lo,
+                                    double hi) {
+  FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
+  if (v != std::floor(v) || v < lo || v > hi) {
+    return InvalidArgumentError("source URI: query key '" + key + "': '" + value +
+                                "' is not an integer in [" + std::to_string(std::int64_t(lo)) +
+                                ", " + std::to_string(std::int64_t(hi)) + "]");
+  }
+  return static_cast<std::int64_t>(v);
+}
+
 }  // namespace
 
 Status SourceOptions::Validate() const {
-  if (depth_scale < 0.0) {
+  if (!(depth_scale >= 0.0) || !std::isfinite(depth_scale)) {
     return InvalidArgumentError("depth_scale must be >= 0 (0 = format default), got " +
                                 std::to_string(depth_scale));
   }
@@ -96,21 +109,20 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       options->synthetic_noise = value;
       continue;
     }
-    FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
-    if (key == "depth_scale") {
-      options->depth_scale = v;
-    } else if (key == "max_gap_s") {
-      options->max_gap_s = v;
-    } else if (key == "width") {
-      options->width = static_cast<int>(v);
-    } else if (key == "height") {
-      options->height = static_cast<int>(v);
+    if (key == "width" || key == "height") {
+      FR_ASSIGN_OR_RETURN(const std::int64_t n, ParseInteger(key, value, 0, 1 << 20));
+      (key == "width" ? options->width : options->height) = static_cast<int>(n);
     } else if (key == "seed") {
-      options->seed = static_cast<std::uint32_t>(v);
+      FR_ASSIGN_OR_RETURN(const std::int64_t n, ParseInteger(key, value, 0, 4294967295.0));
+      options->seed = static_cast<std::uint32_t>(n);
     } else if (key == "frames") {
-      options->synthetic_frames = static_cast<std::int64_t>(v);
-    } else if (key == "speed") {
-      options->synthetic_speed = v;
+      FR_ASSIGN_OR_RETURN(const std::int64_t n, ParseInteger(key, value, 1, 1e15));
+      options->synthetic_frames = n;
+    } else if (key == "depth_scale" || key == "max_gap_s" || key == "speed") {
+      FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
+      (key == "depth_scale" ? options->depth_scale
+       : key == "max_gap_s" ? options->max_gap_s
+                            : options->synthetic_speed) = v;
     } else {
       return InvalidArgumentError(
           "source URI: unknown query key '" + key +

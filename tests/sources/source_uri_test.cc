@@ -1,5 +1,8 @@
 #include "remote_server/sources/source_uri.h"
 
+#include <cmath>
+#include <string>
+
 #include <gtest/gtest.h>
 
 #include "remote_server/sources/source_factory.h"
@@ -40,6 +43,23 @@ TEST(SourceUriTest, RejectsUnknownSchemeAndKeys) {
   EXPECT_FALSE(s.ok());
   EXPECT_NE(s.message().find("'colour'"), std::string::npos);
   EXPECT_FALSE(OpenSource("icl:").ok());
+}
+
+TEST(SourceUriTest, NonFiniteAndNonIntegralValuesAreRefusedNamingTheKey) {
+  // Casting NaN or 1e30 to an integer is undefined: such values never reach the options.
+  for (const char* query : {"width=nan", "height=1e30", "seed=-1", "seed=2.5", "frames=inf",
+                            "depth_scale=nan", "speed=inf", "max_gap_s=nan"}) {
+    const auto u = SourceUri::Parse(std::string("synthetic?") + query);
+    ASSERT_TRUE(u.ok()) << query;
+    SourceOptions o;
+    const Status s = u->ApplyQuery(&o);
+    EXPECT_FALSE(s.ok()) << query;
+    const std::string key = std::string(query).substr(0, std::string(query).find('='));
+    EXPECT_NE(s.message().find(key), std::string::npos) << s;
+  }
+  SourceOptions o;
+  o.depth_scale = std::nan("");
+  EXPECT_FALSE(o.Validate().ok());
 }
 
 TEST(SourceUriTest, DefaultOptionsAreValid) { EXPECT_TRUE(SourceOptions{}.Validate().ok()); }
