@@ -69,6 +69,9 @@ int main(int argc, char** argv) {
   app.add_option("--block-change", producer_options.blocks.change_fraction,
                  "delta map: a block is sent again when its surfel count changed by this share "
                  "(default 0.05)");
+  app.add_option("--block-view", producer_options.blocks.view_aware,
+                 "raw blocks: compare a block cut by the camera's view on the part in view only "
+                 "(default true; false: compare every block whole)");
   int raw_coarsen_margin = 1;
   app.add_option("--block-coarsen", raw_coarsen_margin,
                  "raw blocks: re-send a block held more than this many levels finer than the gaze "

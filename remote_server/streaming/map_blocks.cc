@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include "core/camera_geometry.h"
+
 namespace fr {
 
 namespace {
@@ -34,6 +36,54 @@ constexpr double kJitterRate = 0.1;
 constexpr double kJitterMultiple = 3.0;
 
 inline BlockKey BlockOfCell(const GridCell& g) { return {g[0] >> 4, g[1] >> 4, g[2] >> 4}; }
+
+// A block's cells grown by one cell in every direction (its 3×3×3 dilation), one axis after the
+// other; a cell's index is (x << 8) | (y << 4) | z, so a shift along z or y must not carry a
+// cell into the next row (masked) and one along x drops off the bitset's ends by itself.
+BlockCells Dilate(const BlockCells& b) {
+  struct Masks {
+    BlockCells not_z_last, not_z_first, not_y_last, not_y_first;
+  };
+  static const Masks m = [] {
+    Masks k;
+    for (std::size_t c = 0; c < k.not_z_last.size(); ++c) {
+      const std::size_t y = (c >> 4) & 15, z = c & 15;
+      k.not_z_last[c] = z != 15;
+      k.not_z_first[c] = z != 0;
+      k.not_y_last[c] = y != 15;
+      k.not_y_first[c] = y != 0;
+    }
+    return k;
+  }();
+  BlockCells d = b | ((b & m.not_z_last) << 1) | ((b & m.not_z_first) >> 1);
+  d |= ((d & m.not_y_last) << 16) | ((d & m.not_y_first) >> 16);
+  d |= (d << 256) | (d >> 256);
+  return d;
+}
+
+// The cells of `cells` (of block `key`, cells of `cell_m`) whose centres `view` sees: within its
+// depth range and projecting inside its image.
+BlockCells CellsInView(const BlockKey& key, const BlockCells& cells, float cell_m,
+                       const CaptureView& view) {
+  BlockCells out;
+  const PinholeProjection camera(view.intrinsics);
+  const float w = static_cast<float>(view.intrinsics.width) - 0.5f;
+  const float h = static_cast<float>(view.intrinsics.height) - 0.5f;
+  const Eigen::Vector3f origin(static_cast<float>(key[0]) * 16.0f,
+                               static_cast<float>(key[1]) * 16.0f,
+                               static_cast<float>(key[2]) * 16.0f);
+  // (_Find_first/_Find_next: libstdc++'s set-bit walk, the standard library on this platform.)
+  for (std::size_t c = cells._Find_first(); c < cells.size(); c = cells._Find_next(c)) {
+    const Eigen::Vector3f g(static_cast<float>(c >> 8) + 0.5f,
+                            static_cast<float>((c >> 4) & 15) + 0.5f,
+                            static_cast<float>(c & 15) + 0.5f);
+    const Eigen::Vector3f p = view.T_camera_world * ((origin + g) * cell_m);
+    if (!(p.z() > view.min_depth_m) || p.z() > view.max_depth_m) continue;
+    const Eigen::Vector2f px = camera.Project(p);
+    if (px.x() >= -0.5f && px.y() >= -0.5f && px.x() < w && px.y() < h) out.set(c);
+  }
+  return out;
+}
 
 inline std::size_t CellInBlock(const GridCell& g) {
   return static_cast<std::size_t>(((g[0] & 15) << 8) | ((g[1] & 15) << 4) | (g[2] & 15));
@@ -70,7 +120,8 @@ Status BlockTrackerOptions::Validate() const {
 BlockTracker::BlockTracker(const BlockTrackerOptions& options, ParallelExecutor* pool)
     : options_(options), pool_(pool) {}
 
-std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map) {
+std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map,
+                                                          const CaptureView* view) {
   // Bin the points by block in two linear passes: a slot per point, then each slot's sums. Points
   // arrive in image or map order, so consecutive points mostly share a block and the hash map
   // (one entry per block, a few hundred) is consulted only when the key changes. This replaced
@@ -165,6 +216,8 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
   std::vector<std::shared_ptr<PointCloud>> fresh(bins.size());
   std::vector<Reference*> ref_of(bins.size());  // element addresses of a hash map are stable
   const bool normals = map.has_normals(), radii = map.has_radii();
+  const CaptureView* in_view = coverage && options_.view_aware ? view : nullptr;
+  const float cell_m = static_cast<float>(options_.block_size_m / kCoverageCellsPerAxis);
   for (std::size_t s = 0; s < bins.size(); ++s) {
     const Bin& bin = bins[s];
     const double n = static_cast<double>(bin.count);
@@ -175,13 +228,22 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
         std::max<double>(options_.change_fraction * ref.measured, options_.min_changed_points);
     double move_allowed = options_.move_threshold_m;
     double colour_allowed = options_.colour_threshold;
+    // Whether the camera saw every cell of the version; if not, the cells it saw.
+    bool whole = true;
+    BlockCells seen;
+    if (in_view != nullptr && ref.version > 0) {
+      seen = CellsInView(bin.key, ref.cells, cell_m, *in_view);
+      whole = seen == ref.cells;
+    }
     if (coverage) {
       // A noisy sensor moves a block's cell count, mean and mean colour from frame to frame
       // while its surface stays (the colour: other pixels of a textured surface fall into the
       // block as the view shifts, and the camera's exposure breathes): only a change beyond
       // kJitterMultiple times that jitter (a running mean of the frame-to-frame differences)
       // is the surface's.
-      if (ref.seen) {
+      // (Learnt from frames that saw the whole block only: one cut by the view's edge moves
+      // its mean and count by the cut, not by noise.)
+      if (ref.seen && ref.last_whole && whole) {
         const double d_measured =
             std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.last_measured));
         const double d_mean = (mean - ref.last_mean).norm();
@@ -191,6 +253,7 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
         ref.jitter_colour += kJitterRate * (d_colour - ref.jitter_colour);
       }
       ref.seen = true;
+      ref.last_whole = whole;
       ref.last_measured = bin.measured();
       ref.last_mean = mean;
       ref.last_colour = colour;
@@ -198,17 +261,32 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
       move_allowed = std::max(move_allowed, kJitterMultiple * ref.jitter_mean_m);
       colour_allowed = std::max(colour_allowed, kJitterMultiple * ref.jitter_colour);
     }
-    const double difference =
-        std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.measured));
-    const bool changed = ref.version == 0 || difference > allowed ||
-                         (mean - ref.mean).norm() > move_allowed ||
-                         (colour - ref.colour).cwiseAbs().maxCoeff() > colour_allowed;
+    bool changed;
+    if (whole) {
+      const double difference =
+          std::abs(static_cast<double>(bin.measured()) - static_cast<double>(ref.measured));
+      changed = ref.version == 0 || difference > allowed ||
+                (mean - ref.mean).norm() > move_allowed ||
+                (colour - ref.colour).cwiseAbs().maxCoeff() > colour_allowed;
+    } else {
+      // Part of the version lies outside the view, so the frame's count, mean and colour differ
+      // from the version's by the cut. Compare the part in view, cell by cell: cells seen now
+      // that the version has not within a cell's distance (a surface appeared or moved in), and
+      // cells of the version in view that are not seen within a cell's distance (one vanished or
+      // moved out). The one-cell tolerance absorbs the samples' shift between frames.
+      const std::size_t appeared = (*bin.cells & ~Dilate(seen)).count();
+      const std::size_t vanished = (seen & ~Dilate(*bin.cells)).count();
+      changed = static_cast<double>(appeared + vanished) >
+                std::max<double>(options_.change_fraction * static_cast<double>(seen.count()),
+                                 options_.min_changed_points);
+    }
     if (!changed) continue;
     auto points = std::make_shared<PointCloud>();
     points->reserve(bin.count);
     fresh[s] = points;
     ref.version += 1;
     ref.measured = bin.measured();
+    if (coverage) ref.cells = *bin.cells;
     ref.mean = mean;
     ref.colour = colour;
     MapBlock& b = ref.block;
@@ -255,7 +333,8 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map)
   for (auto it = references_.begin(); it != references_.end();) {
     if (slot_of.count(it->first) == 0) {
       it->second.measured = 0;
-      it->second.seen = false;  // its jitter is learnt afresh when it returns
+      it->second.seen = false;   // its jitter is learnt afresh when it returns
+      it->second.cells.reset();  // (and it is compared whole: see the mean below)
       it->second.block.points.reset();
       // Keep the version counter so that a reappearing block never reuses a version.
       if (it->second.version == 0) {

@@ -18,7 +18,9 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
+#include "core/camera_intrinsics.h"
 #include "core/parallel_executor.h"
 #include "core/point_cloud.h"
 #include "core/status.h"
@@ -65,6 +67,16 @@ inline constexpr int kCoverageCellsPerAxis = 16;
 using BlockCells =
     std::bitset<kCoverageCellsPerAxis * kCoverageCellsPerAxis * kCoverageCellsPerAxis>;
 
+// The camera that captured a raw frame, to tell a block that left the view from one that
+// changed: the cells of a block's version that this camera could not see (outside its image or
+// its depth range) are not compared. Pinhole projection of the cells' centres (a lens's
+// distortion moves the image border by a pixel or two: a border cell either way).
+struct CaptureView {
+  Eigen::Isometry3f T_camera_world = Eigen::Isometry3f::Identity();
+  CameraIntrinsics intrinsics;
+  float min_depth_m = 0.0f, max_depth_m = 1e9f;
+};
+
 struct BlockTrackerOptions {
   // 0.25 m: the fewest bytes on ICL-NUIM, 7-Scenes and the synthetic room of 0.25 / 0.5 / 1 m
   // (a change re-sends less; docs/delta_streaming.md, the block-size sweep).
@@ -78,6 +90,10 @@ struct BlockTrackerOptions {
   std::size_t min_changed_points = 8;
   double move_threshold_m = 0.005;
   double colour_threshold = 6.0;
+  // kCoverage with a CaptureView: a block whose version has cells outside the view is compared
+  // on the part in view only, cell by cell (docs/delta_streaming.md §5, "Blocks at the edge of
+  // the view"); off: every block is compared whole, as if the camera saw all of it.
+  bool view_aware = true;
   Status Validate() const;
 };
 
@@ -87,7 +103,9 @@ class BlockTracker {
   // the changed blocks; the result does not depend on its size.
   explicit BlockTracker(const BlockTrackerOptions& options = {}, ParallelExecutor* pool = nullptr);
   // The blocks of `map` (world frame); blocks no longer present are gone from the snapshot.
-  std::shared_ptr<const BlockSnapshot> Update(const PointCloud& map);
+  // `view` (may be null): the camera that captured `map`, for options().view_aware.
+  std::shared_ptr<const BlockSnapshot> Update(const PointCloud& map,
+                                              const CaptureView* view = nullptr);
   const BlockTrackerOptions& options() const { return options_; }
 
  private:
@@ -101,6 +119,8 @@ class BlockTracker {
     Eigen::Vector3d last_mean = Eigen::Vector3d::Zero();
     Eigen::Vector3d last_colour = Eigen::Vector3d::Zero();
     double jitter_measured = 0.0, jitter_mean_m = 0.0, jitter_colour = 0.0;
+    bool last_whole = false;  // the previous frame saw every cell of the version
+    BlockCells cells;         // kCoverage: the version's occupied cells
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Vector3d colour = Eigen::Vector3d::Zero();
     MapBlock block;

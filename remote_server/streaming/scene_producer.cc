@@ -149,7 +149,17 @@ void SceneProducer::Loop() {
       }
     } else {
       projector_.Project(*frame, options_.projection, &scene->cloud);
-      if (block_tracker_ != nullptr) scene->blocks = block_tracker_->Update(scene->cloud);
+      if (block_tracker_ != nullptr) {
+        // The camera that saw the cloud, in the cloud's frame (world when posed).
+        CaptureView view;
+        if (options_.projection.world_frame && frame->T_world_camera.has_value()) {
+          view.T_camera_world = frame->T_world_camera->inverse().cast<float>();
+        }
+        view.intrinsics = frame->intrinsics;
+        view.min_depth_m = options_.projection.min_depth_m;
+        view.max_depth_m = options_.projection.max_depth_m;
+        scene->blocks = block_tracker_->Update(scene->cloud, &view);
+      }
     }
     scene->conversion_ms = static_cast<float>(convert_timer.ElapsedMs());
     scene->frame_id = next_id++;

@@ -574,6 +574,94 @@ TEST(BlockTrackerTest, CoverageLearnsColourFlickerAndStillSeesARecolouring) {
   EXPECT_EQ(bumped, recoloured->blocks.size());
 }
 
+// A camera at `centre` looking along +y at the room's wall (image x = world x, image y = -z).
+CaptureView LookingAtTheWall(const Eigen::Vector3f& centre) {
+  CaptureView view;
+  Eigen::Matrix3f R;
+  R << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  view.T_camera_world.linear() = R;
+  view.T_camera_world.translation() = -(R * centre);
+  view.intrinsics.width = 640;
+  view.intrinsics.height = 480;
+  view.intrinsics.fx = view.intrinsics.fy = 600.0;  // 56° wide: the wall is wider
+  view.intrinsics.cx = 319.5;
+  view.intrinsics.cy = 239.5;
+  view.max_depth_m = 10.0f;
+  return view;
+}
+
+// What that camera captures of `cloud`: the points in front of it inside its image.
+PointCloud Captured(const PointCloud& cloud, const CaptureView& view) {
+  PointCloud out;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Eigen::Vector3f p = view.T_camera_world * cloud.positions[i];
+    if (p.z() <= 0.1f) continue;
+    const float u = static_cast<float>(view.intrinsics.fx) * p.x() / p.z() + 319.5f;
+    const float v = static_cast<float>(view.intrinsics.fy) * p.y() / p.z() + 239.5f;
+    if (u < -0.5f || v < -0.5f || u >= 639.5f || v >= 479.5f) continue;
+    out.positions.push_back(cloud.positions[i]);
+    out.colours_rgb.push_back(cloud.colours_rgb[i]);
+  }
+  return out;
+}
+
+// Raw mode: the camera pans, so blocks at its image's edge lose the part that left the view. With
+// the view, those blocks keep their versions (nothing in them changed); compared whole, they
+// bump. A surface added inside the part in view of such a block still bumps it.
+TEST(BlockTrackerTest, ABlockCutByTheViewsEdgeKeepsItsVersionUnlessThePartInViewChanged) {
+  BlockTrackerOptions options;
+  options.block_size_m = 0.5;
+  options.measure = BlockChangeMeasure::kCoverage;
+  const CaptureView before = LookingAtTheWall({-0.6f, 0.2f, 1.0f});
+  const CaptureView after = LookingAtTheWall({0.6f, 0.2f, 1.0f});  // panned 1.2 m to the right
+  const PointCloud room = Room(0.01f);
+  const PointCloud seen_before = Captured(room, before), seen_after = Captured(room, after);
+  std::size_t cut_blocks = 0, bumped_whole = 0, bumped_in_view = 0;
+  BlockTracker whole(options), in_view(options);
+  const auto first_whole = whole.Update(seen_before);
+  const auto first_in_view = in_view.Update(seen_before, &before);
+  const auto next_whole = whole.Update(seen_after);
+  const auto next_in_view = in_view.Update(seen_after, &after);
+  ASSERT_EQ(Versions(*first_whole), Versions(*first_in_view));
+  ASSERT_EQ(next_whole->blocks.size(), next_in_view->blocks.size());
+  // Points per block in each capture (an unchanged version keeps its old points).
+  const auto count = [](const PointCloud& c) {
+    std::map<BlockKey, std::size_t> n;
+    for (const auto& p : c.positions) ++n[BlockKeyOf(p, 0.5)];
+    return n;
+  };
+  auto n_before = count(seen_before), n_after = count(seen_after);
+  const MapBlock* cut = nullptr;  // a wall block (y block 6) cut by the view's edge
+  for (std::size_t i = 0; i < next_in_view->blocks.size(); ++i) {
+    const MapBlock& b = next_in_view->blocks[i];
+    const MapBlock* was = first_in_view->Find(b.key);
+    if (was == nullptr) continue;  // came into view: new
+    const bool is_cut = n_after[b.key] < n_before[b.key];
+    if (!is_cut) continue;
+    ++cut_blocks;
+    bumped_whole += next_whole->blocks[i].version != was->version;
+    bumped_in_view += b.version != was->version;
+    if (b.key[1] == 6) cut = &b;
+  }
+  ASSERT_GE(cut_blocks, 4u) << "the pan should cut the blocks at the image's left edge";
+  EXPECT_GE(bumped_whole, cut_blocks / 2) << "compared whole, cut blocks look changed";
+  EXPECT_EQ(bumped_in_view, 0u);
+  // A box on the wall, inside the view, in a block the view cuts.
+  ASSERT_NE(cut, nullptr) << "no wall block cut by the view's edge";
+  PointCloud with_box = room;
+  const float x_in_view = cut->hi.x() - 0.05f;  // the block's right side is in view
+  for (float x = x_in_view - 0.12f; x < x_in_view; x += 0.01f) {
+    for (float z = cut->lo.z() + 0.1f; z < cut->lo.z() + 0.3f; z += 0.01f) {
+      with_box.positions.emplace_back(x, 3.0f, z);  // 7 cm in front of the wall
+      with_box.colours_rgb.push_back({10, 10, 10});
+    }
+  }
+  const auto boxed = in_view.Update(Captured(with_box, after), &after);
+  const MapBlock* now = boxed->Find(cut->key);
+  ASSERT_NE(now, nullptr);
+  EXPECT_GT(now->version, cut->version);
+}
+
 TEST(BlockEncodeCacheTest, ManyClientsMissingOneBlockEncodeItOnce) {
   BlockEncodeCache cache(std::size_t{1} << 20);
   const BlockEncodeCache::Key key{{1, 2, 3}, 2, 2, 7};
