@@ -328,10 +328,15 @@ TEST(StreamingTest, ASlowRenderingClientCatchesUpOnRawBlocks) {
   }
   EXPECT_LE(s.map_resyncs, 1u);
   // What is shown is the newest frame that arrived during the last render interval: older than
-  // the fast client's by part of that interval (measured: ~20 ms), not by the two or three
-  // intervals a frame queued behind others waits without catch-up (~230 ms).
-  EXPECT_LT(s.e2e_ms.median, baseline->summary.e2e_ms.median + 150.0)
-      << "fast client's e2e median " << baseline->summary.e2e_ms.median << " ms";
+  // the fast client's by part of that interval (measured: ~20 ms at 10 frames/s shown), not by
+  // the two or three intervals a frame queued behind others waits without catch-up (~230 ms).
+  // The interval is the slow client's own: under ThreadSanitizer it shows 3 frames/s, and a
+  // frame that arrived at the start of a 320 ms interval is 320 ms old when it is shown.
+  const double render_interval_ms = 1000.0 / shown;
+  EXPECT_LT(s.e2e_ms.median,
+            baseline->summary.e2e_ms.median + std::max(150.0, 1.25 * render_interval_ms))
+      << "fast client's e2e median " << baseline->summary.e2e_ms.median << " ms, "
+      << render_interval_ms << " ms between renders";
 }
 
 // Drives a ClientSession directly, returning the mean direction (from the eye) of the fovea
