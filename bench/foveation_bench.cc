@@ -221,6 +221,49 @@ void BM_DracoDecodeFref(benchmark::State& state) {
 }
 BENCHMARK(BM_DracoDecodeFref)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// A block-sized cloud: the frame's points nearest its centre point, `points` of them (a 0.25 m
+// raw block holds tens to thousands). Encode and decode per point show the codec's fixed cost per
+// call, which the block streams pay once per block and level.
+PointCloud BlockOfTheFrame(std::size_t points) {
+  const Frame& f = TheFrame();
+  PointCloud block;
+  const std::size_t start = f.cloud.size() / 2;
+  for (std::size_t i = start; i < f.cloud.size() && block.size() < points; ++i) {
+    block.positions.push_back(f.cloud.positions[i]);
+    block.colours_rgb.push_back(f.cloud.colours_rgb[i]);
+  }
+  return block;
+}
+
+void BM_DracoEncodeBlock(benchmark::State& state) {
+  const PointCloud block = BlockOfTheFrame(static_cast<std::size_t>(state.range(0)));
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco, {});
+  std::vector<std::uint8_t> bytes;
+  for (auto _ : state) {
+    if (!(*codec)->Encode(block, 0.004, &bytes).ok()) state.SkipWithError("encode failed");
+    benchmark::DoNotOptimize(bytes.data());
+  }
+  state.counters["bytes"] = static_cast<double>(bytes.size());
+  state.counters["points"] = static_cast<double>(block.size());
+}
+BENCHMARK(BM_DracoEncodeBlock)->Arg(16)->Arg(64)->Arg(256)->Arg(1024)->Arg(4096);
+
+void BM_DracoDecodeBlock(benchmark::State& state) {
+  const PointCloud block = BlockOfTheFrame(static_cast<std::size_t>(state.range(0)));
+  auto codec = codec::MakeCodec(codec::CodecId::kDraco, {});
+  std::vector<std::uint8_t> bytes;
+  (void)(*codec)->Encode(block, 0.004, &bytes);
+  PointCloud out;
+  for (auto _ : state) {
+    if (!(*codec)->Decode(bytes.data(), bytes.size(), {}, &out).ok()) {
+      state.SkipWithError("decode failed");
+    }
+    benchmark::DoNotOptimize(out.positions.data());
+  }
+  state.counters["points"] = static_cast<double>(block.size());
+}
+BENCHMARK(BM_DracoDecodeBlock)->Arg(16)->Arg(64)->Arg(256)->Arg(1024)->Arg(4096);
+
 // Foveate + encode every region (the server's per-frame work for one client), single thread
 // for the codec so the figure is comparable with BM_DracoEncodeFref.
 void BM_FoveateAndEncodeF2(benchmark::State& state) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "proto/byte_io.h"
@@ -613,24 +614,69 @@ StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std:
   return MalformedError("unknown message type " + std::to_string(static_cast<int>(type)));
 }
 
-void MessageParser::Append(const std::uint8_t* data, std::size_t size) {
-  if (consumed_ > 0 && consumed_ == buffer_.size()) {
-    buffer_.clear();
-    consumed_ = 0;
-  } else if (consumed_ > (1u << 20)) {
-    buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<std::ptrdiff_t>(consumed_));
-    consumed_ = 0;
+MessageParser::MessageParser(std::uint32_t max_payload_bytes, std::size_t initial_capacity)
+    : max_payload_(max_payload_bytes),
+      initial_capacity_(std::max<std::size_t>(initial_capacity, kHeaderBytes)) {}
+
+void MessageParser::Reallocate(std::size_t capacity) {
+  std::unique_ptr<std::uint8_t[]> grown(new std::uint8_t[capacity]);  // no zeroing
+  if (buffered() > 0) std::memcpy(grown.get(), buffer_.get() + begin_, buffered());
+  end_ = buffered();
+  begin_ = 0;
+  buffer_ = std::move(grown);
+  capacity_ = capacity;
+}
+
+MessageParser::Space MessageParser::FreeSpace() {
+  if (begin_ == end_) {
+    begin_ = end_ = 0;
+    if (capacity_ > 4 * initial_capacity_) Reallocate(initial_capacity_);
   }
-  buffer_.insert(buffer_.end(), data, data + size);
+  if (capacity_ == 0) Reallocate(initial_capacity_);
+  // The message being read, once its header is in (a bad header is Next()'s to report).
+  std::size_t message = 0;
+  if (buffered() >= kHeaderBytes) {
+    const auto h = DecodeHeader(buffer_.get() + begin_, kHeaderBytes, max_payload_);
+    if (h.ok()) message = kHeaderBytes + h->payload_bytes;
+  }
+  if (message > capacity_) {
+    const std::size_t grown = std::min(message, std::max(capacity_, 2 * buffered()));
+    if (grown > capacity_) Reallocate(grown);
+  }
+  const std::size_t tail = capacity_ - end_;
+  const std::size_t rest = message > buffered() ? message - buffered() : 0;
+  if (begin_ > 0 && (tail < capacity_ / 4 || tail < std::min(rest, capacity_ - buffered()))) {
+    std::memmove(buffer_.get(), buffer_.get() + begin_, buffered());
+    end_ = buffered();
+    begin_ = 0;
+  }
+  // Full of complete messages (Append() of a whole stream, Next() not called yet).
+  if (end_ == capacity_) Reallocate(2 * capacity_);
+  return {buffer_.get() + end_, capacity_ - end_};
+}
+
+void MessageParser::Commit(std::size_t n) { end_ = std::min(capacity_, end_ + n); }
+
+void MessageParser::Append(const std::uint8_t* data, std::size_t size) {
+  while (size > 0) {
+    const Space space = FreeSpace();
+    const std::size_t n = std::min(size, space.size);
+    std::memcpy(space.data, data, n);
+    Commit(n);
+    data += n;
+    size -= n;
+  }
 }
 
 StatusOr<Message> MessageParser::Next() {
   if (buffered() < kHeaderBytes) return OutOfRangeError("need more bytes");
   FR_ASSIGN_OR_RETURN(const Header h,
-                      DecodeHeader(buffer_.data() + consumed_, kHeaderBytes, max_payload_));
-  if (buffered() < kHeaderBytes + h.payload_bytes) return OutOfRangeError("need more bytes");
-  auto m = DecodePayload(h.type, buffer_.data() + consumed_ + kHeaderBytes, h.payload_bytes);
-  consumed_ += kHeaderBytes + h.payload_bytes;
+                      DecodeHeader(buffer_.get() + begin_, kHeaderBytes, max_payload_));
+  const std::size_t wire = kHeaderBytes + h.payload_bytes;
+  if (buffered() < wire) return OutOfRangeError("need more bytes");
+  auto m = DecodePayload(h.type, buffer_.get() + begin_ + kHeaderBytes, h.payload_bytes);
+  begin_ += wire;
+  last_wire_bytes_ = wire;
   return m;
 }
 

@@ -7,7 +7,9 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <variant>
 #include <vector>
@@ -280,21 +282,49 @@ StatusOr<Header> DecodeHeader(const std::uint8_t* data, std::size_t size,
 // Parses a payload of the given type; every field is checked, trailing bytes are an error.
 StatusOr<Message> DecodePayload(MessageType type, const std::uint8_t* data, std::size_t size);
 
-// Incremental parser for a byte stream (no I/O): Append() what arrived, then Next() until it
-// returns nullopt-like kOutOfRange (needs more bytes). Any other error is fatal for the stream.
+// Incremental parser for a byte stream (no I/O): bytes are read straight into its buffer
+// (FreeSpace(), then Commit() what arrived) or copied in (Append()); then Next() until it returns
+// kOutOfRange (needs more bytes). Any other error is fatal for the stream. A header is checked
+// as soon as its 12 bytes are in, before any of its payload is read.
+//
+// One read brings as many messages as the kernel holds, so a stream of small messages (a delta
+// frame is hundreds of block chunks of a few hundred bytes) costs a read per buffer instead of
+// two per message (docs/protocol.md, "Framing on the wire").
+//
+// Memory: the buffer grows only to hold the message being read, and by doubling what it holds
+// — never by what a header claims — so a peer that announces 64 MiB and sends one byte costs
+// nothing; once empty, a buffer grown past four times its initial size returns to it.
 class MessageParser {
  public:
-  explicit MessageParser(std::uint32_t max_payload_bytes = kMaxPayloadBytes)
-      : max_payload_(max_payload_bytes) {}
+  static constexpr std::size_t kDefaultCapacity = std::size_t{64} << 10;
+  explicit MessageParser(std::uint32_t max_payload_bytes = kMaxPayloadBytes,
+                         std::size_t initial_capacity = kDefaultCapacity);
+  struct Space {
+    std::uint8_t* data = nullptr;
+    std::size_t size = 0;  // >= 1
+  };
+  // Room to read the next bytes into, valid until the next call to a non-const method.
+  Space FreeSpace();
+  // `n` bytes of FreeSpace() now hold data.
+  void Commit(std::size_t n);
   void Append(const std::uint8_t* data, std::size_t size);
   // The next complete message; kOutOfRange = incomplete, wait for more bytes.
   StatusOr<Message> Next();
-  std::size_t buffered() const { return buffer_.size() - consumed_; }
+  // Header and payload bytes of the message Next() returned last.
+  std::size_t last_wire_bytes() const { return last_wire_bytes_; }
+  std::size_t buffered() const { return end_ - begin_; }
+  std::size_t capacity() const { return capacity_; }  // bytes of buffer held
+  void set_max_payload_bytes(std::uint32_t bytes) { max_payload_ = bytes; }
 
  private:
+  void Reallocate(std::size_t capacity);
+
   std::uint32_t max_payload_;
-  std::vector<std::uint8_t> buffer_;
-  std::size_t consumed_ = 0;
+  std::size_t initial_capacity_;
+  std::unique_ptr<std::uint8_t[]> buffer_;
+  std::size_t capacity_ = 0;
+  std::size_t begin_ = 0, end_ = 0;  // unconsumed bytes: [begin_, end_)
+  std::size_t last_wire_bytes_ = 0;
 };
 
 }  // namespace fr::proto

@@ -22,7 +22,7 @@ case "${1:-}" in
     build_dir=build-tsan
     flags=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFR_SANITIZE_THREAD=ON -DFR_BUILD_BENCH=OFF)
     targets=(--target streaming_test hardening_test tls_test rate_control_test core_test reconstruction_test)
-    tests="StreamModeTest|StreamingTest|ObjectStreamingTest|HardeningTest|HostileServerTest|TlsModeTest|TlsTest|RateControllerTest|ParallelExecutorTest|TheReconstructionIsTheSameForAnyNumberOfWorkers"
+    tests="StreamModeTest|StreamingTest|ObjectStreamingTest|HardeningTest|ConnectionTest|HostileServerTest|TlsModeTest|TlsTest|RateControllerTest|ParallelExecutorTest|TheReconstructionIsTheSameForAnyNumberOfWorkers"
     ;;
   "") ;;
   *) echo "usage: $0 [--asan|--tsan]" >&2; exit 2 ;;

@@ -61,7 +61,7 @@ fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
   DEPS fr::streaming fr::user_client)
 fr_add_test(hardening_test
-  SOURCES integration/hardening_test.cc
+  SOURCES integration/hardening_test.cc streaming/connection_test.cc
   DEPS fr::streaming fr::user_client fr_net_test_support)
 # Mesa's GLX driver is dlopen'ed and unloaded before LeakSanitizer reports, so its allocations
 # show from an unknown module and cannot be suppressed by name: no leak check here (the other

@@ -21,7 +21,6 @@ constexpr std::size_t kMaxQueuedControl = 256;
 constexpr std::size_t kMaxQueuedReceipts = 16;
 constexpr std::size_t kMaxArrivals = 16;
 constexpr std::size_t kGazeTimeRing = 1024;
-constexpr std::size_t kMinReadChunk = 64 * 1024;
 // Welcome and Bye are small; nothing larger is read before the session is established.
 constexpr std::uint32_t kMaxHandshakeBytes = 1u << 16;
 
@@ -41,11 +40,9 @@ std::string Seconds(double s) {
 struct ClientSession::Stream {
   explicit Stream(net::ByteStream s) : stream(std::move(s)) {}
   net::ByteStream stream;
-  std::array<std::uint8_t, proto::kHeaderBytes> header{};
-  proto::Header current;
-  std::vector<std::uint8_t> payload;
-  std::size_t payload_read = 0;
-  std::int64_t header_rx_us = 0;
+  std::array<std::uint8_t, proto::kHeaderBytes> header{};  // the handshake's exact reads
+  proto::MessageParser parser;                             // every message after it
+  std::int64_t message_rx_us = 0;  // when the first bytes of the next message arrived
 };
 
 Status ClientSessionOptions::Validate() const {
@@ -244,62 +241,51 @@ Status ClientSession::Connect() {
         data, proto::StreamJoin{welcome_.session_id, i, welcome_.join_secret}, deadline));
   }
   io_.restart();
-  for (auto& s : streams_) ReadHeader(s);
+  for (auto& s : streams_) {
+    s->parser.set_max_payload_bytes(options_.max_incoming_bytes);
+    ReadSome(s);
+  }
   PingTick();
   io_thread_ = std::thread([this] { io_.run(); });
   return Status::Ok();
 }
 
-void ClientSession::ReadHeader(std::shared_ptr<Stream> stream) {
-  asio::async_read(
-      stream->stream, asio::buffer(stream->header),
+void ClientSession::ReadSome(std::shared_ptr<Stream> stream) {
+  // The parser's buffer is this stream's share of the receive bound.
+  const std::size_t held = stream->parser.capacity();
+  const proto::MessageParser::Space space = stream->parser.FreeSpace();
+  buffered_bytes_ = buffered_bytes_ - held + stream->parser.capacity();
+  if (buffered_bytes_ > options_.max_buffered_bytes) {
+    return Fail("the server's messages exceed this client's " +
+                std::to_string(options_.max_buffered_bytes) + "-byte receive bound");
+  }
+  stream->stream.async_read_some(
+      asio::buffer(space.data, space.size),
       [this, stream](boost::system::error_code ec, std::size_t n) {
         if (closed_) return;
         rx_bytes_ += n;
-        if (ec) return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
-        stream->header_rx_us = SteadyNowMicros();
-        auto h = proto::DecodeHeader(stream->header.data(), n, options_.max_incoming_bytes);
-        if (!h.ok()) return Fail("protocol error: " + h.status().message());
-        stream->current = *h;
-        stream->payload.clear();
-        stream->payload_read = 0;
-        ReadPayload(stream);
+        if (ec) {
+          if (stream->parser.buffered() > 0)
+            return Fail("server closed mid-message: " + ec.message());
+          return Fail(ec == asio::error::eof ? "server closed the connection" : ec.message());
+        }
+        const std::int64_t now = SteadyNowMicros();
+        if (stream->parser.buffered() == 0) stream->message_rx_us = now;
+        stream->parser.Commit(n);
+        while (true) {
+          auto message = stream->parser.Next();
+          if (!message.ok()) {
+            if (message.status().code() == StatusCode::kOutOfRange) break;
+            return Fail("protocol error: " + message.status().message());
+          }
+          // A message's first bytes arrived with the read that completed the one before it.
+          const std::int64_t first_rx_us = stream->message_rx_us;
+          stream->message_rx_us = now;
+          OnMessage(std::move(message).value(), first_rx_us, stream->parser.last_wire_bytes());
+          if (closed_) return;
+        }
+        ReadSome(stream);
       });
-}
-
-void ClientSession::ReadPayload(std::shared_ptr<Stream> stream) {
-  const std::size_t total = stream->current.payload_bytes;
-  if (stream->payload_read == total) {
-    buffered_bytes_ -= stream->payload.size();
-    auto message =
-        proto::DecodePayload(stream->current.type, stream->payload.data(), stream->payload_read);
-    std::vector<std::uint8_t>().swap(stream->payload);
-    if (!message.ok()) return Fail("protocol error: " + message.status().message());
-    OnMessage(std::move(message).value(), stream->header_rx_us, proto::kHeaderBytes + total);
-    if (!closed_) ReadHeader(stream);
-    return;
-  }
-  if (stream->payload.size() == stream->payload_read) {
-    // Grow with what arrives (doubling), never by what a header claims.
-    const std::size_t grow =
-        std::min(total - stream->payload_read, std::max(kMinReadChunk, stream->payload_read));
-    if (buffered_bytes_ + grow > options_.max_buffered_bytes) {
-      return Fail("the server's messages exceed this client's " +
-                  std::to_string(options_.max_buffered_bytes) + "-byte receive bound");
-    }
-    buffered_bytes_ += grow;
-    stream->payload.resize(stream->payload_read + grow);
-  }
-  stream->stream.async_read_some(asio::buffer(stream->payload.data() + stream->payload_read,
-                                              stream->payload.size() - stream->payload_read),
-                                 [this, stream](boost::system::error_code ec, std::size_t n) {
-                                   if (closed_) return;
-                                   rx_bytes_ += n;
-                                   if (ec)
-                                     return Fail("server closed mid-message: " + ec.message());
-                                   stream->payload_read += n;
-                                   ReadPayload(stream);
-                                 });
 }
 
 void ClientSession::OnMessage(proto::Message message, std::int64_t header_rx_us,

@@ -129,8 +129,8 @@ class ClientSession {
   // Runs io_ until `done` holds or the deadline passes (then closes every stream).
   Status RunUntil(const std::function<bool()>& done, std::chrono::steady_clock::time_point deadline,
                   const std::string& what);
-  void ReadHeader(std::shared_ptr<Stream> stream);
-  void ReadPayload(std::shared_ptr<Stream> stream);
+  // Reads what the stream holds and hands on every complete message in it.
+  void ReadSome(std::shared_ptr<Stream> stream);
   void OnMessage(proto::Message message, std::int64_t header_rx_us, std::size_t wire_bytes);
   void NoteArrival(const proto::RegionChunk& chunk, std::int64_t first_rx_us,
                    std::int64_t last_rx_us, std::size_t wire_bytes);
@@ -163,7 +163,7 @@ class ClientSession {
   std::atomic<std::int64_t> best_rtt_us_{INT64_MAX};
   std::atomic<std::uint64_t> rx_bytes_{0}, tx_bytes_{0}, gaze_sent_{0}, receipts_sent_{0};
   std::atomic<float> processing_ms_{0.0f};
-  std::size_t buffered_bytes_ = 0;  // io thread: payload buffers across streams
+  std::size_t buffered_bytes_ = 0;  // io thread: receive buffers across streams
   // Control-connection writes: one in flight, the rest queued by class.
   struct Queued {
     std::vector<std::uint8_t> bytes;

@@ -16,6 +16,7 @@ std::size_t ChargedBytes(const proto::RegionChunk& c) {
 }  // namespace
 
 Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
+  bool wake = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (chunk.frame_id <= last_emitted_) {
@@ -55,6 +56,7 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
                                     "-byte bound for frames being assembled");
     }
     AssembledFrame& f = pending_[chunk.frame_id];
+    wake = f.chunks.empty();  // a new frame: its deadline may be the next one to wait for
     if (f.chunks.empty()) {
       f.frame_id = chunk.frame_id;
       f.region_count = chunk.region_count;
@@ -72,8 +74,11 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
     f.map |= chunk.kind != proto::ChunkKind::kRegion;
     f.chunks.push_back(std::move(chunk));
     f.complete = f.chunks.size() == f.region_count;
+    wake = wake || f.complete;
   }
-  cv_.notify_all();
+  // Only a new or completed frame changes what WaitPop can take or when it must look again; a
+  // wake-up per chunk cost two context switches per chunk (a delta frame has hundreds).
+  if (wake) cv_.notify_all();
   return Status::Ok();
 }
 

@@ -25,7 +25,9 @@ Connection::Connection(net::ByteStream stream, const ConnectionLimits& limits)
       limits_(limits),
       read_timer_(stream_.get_executor()),
       write_timer_(stream_.get_executor()),
-      linger_timer_(stream_.get_executor()) {
+      linger_timer_(stream_.get_executor()),
+      // A client sends small messages (gaze, receipts); its buffer grows if one needs more.
+      parser_(limits.max_incoming_bytes, 4096) {
   peer_ = stream_.peer();
   boost::system::error_code ec;
   const auto ep = stream_.lowest_layer().remote_endpoint(ec);
@@ -45,7 +47,7 @@ void Connection::Start(MessageHandler on_message, CloseHandler on_close) {
                             if (!open_) return;
                             if (ec)
                               return Fail("TLS handshake failed: " + net::DescribeTlsError(ec));
-                            ReadHeader();
+                            ReadSome();
                           });
 }
 
@@ -61,43 +63,35 @@ void Connection::ArmReadDeadline(double seconds, const char* what) {
   });
 }
 
-void Connection::ReadHeader() {
+void Connection::ReadSome() {
+  const proto::MessageParser::Space space = parser_.FreeSpace();
   auto self = shared_from_this();
-  asio::async_read(
-      stream_, asio::buffer(header_), [this, self](boost::system::error_code ec, std::size_t n) {
+  stream_.async_read_some(
+      asio::buffer(space.data, space.size),
+      [this, self](boost::system::error_code ec, std::size_t n) {
         if (!open_) return;
         rx_bytes_ += n;
-        if (ec) return Fail(ec == asio::error::eof ? "peer closed the connection" : ec.message());
-        auto header =
-            proto::DecodeHeader(header_.data(), header_.size(), limits_.max_incoming_bytes);
-        if (!header.ok()) {
-          return Close(proto::ByeCode::kProtocolError,
-                       "protocol error: " + header.status().message());
+        if (ec) {
+          if (parser_.buffered() > 0) return Fail("peer closed mid-message");
+          return Fail(ec == asio::error::eof ? "peer closed the connection" : ec.message());
         }
-        ReadPayload(*header);
-      });
-}
-
-void Connection::ReadPayload(const proto::Header& header) {
-  payload_.resize(header.payload_bytes);  // bounded by max_incoming_bytes (DecodeHeader)
-  auto self = shared_from_this();
-  asio::async_read(
-      stream_, asio::buffer(payload_),
-      [this, self, header](boost::system::error_code ec, std::size_t n) {
-        if (!open_) return;
-        rx_bytes_ += n;
-        if (ec) return Fail(ec == asio::error::eof ? "peer closed mid-message" : ec.message());
-        auto message = proto::DecodePayload(header.type, payload_.data(), payload_.size());
-        if (!message.ok()) {
-          return Close(proto::ByeCode::kProtocolError,
-                       "protocol error: " + message.status().message());
-        }
-        if (!closing_) {
-          got_message_ = true;
-          ArmReadDeadline(limits_.idle_timeout_s, "no message from the peer");
+        parser_.Commit(n);
+        bool delivered = false;
+        while (open_) {
+          auto message = parser_.Next();
+          if (!message.ok()) {
+            if (message.status().code() == StatusCode::kOutOfRange) break;
+            return Close(proto::ByeCode::kProtocolError,
+                         "protocol error: " + message.status().message());
+          }
+          if (closing_) continue;
+          if (!delivered) {
+            got_message_ = delivered = true;
+            ArmReadDeadline(limits_.idle_timeout_s, "no message from the peer");
+          }
           on_message_(std::move(message).value());
         }
-        if (open_) ReadHeader();
+        if (open_) ReadSome();
       });
 }
 
@@ -110,8 +104,8 @@ bool Connection::SendMessage(const proto::Message& message, SendClass send_class
 
 bool Connection::Send(OutgoingMessage message) {
   if (!open_ || closing_) return false;
-  // Messages behind the one being written are the ones a policy may touch.
-  const std::size_t first_waiting = writing_ ? 1 : 0;
+  // Messages behind those being written are the ones a policy may touch.
+  const std::size_t first_waiting = MessagesInWrite();
   switch (message.send_class) {
     case SendClass::kLatest: {
       std::size_t waiting = 0;
@@ -158,39 +152,106 @@ void Connection::WriteNext() {
     return;
   }
   writing_ = true;
-  written_of_front_ = 0;
   WriteSome();
 }
 
+std::size_t Connection::MessagesInWrite() const {
+  if (writing_) return in_write_;
+  return written_of_front_ > 0 ? 1 : 0;  // between writes: a message begun must be finished
+}
+
 void Connection::WriteSome() {
-  const OutgoingMessage& m = queue_.front();
-  const std::size_t head = m.head.size();
-  std::array<asio::const_buffer, 2> buffers;
-  if (written_of_front_ < head) {
-    buffers = {asio::buffer(m.head.data() + written_of_front_, head - written_of_front_),
-               asio::buffer(m.body, m.body_size)};
-  } else {
-    const std::size_t done = written_of_front_ - head;
-    buffers = {asio::buffer(m.body + done, m.body_size - done), asio::const_buffer()};
+  // One write takes as many queued messages as fit in kMaxWriteMessages / kMaxWriteBytes: a
+  // delta frame is hundreds of chunks of a few hundred bytes, and one write (with its deadline
+  // and TCP_INFO reads) per chunk cost about four system calls per chunk. Small bodies are
+  // copied next to their headers so that a write is a few large pieces (a TLS stream writes its
+  // first piece per call); large ones are referenced where they are.
+  constexpr std::size_t kMaxWriteMessages = 64;
+  constexpr std::size_t kMaxWriteBytes = std::size_t{256} << 10;
+  constexpr std::size_t kCopyBodiesUpTo = 4096;
+  constexpr std::size_t kMaxPieces = 32;
+  struct Piece {
+    const std::uint8_t* data;  // nullptr: staging_ from `offset`
+    std::size_t offset, size;
+  };
+  std::array<Piece, kMaxPieces> pieces{};
+  std::size_t piece_count = 0;
+  staging_.clear();
+  std::size_t staged_from = 0;
+  auto close_staged = [&] {
+    if (staging_.size() > staged_from) {
+      pieces[piece_count++] = {nullptr, staged_from, staging_.size() - staged_from};
+      staged_from = staging_.size();
+    }
+  };
+  in_write_ = 0;
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < queue_.size() && in_write_ < kMaxWriteMessages &&
+                          total < kMaxWriteBytes && piece_count + 2 < kMaxPieces;
+       ++i) {
+    const OutgoingMessage& m = queue_[i];
+    std::size_t skip = i == 0 ? written_of_front_ : 0;
+    if (skip < m.head.size()) {
+      staging_.insert(staging_.end(), m.head.begin() + static_cast<std::ptrdiff_t>(skip),
+                      m.head.end());
+      skip = 0;
+    } else {
+      skip -= m.head.size();
+    }
+    if (m.body_size > skip) {
+      const std::uint8_t* body = m.body + skip;
+      const std::size_t n = m.body_size - skip;
+      if (n <= kCopyBodiesUpTo) {
+        staging_.insert(staging_.end(), body, body + n);
+      } else {
+        close_staged();
+        pieces[piece_count++] = {body, 0, n};
+      }
+    }
+    total += m.bytes() - (i == 0 ? written_of_front_ : 0);
+    ++in_write_;
+  }
+  close_staged();
+  write_buffers_.clear();
+  for (std::size_t i = 0; i < piece_count; ++i) {
+    const Piece& p = pieces[i];
+    write_buffers_.push_back(
+        asio::buffer(p.data != nullptr ? p.data : staging_.data() + p.offset, p.size));
   }
   auto self = shared_from_this();
   ArmWriteDeadline();
-  stream_.async_write_some(buffers, [this, self](boost::system::error_code ec, std::size_t n) {
-    write_timer_.cancel();
-    if (!open_) return;
-    if (ec) return Fail(ec.message());
-    tx_bytes_ += n;
-    written_of_front_ += n;
-    if (written_of_front_ < queue_.front().bytes()) return WriteSome();
-    OutgoingMessage done = std::move(queue_.front());
-    queue_.pop_front();
-    queued_bytes_ -= done.bytes();
-    writing_ = false;
-    if (done.on_sent) done.on_sent();
-    if (!open_ || writing_) return;  // on_sent may have queued (and started) the next write
-    if (closing_ && queue_.empty()) return Fail(close_reason_);  // the Bye went out
-    WriteNext();
-  });
+  ++writes_;
+  stream_.async_write_some(write_buffers_,
+                           [this, self](boost::system::error_code ec, std::size_t n) {
+                             write_timer_.cancel();
+                             if (!open_) return;
+                             if (ec) return Fail(ec.message());
+                             tx_bytes_ += n;
+                             // The messages the kernel took whole are sent; a partly written one
+                             // stays at the front.
+                             std::vector<std::function<void()>> sent;
+                             while (n > 0 && !queue_.empty()) {
+                               const std::size_t rest = queue_.front().bytes() - written_of_front_;
+                               if (n < rest) {
+                                 written_of_front_ += n;
+                                 break;
+                               }
+                               n -= rest;
+                               written_of_front_ = 0;
+                               queued_bytes_ -= queue_.front().bytes();
+                               if (queue_.front().on_sent)
+                                 sent.push_back(std::move(queue_.front().on_sent));
+                               queue_.pop_front();
+                             }
+                             writing_ = false;
+                             in_write_ = 0;
+                             for (auto& on_sent : sent)
+                               on_sent();  // may queue (and start) the next write, or close
+                             if (!open_ || writing_) return;
+                             if (closing_ && queue_.empty())
+                               return Fail(close_reason_);  // the Bye went out
+                             WriteNext();
+                           });
 }
 
 void Connection::ArmWriteDeadline() {
@@ -224,7 +285,7 @@ void Connection::Close(proto::ByeCode code, const std::string& reason) {
   closing_ = true;
   close_reason_ = reason;
   // Drop what waits: the Bye should not queue behind megabytes of chunks.
-  while (queue_.size() > (writing_ ? 1u : 0u)) {
+  while (queue_.size() > MessagesInWrite()) {
     queued_bytes_ -= queue_.back().bytes();
     queue_.pop_back();
   }

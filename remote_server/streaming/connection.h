@@ -1,11 +1,13 @@
 // Connection: one TCP (or TLS) connection speaking the framed protocol (proto/), on the server.
 //
-// Reading: one chain (header -> payload -> header ...); a header over `max_incoming_bytes` ends
-// the connection before its payload is read. Deadlines: the first complete message must arrive
+// Reading: one chain of reads, each handing on every complete message it brought
+// (proto::MessageParser); a header over `max_incoming_bytes` ends the connection before its
+// payload is read. Deadlines: the first complete message must arrive
 // within `first_message_timeout_s` of Start() (this covers the TLS handshake and a peer that
 // dribbles a byte at a time), every later one within `idle_timeout_s` of the previous one.
 //
-// Writing: one write in flight; progress, not the whole message, is timed — when the peer has
+// Writing: one write in flight, covering as many queued messages as fit in one system call
+// (up to 64 messages / 256 KiB); progress, not the whole message, is timed — when the peer has
 // acknowledged no byte for `write_stall_timeout_s` while a write waits, the connection ends (a
 // slow link is fine, a peer that stopped reading is not). Every queued message has a class with its
 // own bound:
@@ -76,7 +78,10 @@ class Connection : public std::enable_shared_from_this<Connection> {
     close_observers_.push_back(std::move(observer));
   }
   // Raises (or lowers) the incoming-message limit, e.g. once the peer is authenticated.
-  void set_max_incoming_bytes(std::uint32_t bytes) { limits_.max_incoming_bytes = bytes; }
+  void set_max_incoming_bytes(std::uint32_t bytes) {
+    limits_.max_incoming_bytes = bytes;
+    parser_.set_max_payload_bytes(bytes);
+  }
   // Queues `message` under its class's policy; false when it was not queued (closing, or
   // replaced/refused by the policy).
   bool Send(OutgoingMessage message);
@@ -93,6 +98,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::uint64_t tx_bytes() const { return tx_bytes_; }
   std::uint64_t rx_bytes() const { return rx_bytes_; }
   std::uint64_t latest_replaced() const { return latest_replaced_; }
+  std::uint64_t writes() const { return writes_; }  // write calls issued (each one system call)
   const std::string& peer() const { return peer_; }
   const std::string& peer_address() const { return peer_address_; }
   bool is_tls() const { return stream_.is_tls(); }
@@ -104,10 +110,12 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
  private:
   void ArmReadDeadline(double seconds, const char* what);
-  void ReadHeader();
-  void ReadPayload(const proto::Header& header);
+  void ReadSome();
   void WriteNext();
   void WriteSome();
+  // Queued messages that no policy may drop or replace: those the write in flight covers, or
+  // between writes one the kernel has taken part of.
+  std::size_t MessagesInWrite() const;
   void ArmWriteDeadline();
   void CheckWriteProgress();
   void Fail(const std::string& reason);
@@ -118,18 +126,20 @@ class Connection : public std::enable_shared_from_this<Connection> {
   MessageHandler on_message_;
   CloseHandler on_close_;
   std::vector<std::function<void()>> close_observers_;
-  std::array<std::uint8_t, proto::kHeaderBytes> header_{};
-  std::vector<std::uint8_t> payload_;
-  std::deque<OutgoingMessage> queue_;  // front = being written while writing_
+  proto::MessageParser parser_;
+  std::deque<OutgoingMessage> queue_;  // front: the first of in_write_ being written
   std::size_t queued_bytes_ = 0;
-  std::size_t written_of_front_ = 0;  // bytes of queue_.front() already written
+  std::size_t written_of_front_ = 0;   // bytes of queue_.front() already written
+  std::size_t in_write_ = 0;           // messages the write in flight covers
+  std::vector<std::uint8_t> staging_;  // headers and small bodies of the write in flight
+  std::vector<boost::asio::const_buffer> write_buffers_;
   bool started_ = false;
   bool writing_ = false;
   bool open_ = true;
   bool closing_ = false;
   bool got_message_ = false;
   std::string close_reason_;
-  std::uint64_t tx_bytes_ = 0, rx_bytes_ = 0, latest_replaced_ = 0;
+  std::uint64_t tx_bytes_ = 0, rx_bytes_ = 0, latest_replaced_ = 0, writes_ = 0;
   std::uint64_t acked_at_progress_ = 0;  // TCP bytes acknowledged at the last progress seen
   std::int64_t last_progress_us_ = 0;
   std::string peer_, peer_address_;

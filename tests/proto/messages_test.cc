@@ -327,6 +327,63 @@ TEST(MessagesTest, ParserReassemblesAByteStream) {
   EXPECT_EQ(small.Next().status().code(), StatusCode::kResourceExhausted);
 }
 
+// The way the server and client read: straight into the parser's buffer, as much as a read
+// brings. Many small messages come out of one read; a message larger than the buffer grows it,
+// and by what has arrived, not by what its header claims.
+TEST(MessagesTest, ParserReadsInPlaceAndGrowsOnlyWithWhatArrives) {
+  std::vector<std::uint8_t> stream;
+  for (int i = 0; i < 300; ++i) {  // a delta frame's worth of small messages
+    const auto b = Bytes(SetCondition{"F" + std::to_string(i)});
+    stream.insert(stream.end(), b.begin(), b.end());
+  }
+  RegionChunk chunk;
+  chunk.region_count = 1;
+  chunk.payload.assign(20000, 7);
+  const auto big = Bytes(chunk);
+  stream.insert(stream.end(), big.begin(), big.end());
+  MessageParser parser(kMaxPayloadBytes, 1024);
+  std::size_t at = 0, reads = 0, got = 0, largest = 0;
+  while (at < stream.size()) {
+    const MessageParser::Space space = parser.FreeSpace();
+    ASSERT_GE(space.size, 1u);
+    const std::size_t n = std::min<std::size_t>(space.size, stream.size() - at);
+    std::copy(stream.begin() + static_cast<std::ptrdiff_t>(at),
+              stream.begin() + static_cast<std::ptrdiff_t>(at + n), space.data);
+    parser.Commit(n);
+    at += n;
+    ++reads;
+    largest = std::max(largest, parser.capacity());
+    for (auto m = parser.Next(); m.ok(); m = parser.Next()) {
+      ++got;
+      if (got == 301) {
+        EXPECT_EQ(std::get<RegionChunk>(*m).payload.size(), 20000u);
+        EXPECT_EQ(parser.last_wire_bytes(), big.size());
+      } else {
+        EXPECT_EQ(std::get<SetCondition>(*m).condition, "F" + std::to_string(got - 1));
+      }
+    }
+  }
+  EXPECT_EQ(got, 301u);
+  EXPECT_EQ(parser.buffered(), 0u);
+  EXPECT_LT(reads, 300u / 4) << "reads should carry many small messages each";
+  EXPECT_GE(largest, big.size());
+  EXPECT_LE(largest, 2 * big.size());
+  parser.FreeSpace();
+  EXPECT_EQ(parser.capacity(), 1024u) << "an empty parser returns to its initial buffer";
+
+  // A header announcing 64 MiB followed by a single byte: the buffer stays small.
+  MessageParser hostile(kMaxPayloadBytes, 1024);
+  std::vector<std::uint8_t> header = Bytes(Bye{ByeCode::kClientFinished, "z"});
+  header[8] = 0x00, header[9] = 0x00, header[10] = 0x00, header[11] = 0x04;  // length field
+  auto h = DecodeHeader(header.data(), kHeaderBytes);
+  ASSERT_TRUE(h.ok()) << h.status();
+  ASSERT_EQ(h->payload_bytes, kMaxPayloadBytes);
+  hostile.Append(header.data(), kHeaderBytes + 1);
+  EXPECT_EQ(hostile.Next().status().code(), StatusCode::kOutOfRange);
+  hostile.FreeSpace();
+  EXPECT_LE(hostile.capacity(), 1024u);
+}
+
 TEST(MessagesTest, ObjectLabelsAndFiltersRoundTrip) {
   RegionChunk chunk;
   chunk.region_count = 3;
