@@ -109,6 +109,8 @@ int main(int argc, char** argv) {
     block.kind = proto::ChunkKind::kBlockUpdate;
     block.block_key = {-3, 1, 4};
     block.block_level = 2, block.block_version = 5, block.map_sequence = 9;
+    proto::RegionChunk compact = block;  // a later chunk of a delta frame (v6)
+    compact.region_index = 1, compact.frame_fields = false;
     proto::RegionChunk removal;
     removal.frame_id = 4, removal.kind = proto::ChunkKind::kBlockRemove;
     removal.block_key = {1, 2, 3}, removal.map_sequence = 10;
@@ -120,6 +122,7 @@ int main(int argc, char** argv) {
     Write(dir, "chunk", Encode(chunk));
     Write(dir, "chunk_object", Encode(object));
     Write(dir, "chunk_block", Encode(block));
+    Write(dir, "chunk_block_compact", Encode(compact));
     Write(dir, "chunk_block_removal", Encode(removal));
     Write(dir, "map_resync", Encode(proto::MapResync{9}));
     Write(dir, "ping", Encode(proto::Ping{1, 2}));

@@ -123,29 +123,34 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.frame_id);
   w.Put(c.region_index);
   w.Put(c.region_count);
-  w.Put(c.capture_time_us);
-  w.Put(c.send_time_us);
-  w.Put(c.timings.log_read_ms);
-  w.Put(c.timings.conversion_ms);
-  w.Put(c.timings.partition_ms);
-  w.Put(c.timings.sampling_ms);
-  w.Put(c.timings.encoding_ms);
+  w.Put<std::uint8_t>(c.frame_fields ? 0 : 1);
+  if (c.frame_fields) {
+    w.Put(c.capture_time_us);
+    w.Put(c.send_time_us);
+    w.Put(c.timings.log_read_ms);
+    w.Put(c.timings.conversion_ms);
+    w.Put(c.timings.partition_ms);
+    w.Put(c.timings.sampling_ms);
+    w.Put(c.timings.encoding_ms);
+  }
   w.Put(c.voxel_size_m);
   w.Put(c.eccentricity_lo_deg);
   w.Put(c.eccentricity_hi_deg);
   w.Put(c.codec);
   w.Put(c.point_count);
-  w.Put(c.object.id);
-  w.Put(c.object.kind);
-  w.Put(c.object.class_id);
-  w.Put(c.object.confidence);
-  for (std::uint16_t b : c.object.box) w.Put(b);
-  w.PutString(c.object.class_name.substr(0, kMaxClassName));
-  w.Put(c.gaze_sequence);
-  w.Put(c.gaze_client_time_us);
-  w.Put(c.quality_scale);
-  w.Put(c.quality_stage);
-  w.Put(c.rate_estimate_bytes_per_s);
+  if (c.frame_fields) {
+    w.Put(c.object.id);
+    w.Put(c.object.kind);
+    w.Put(c.object.class_id);
+    w.Put(c.object.confidence);
+    for (std::uint16_t b : c.object.box) w.Put(b);
+    w.PutString(c.object.class_name.substr(0, kMaxClassName));
+    w.Put(c.gaze_sequence);
+    w.Put(c.gaze_client_time_us);
+    w.Put(c.quality_scale);
+    w.Put(c.quality_stage);
+    w.Put(c.rate_estimate_bytes_per_s);
+  }
   w.Put(static_cast<std::uint8_t>(c.kind));
   for (std::int32_t k : c.block_key) w.Put(k);
   w.Put(c.block_level);
@@ -153,9 +158,10 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.map_sequence);
 }
 std::size_t ChunkFieldBytes(const RegionChunk& c) {
-  return 8 + 2 + 2 + 8 + 8 + 5 * 4 + 3 * 4 + 1 + 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
-         std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4) +
-         (1 + 3 * 4 + 1 + 4 + 4);
+  const std::size_t always = 8 + 2 + 2 + 1 + 3 * 4 + 1 + 4 + (1 + 3 * 4 + 1 + 4 + 4);
+  if (!c.frame_fields) return always;
+  return always + 8 + 8 + 5 * 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
+         std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4);
 }
 
 struct PayloadWriter {
@@ -366,31 +372,41 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.frame_id, "RegionChunk", "frame_id");
   FR_GET(r, &m.region_index, "RegionChunk", "region_index");
   FR_GET(r, &m.region_count, "RegionChunk", "region_count");
-  FR_GET(r, &m.capture_time_us, "RegionChunk", "capture_time_us");
-  FR_GET(r, &m.send_time_us, "RegionChunk", "send_time_us");
-  FR_GET(r, &m.timings.log_read_ms, "RegionChunk", "log_read_ms");
-  FR_GET(r, &m.timings.conversion_ms, "RegionChunk", "conversion_ms");
-  FR_GET(r, &m.timings.partition_ms, "RegionChunk", "partition_ms");
-  FR_GET(r, &m.timings.sampling_ms, "RegionChunk", "sampling_ms");
-  FR_GET(r, &m.timings.encoding_ms, "RegionChunk", "encoding_ms");
+  std::uint8_t layout = 0;
+  FR_GET(r, &layout, "RegionChunk", "layout");
+  if (layout > 1) {
+    return MalformedError("RegionChunk: layout " + std::to_string(layout) + " is not 0 or 1");
+  }
+  m.frame_fields = layout == 0;
+  if (m.frame_fields) {
+    FR_GET(r, &m.capture_time_us, "RegionChunk", "capture_time_us");
+    FR_GET(r, &m.send_time_us, "RegionChunk", "send_time_us");
+    FR_GET(r, &m.timings.log_read_ms, "RegionChunk", "log_read_ms");
+    FR_GET(r, &m.timings.conversion_ms, "RegionChunk", "conversion_ms");
+    FR_GET(r, &m.timings.partition_ms, "RegionChunk", "partition_ms");
+    FR_GET(r, &m.timings.sampling_ms, "RegionChunk", "sampling_ms");
+    FR_GET(r, &m.timings.encoding_ms, "RegionChunk", "encoding_ms");
+  }
   FR_GET(r, &m.voxel_size_m, "RegionChunk", "voxel_size_m");
   FR_GET(r, &m.eccentricity_lo_deg, "RegionChunk", "eccentricity_lo_deg");
   FR_GET(r, &m.eccentricity_hi_deg, "RegionChunk", "eccentricity_hi_deg");
   FR_GET(r, &m.codec, "RegionChunk", "codec");
   FR_GET(r, &m.point_count, "RegionChunk", "point_count");
-  FR_GET(r, &m.object.id, "RegionChunk", "object.id");
-  FR_GET(r, &m.object.kind, "RegionChunk", "object.kind");
-  FR_GET(r, &m.object.class_id, "RegionChunk", "object.class_id");
-  FR_GET(r, &m.object.confidence, "RegionChunk", "object.confidence");
-  for (auto& b : m.object.box) FR_GET(r, &b, "RegionChunk", "object.box");
-  if (!r.GetString(&m.object.class_name, kMaxClassName)) {
-    return Truncated("RegionChunk", "object.class_name");
+  if (m.frame_fields) {
+    FR_GET(r, &m.object.id, "RegionChunk", "object.id");
+    FR_GET(r, &m.object.kind, "RegionChunk", "object.kind");
+    FR_GET(r, &m.object.class_id, "RegionChunk", "object.class_id");
+    FR_GET(r, &m.object.confidence, "RegionChunk", "object.confidence");
+    for (auto& b : m.object.box) FR_GET(r, &b, "RegionChunk", "object.box");
+    if (!r.GetString(&m.object.class_name, kMaxClassName)) {
+      return Truncated("RegionChunk", "object.class_name");
+    }
+    FR_GET(r, &m.gaze_sequence, "RegionChunk", "gaze_sequence");
+    FR_GET(r, &m.gaze_client_time_us, "RegionChunk", "gaze_client_time_us");
+    FR_GET(r, &m.quality_scale, "RegionChunk", "quality_scale");
+    FR_GET(r, &m.quality_stage, "RegionChunk", "quality_stage");
+    FR_GET(r, &m.rate_estimate_bytes_per_s, "RegionChunk", "rate_estimate_bytes_per_s");
   }
-  FR_GET(r, &m.gaze_sequence, "RegionChunk", "gaze_sequence");
-  FR_GET(r, &m.gaze_client_time_us, "RegionChunk", "gaze_client_time_us");
-  FR_GET(r, &m.quality_scale, "RegionChunk", "quality_scale");
-  FR_GET(r, &m.quality_stage, "RegionChunk", "quality_stage");
-  FR_GET(r, &m.rate_estimate_bytes_per_s, "RegionChunk", "rate_estimate_bytes_per_s");
   std::uint8_t kind = 0;
   FR_GET(r, &kind, "RegionChunk", "kind");
   for (auto& k : m.block_key) FR_GET(r, &k, "RegionChunk", "block_key");
@@ -413,6 +429,11 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   }
   if (m.kind != ChunkKind::kRegion && m.map_sequence == 0) {
     return MalformedError("RegionChunk: a map chunk without map_sequence");
+  }
+  if (!m.frame_fields && (m.kind == ChunkKind::kRegion || m.region_index == 0)) {
+    return MalformedError(
+        "RegionChunk: only a map chunk after the first of its frame may leave out the frame's "
+        "fields (layout 1)");
   }
   if (!std::isfinite(m.quality_scale) || m.quality_scale < 0.0f || m.quality_scale > 1.0f) {
     return MalformedError("RegionChunk: quality_scale is not in [0, 1]");

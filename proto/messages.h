@@ -22,7 +22,7 @@ inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
 // 2: object labels, ObjectFilter. 3: join secrets, Bye codes, FrameReceipt, the client's message
 // limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk. 4: the
 // predicted gaze's target display time and uncertainty in Gaze.
-inline constexpr std::uint16_t kProtocolVersion = 5;
+inline constexpr std::uint16_t kProtocolVersion = 6;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
 // Chunks per frame: regions (split to fit the client's message limit), or regions × objects for
@@ -183,6 +183,11 @@ struct RegionChunk {
   std::uint8_t block_level = 0;
   std::uint32_t block_version = 0;
   std::uint32_t map_sequence = 0;
+  // false: the chunk leaves out its frame's fields (capture and send times, server timings, the
+  // object label, the gaze echo, quality and rate), which the frame's first chunk carries. Only a
+  // delta map chunk after the first of its frame may (docs/protocol.md): a delta frame is
+  // hundreds of block chunks, and those fields were 78 of each one's 141 bytes of fields.
+  bool frame_fields = true;
   std::vector<std::uint8_t> payload;
 };
 

@@ -249,7 +249,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.sampling_ms = frame.server.sampling_ms;
     rec.encoding_ms = frame.server.encoding_ms;
     const std::int64_t offset = session.clock_offset_us();
-    rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
+    rec.timed = frame.timed;
+    if (frame.timed) rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
     if (renderer) {
       // The head pose of this display, sampled once: the upload keeps what it can see.
       const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
@@ -284,8 +285,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     }
     const std::int64_t done = SteadyNowMicros();
     session.set_processing_ms(rec.decoding_ms + rec.conversion_client_ms + rec.rendering_ms);
-    rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
-    if (frame.gaze_sequence != 0) {
+    if (frame.timed) rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
+    if (frame.timed && frame.gaze_sequence != 0) {
       rec.gaze_to_photon_ms = (done - frame.gaze_client_time_us) / 1000.0;
       // The prediction horizon follows the measured latency (a slow average: one late frame
       // does not swing it).

@@ -26,8 +26,10 @@ ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
   for (const auto& f : frames) {
     s.frames_partial += !f.complete;
     s.failed_regions += f.failed_regions;
-    e2e.push_back(f.e2e_ms);
-    capture_to_photon.push_back(f.CaptureToPhotonMs());
+    if (f.timed) {
+      e2e.push_back(f.e2e_ms);
+      capture_to_photon.push_back(f.CaptureToPhotonMs());
+    }
     if (f.gaze_to_photon_ms >= 0) g2p.push_back(f.gaze_to_photon_ms);
     if (f.gaze_error_deg >= 0) {
       gaze_error.push_back(f.gaze_error_deg);

@@ -37,6 +37,9 @@ struct FrameRecord {
   // The scene's publication on the server (after reading and conversion, server clock) ->
   // frame rendered (client clock + offset).
   double e2e_ms = 0;
+  // The frame's times arrived (a partial delta frame may have lost the chunk that carries them):
+  // only then are transfer, e2e and gaze-to-photon measured.
+  bool timed = true;
   // Capture -> rendered: e2e plus the server's conversion stage (back-projection and block
   // binning, or tracking, fusion and map extraction) that precedes the publication.
   double CaptureToPhotonMs() const { return e2e_ms + conversion_server_ms; }

@@ -52,8 +52,11 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
   out->last_rx_us = frame.last_rx_us;
   const std::size_t n = frame.chunks.size();
   out->regions.resize(n);
-  if (n > 0) {
-    const proto::RegionChunk& c = frame.chunks[0];
+  const auto with_fields = std::find_if(frame.chunks.begin(), frame.chunks.end(),
+                                        [](const proto::RegionChunk& c) { return c.frame_fields; });
+  out->timed = with_fields != frame.chunks.end();
+  if (out->timed) {
+    const proto::RegionChunk& c = *with_fields;
     out->capture_time_us = c.capture_time_us;
     out->send_time_us = c.send_time_us;
     out->server = c.timings;

@@ -34,6 +34,9 @@ struct DecodedFrame {
   std::uint64_t frame_id = 0;
   std::uint16_t region_count = 0;
   bool complete = false;
+  // The frame's own fields (times, timings, gaze echo, rate) arrived: with every region chunk,
+  // with a delta frame's first chunk only (protocol 6), so a partial delta frame may lack them.
+  bool timed = false;
   std::int64_t capture_time_us = 0, send_time_us = 0;  // server clock
   std::int64_t first_rx_us = 0, last_rx_us = 0;        // client clock
   proto::ServerTimings server;

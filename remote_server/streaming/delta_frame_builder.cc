@@ -165,6 +165,7 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     c.gaze_client_time_us = request.gaze_client_time_us;
     c.rate_estimate_bytes_per_s = request.rate_estimate_bytes_per_s;
     c.map_sequence = sequence;
+    c.frame_fields = i == 0;  // the others leave the frame's fields to the first (protocol 6)
   }
   stats_.held_blocks = state_.held_blocks();
   out->ready_us = SteadyNowMicros();

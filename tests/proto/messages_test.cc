@@ -179,6 +179,44 @@ TEST(MessagesTest, DeltaMapChunksAndResyncRoundTripAndAreValidated) {
   auto b = payload_of(MapResync{1});
   b.push_back(0);
   EXPECT_FALSE(DecodePayload(MessageType::kMapResync, b.data(), b.size()).ok());
+
+  // A later chunk of a delta frame leaves out the frame's fields (protocol 6): what the block
+  // needs survives, the frame's fields come back as their defaults, and the chunk is smaller by
+  // what it left out; a region chunk or a frame's first chunk may not do it.
+  RegionChunk full = update;
+  full.region_index = 1;
+  full.capture_time_us = 123456789;
+  full.gaze_sequence = 77;
+  full.rate_estimate_bytes_per_s = 5e6f;
+  full.voxel_size_m = 0.008f;
+  RegionChunk compact = full;
+  compact.frame_fields = false;
+  const auto c = std::get<RegionChunk>(RoundTrip(compact));
+  EXPECT_FALSE(c.frame_fields);
+  EXPECT_EQ(c.block_key, update.block_key);
+  EXPECT_EQ(c.block_version, 17u);
+  EXPECT_EQ(c.map_sequence, 42u);
+  EXPECT_EQ(c.point_count, 2u);
+  EXPECT_FLOAT_EQ(c.voxel_size_m, 0.008f);
+  EXPECT_EQ(c.payload, update.payload);
+  EXPECT_EQ(c.capture_time_us, 0);
+  EXPECT_EQ(c.gaze_sequence, 0u);
+  EXPECT_TRUE(std::get<RegionChunk>(RoundTrip(full)).frame_fields);
+  EXPECT_EQ(payload_of(full).size() - payload_of(compact).size(), 78u);
+  EXPECT_EQ(RegionChunkFieldBytes(compact) + compact.payload.size(), payload_of(compact).size());
+  EXPECT_EQ(RegionChunkFieldBytes(full) + full.payload.size(), payload_of(full).size());
+  bad = compact;
+  bad.region_index = 0;
+  refused(bad, "first of its frame");
+  bad = compact;
+  bad.kind = ChunkKind::kRegion;
+  bad.map_sequence = 0;
+  refused(bad, "first of its frame");
+  b = payload_of(compact);
+  b[12] = 2;  // the layout byte after frame_id, region_index and region_count
+  const auto layout = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
+  ASSERT_FALSE(layout.ok());
+  EXPECT_NE(layout.status().message().find("layout 2"), std::string::npos) << layout.status();
 }
 
 TEST(MessagesTest, NewV3FieldsAreValidated) {
