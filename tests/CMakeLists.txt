@@ -101,6 +101,7 @@ fr_add_test(gaze_test
   DEPS fr::gaze)
 fr_add_test(client_test SOURCES client/window_controls_test.cc client/video_recorder_test.cc
   client/point_renderer_math_test.cc client/options_test.cc client/cpu_splatter_test.cc
+  client/decoder_pool_test.cc
   DEPS fr::user_client fr_test_support)
 fr_add_test(delta_map_test
   SOURCES streaming/delta_map_test.cc
