@@ -5,6 +5,7 @@
 # frame while the map grows (by thirds of the sequence) and once it is built, and a plot.
 #   scripts/delta-map-benchmarks.sh [out-dir] [condition] [held-frames]
 #   (defaults out/delta_map, F1, 150; about a minute per sequence)
+#   SERVER_ARGS="--block-grid zero" adds remote_server options to every run.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -33,7 +34,8 @@ for source in "${sources[@]}"; do
     cond="$condition" ms="$stream"
     [ "$stream" = mapsize ] && cond=FREF ms=full
     rm -f "$run.port"
-    "$server" --source "$source" --mode map --pose gt --map-stream "$ms" --no-loop \
+    # shellcheck disable=SC2086  # SERVER_ARGS is a list of options
+    "$server" --source "$source" --mode map --pose gt --map-stream "$ms" --no-loop ${SERVER_ARGS:-} \
       --hold-last "$held" --port 0 --port-file "$run.port" --max-clients 1 > "$run.server.log" 2>&1 &
     pid=$!
     for _ in $(seq 100); do [ -s "$run.port" ] && break; sleep 0.1; done

@@ -1,6 +1,7 @@
 #include "remote_server/streaming/map_blocks.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -19,11 +20,13 @@ namespace {
 static_assert(kCoverageCellsPerAxis == 16, "GridCellOf's shifts assume 16 cells per axis");
 using GridCell = std::array<std::int32_t, 3>;
 
-inline GridCell GridCellOf(const Eigen::Vector3f& p, float cells_per_m) {
+inline GridCell GridCellOf(const Eigen::Vector3f& p, float cells_per_m,
+                           const Eigen::Vector3f& offset_m) {
   GridCell g;
   for (int a = 0; a < 3; ++a) {
     // ±2^30 cells: beyond any scene (a 0.25 m block: ±16,000 km) and safe to shift.
-    g[a] = static_cast<std::int32_t>(std::clamp(std::floor(p[a] * cells_per_m), -1.0e9f, 1.0e9f));
+    g[a] = static_cast<std::int32_t>(
+        std::clamp(std::floor((p[a] - offset_m[a]) * cells_per_m), -1.0e9f, 1.0e9f));
   }
   return g;
 }
@@ -61,10 +64,10 @@ BlockCells Dilate(const BlockCells& b) {
   return d;
 }
 
-// The cells of `cells` (of block `key`, cells of `cell_m`) whose centres `view` sees: within its
-// depth range and projecting inside its image.
+// The cells of `cells` (of block `key`, cells of `cell_m`, on the grid shifted by `offset_m`)
+// whose centres `view` sees: within its depth range and projecting inside its image.
 BlockCells CellsInView(const BlockKey& key, const BlockCells& cells, float cell_m,
-                       const CaptureView& view) {
+                       const Eigen::Vector3f& offset_m, const CaptureView& view) {
   BlockCells out;
   const PinholeProjection camera(view.intrinsics);
   const float w = static_cast<float>(view.intrinsics.width) - 0.5f;
@@ -77,7 +80,7 @@ BlockCells CellsInView(const BlockKey& key, const BlockCells& cells, float cell_
     const Eigen::Vector3f g(static_cast<float>(c >> 8) + 0.5f,
                             static_cast<float>((c >> 4) & 15) + 0.5f,
                             static_cast<float>(c & 15) + 0.5f);
-    const Eigen::Vector3f p = view.T_camera_world * ((origin + g) * cell_m);
+    const Eigen::Vector3f p = view.T_camera_world * ((origin + g) * cell_m + offset_m);
     if (!(p.z() > view.min_depth_m) || p.z() > view.max_depth_m) continue;
     const Eigen::Vector2f px = camera.Project(p);
     if (px.x() >= -0.5f && px.y() >= -0.5f && px.x() < w && px.y() < h) out.set(c);
@@ -91,8 +94,45 @@ inline std::size_t CellInBlock(const GridCell& g) {
 
 }  // namespace
 
-BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m) {
-  return BlockOfCell(GridCellOf(p, static_cast<float>(kCoverageCellsPerAxis / block_size_m)));
+BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m,
+                    const Eigen::Vector3f& grid_offset_m) {
+  return BlockOfCell(
+      GridCellOf(p, static_cast<float>(kCoverageCellsPerAxis / block_size_m), grid_offset_m));
+}
+
+Eigen::Vector3f ChooseBlockGridOffset(const PointCloud& cloud, double block_size_m) {
+  // A histogram of each axis's coordinate modulo the block size, in 64 bins (4 per coverage
+  // cell); a candidate face at bin k is charged the points within one cell of it (the bins
+  // k−4 … k+3, cyclically: [k·s − b/16, k·s + b/16) for bins of s = b/64).
+  constexpr int kBins = 64, kHalfWindow = kBins / kCoverageCellsPerAxis;
+  std::array<std::array<std::size_t, kBins>, 3> histogram{};
+  for (const Eigen::Vector3f& p : cloud.positions) {
+    if (!p.allFinite()) continue;
+    for (int a = 0; a < 3; ++a) {
+      const double phase = static_cast<double>(p[a]) / block_size_m;
+      const double frac = phase - std::floor(phase);  // [0, 1]; 1 only by rounding
+      const int bin = std::min(kBins - 1, static_cast<int>(frac * kBins));
+      ++histogram[a][bin];
+    }
+  }
+  Eigen::Vector3f offset = Eigen::Vector3f::Zero();
+  for (int a = 0; a < 3; ++a) {
+    std::size_t best = std::numeric_limits<std::size_t>::max();
+    for (int k = 0; k < kBins; ++k) {
+      std::size_t near_face = 0;
+      for (int j = -kHalfWindow; j < kHalfWindow; ++j)
+        near_face += histogram[a][static_cast<std::size_t>((k + j + kBins) % kBins)];
+      if (near_face < best) {
+        best = near_face;
+        offset[a] = static_cast<float>(block_size_m * k / kBins);
+      }
+    }
+  }
+  return offset;
+}
+
+BlockKey BlockTracker::KeyOf(const Eigen::Vector3f& p) const {
+  return BlockKeyOf(p, options_.block_size_m, grid_offset_m_);
 }
 
 std::size_t BlockSnapshot::points() const {
@@ -138,6 +178,12 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map,
     std::unique_ptr<BlockCells> cells;  // kCoverage: the occupied cells
   };
   constexpr std::size_t kBinChunks = 8;
+  if (!grid_chosen_ && options_.grid_phase == BlockGridPhase::kAuto && !map.empty()) {
+    // Once: every version is keyed to the grid (a later shift would re-key every block).
+    grid_offset_m_ = ChooseBlockGridOffset(map, options_.block_size_m);
+    grid_chosen_ = true;
+  }
+  const Eigen::Vector3f offset_m = grid_offset_m_;
   const bool coverage = options_.measure == BlockChangeMeasure::kCoverage;
   const float cells_per_m = static_cast<float>(kCoverageCellsPerAxis / options_.block_size_m);
   constexpr std::uint32_t kNoSlot = 0xFFFFFFFFu;
@@ -151,7 +197,7 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map,
     for (std::size_t i = begin; i < end; ++i) {
       const Eigen::Vector3f& p = map.positions[i];
       if (!p.allFinite()) continue;
-      const GridCell g = GridCellOf(p, cells_per_m);
+      const GridCell g = GridCellOf(p, cells_per_m, offset_m);
       const BlockKey key = BlockOfCell(g);
       if (last_slot == kNoSlot || key != last_key) {
         auto [it, inserted] = local_slot.try_emplace(key, static_cast<std::uint32_t>(local.size()));
@@ -232,7 +278,7 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map,
     bool whole = true;
     BlockCells seen;
     if (in_view != nullptr && ref.version > 0) {
-      seen = CellsInView(bin.key, ref.cells, cell_m, *in_view);
+      seen = CellsInView(bin.key, ref.cells, cell_m, offset_m, *in_view);
       whole = seen == ref.cells;
     }
     if (coverage) {

@@ -63,6 +63,7 @@ struct BlockSnapshot {
 // of cells, not the set: which border cells hold a sample flips from frame to frame as the
 // samples shift (comparing the sets re-sent more than the region stream on ICL-NUIM).
 enum class BlockChangeMeasure { kPoints, kCoverage };
+enum class BlockGridPhase { kZero, kAuto };
 inline constexpr int kCoverageCellsPerAxis = 16;
 using BlockCells =
     std::bitset<kCoverageCellsPerAxis * kCoverageCellsPerAxis * kCoverageCellsPerAxis>;
@@ -94,8 +95,20 @@ struct BlockTrackerOptions {
   // on the part in view only, cell by cell (docs/delta_streaming.md §5, "Blocks at the edge of
   // the view"); off: every block is compared whole, as if the camera saw all of it.
   bool view_aware = true;
+  // Where the grid's block faces lie: kAuto shifts the grid, once, on each axis so that its
+  // faces lie where the first frame has the fewest points (ChooseBlockGridOffset); kZero keeps
+  // them at multiples of block_size_m. A surface lying on a face is cut into two blocks whose
+  // shares of its samples swap with the sensor's noise, which re-sends both every frame
+  // (docs/delta_streaming.md §5, "Where the block faces lie").
+  BlockGridPhase grid_phase = BlockGridPhase::kAuto;
   Status Validate() const;
 };
+
+// The offset o ∈ [0, b)³ (b = block_size_m, in steps of b/64) of a block grid whose faces are
+// the planes x_a = o_a + k·b: on each axis, of the 64 candidate phases, the one with the fewest
+// of `cloud`'s points within one coverage cell (b/16) of a face; ties go to the smallest offset.
+// Zero for an empty cloud.
+Eigen::Vector3f ChooseBlockGridOffset(const PointCloud& cloud, double block_size_m);
 
 class BlockTracker {
  public:
@@ -107,6 +120,10 @@ class BlockTracker {
   std::shared_ptr<const BlockSnapshot> Update(const PointCloud& map,
                                               const CaptureView* view = nullptr);
   const BlockTrackerOptions& options() const { return options_; }
+  // The grid's offset (ChooseBlockGridOffset; zero until the first non-empty frame with kAuto,
+  // then fixed) and the block that holds `p` on it.
+  const Eigen::Vector3f& grid_offset_m() const { return grid_offset_m_; }
+  BlockKey KeyOf(const Eigen::Vector3f& p) const;
 
  private:
   struct Reference {
@@ -129,9 +146,14 @@ class BlockTracker {
   ParallelExecutor* pool_;
   std::unordered_map<BlockKey, Reference, BlockKeyHash> references_;
   std::uint64_t sequence_ = 0;
+  bool grid_chosen_ = false;
+  Eigen::Vector3f grid_offset_m_ = Eigen::Vector3f::Zero();
   std::vector<std::uint32_t> slot_per_point_;  // scratch: each point's bin
 };
 
-BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m);
+// The block that holds `p` on the grid with faces at multiples of `block_size_m`, shifted by
+// `grid_offset_m`.
+BlockKey BlockKeyOf(const Eigen::Vector3f& p, double block_size_m,
+                    const Eigen::Vector3f& grid_offset_m = Eigen::Vector3f::Zero());
 
 }  // namespace fr

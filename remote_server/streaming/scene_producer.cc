@@ -161,6 +161,13 @@ void SceneProducer::Loop() {
         scene->blocks = block_tracker_->Update(scene->cloud, &view);
       }
     }
+    if (block_tracker_ != nullptr && !grid_logged_ && scene->blocks != nullptr &&
+        !scene->blocks->blocks.empty()) {
+      const Eigen::Vector3f& o = block_tracker_->grid_offset_m();
+      log::Info("remote_server: block grid of {} m, faces offset by ({:.4f}, {:.4f}, {:.4f}) m",
+                block_tracker_->options().block_size_m, o.x(), o.y(), o.z());
+      grid_logged_ = true;
+    }
     scene->conversion_ms = static_cast<float>(convert_timer.ElapsedMs());
     scene->frame_id = next_id++;
     scene->source_index = frame->index;

@@ -111,6 +111,7 @@ class SceneProducer {
   std::unique_ptr<objects::ObjectMaps> object_maps_;  // map mode with objects
   std::unique_ptr<ParallelExecutor> block_pool_;      // the block tracker's (before it)
   std::unique_ptr<BlockTracker> block_tracker_;       // block streaming (map and raw mode)
+  bool grid_logged_ = false;                          // the block grid's offset, once
   std::vector<std::uint32_t> pixels_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;

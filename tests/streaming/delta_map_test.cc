@@ -507,6 +507,91 @@ TEST(BlockTrackerTest, BlockKeysRoundDownOnEitherSideOfZero) {
   EXPECT_EQ(BlockKeyOf({10.0f, -10.0f, 1.0f}, 0.5), (BlockKey{20, -20, 2}));
 }
 
+// A floor exactly on a block face (z = 0 on the unshifted grid; the synthetic room's floor and
+// walls all are), sampled with a sensor's noise: on the unshifted grid it is cut into two layers
+// of blocks whose shares of its samples change every frame; the automatic grid moves the face off
+// it, leaving one layer that keeps its versions while nothing but the noise changes.
+TEST(BlockTrackerTest, TheGridsFacesAreMovedOffASurfaceThatLiesOnOne) {
+  const auto noisy_floor = [](std::uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<float> noise(0.0f, 0.003f);  // 3 mm, a Kinect's at about 1.5 m
+    PointCloud c;
+    for (float x = -0.995f; x < 1.0f; x += 0.01f) {
+      for (float y = -0.995f; y < 1.0f; y += 0.01f) {
+        c.positions.emplace_back(x, y, noise(rng));
+        c.colours_rgb.push_back({120, 120, 120});
+      }
+    }
+    return c;
+  };
+  constexpr std::size_t kLayer = 8 * 8;  // 2 m × 2 m of 0.25 m blocks
+  for (const BlockGridPhase phase : {BlockGridPhase::kZero, BlockGridPhase::kAuto}) {
+    const bool automatic = phase == BlockGridPhase::kAuto;
+    SCOPED_TRACE(automatic ? "auto" : "zero");
+    BlockTrackerOptions options;
+    options.block_size_m = 0.25;
+    options.measure = BlockChangeMeasure::kCoverage;
+    options.grid_phase = phase;
+    BlockTracker tracker(options);
+    const auto first = tracker.Update(noisy_floor(1));
+    EXPECT_EQ(first->blocks.size(), automatic ? kLayer : 2 * kLayer);
+    if (automatic) {
+      // At least one coverage cell (b/16) between the floor and the nearest face in z; x and y
+      // see no plane, and the floor's samples avoid no phase more than another.
+      const double z = tracker.grid_offset_m().z();
+      EXPECT_GE(std::min(z, 0.25 - z), 0.25 / 16 - 1e-6);
+    } else {
+      EXPECT_EQ(tracker.grid_offset_m(), Eigen::Vector3f::Zero());
+    }
+    std::size_t bumps = 0, gone_or_new = 0;
+    auto previous = first;
+    for (std::uint32_t frame = 2; frame <= 11; ++frame) {
+      const auto next = tracker.Update(noisy_floor(frame));
+      const auto before = Versions(*previous), now = Versions(*next);
+      for (const auto& [key, version] : now) {
+        auto it = before.find(key);
+        if (it == before.end()) {
+          ++gone_or_new;
+        } else {
+          bumps += version != it->second;
+        }
+      }
+      for (const auto& [key, version] : before) gone_or_new += now.count(key) == 0;
+      previous = next;
+    }
+    if (automatic) {
+      // Only the noise's own flicker of the coverage (docs/delta_streaming.md §5) is left.
+      EXPECT_EQ(gone_or_new, 0u);
+      EXPECT_LE(bumps, kLayer);
+    } else {
+      // The noise moves about half of the floor's samples across the face every frame.
+      EXPECT_GE(bumps + gone_or_new, 4 * kLayer);
+    }
+  }
+}
+
+TEST(BlockTrackerTest, TheGridOffsetAvoidsEveryPlaneItCan) {
+  // Walls at x = 0 and x = 0.1 (mod 0.25): the faces go where neither is within a cell (1.6 cm).
+  PointCloud c;
+  for (float y = 0.0f; y < 1.0f; y += 0.01f) {
+    for (float z = 0.0f; z < 1.0f; z += 0.01f) {
+      for (const float x : {0.0f, 0.1f, 0.5f, 0.85f}) {
+        c.positions.emplace_back(x, y + 0.003f, z + 0.003f);
+        c.colours_rgb.push_back({1, 2, 3});
+      }
+    }
+  }
+  const Eigen::Vector3f o = ChooseBlockGridOffset(c, 0.25);
+  for (const double wall : {0.0, 0.1}) {
+    const double d = std::abs(std::remainder(o.x() - wall, 0.25));
+    EXPECT_GE(d, 0.25 / 16 - 1e-6) << "offset " << o.x() << " against the wall at " << wall;
+  }
+  EXPECT_EQ(ChooseBlockGridOffset(PointCloud{}, 0.25), Eigen::Vector3f::Zero());
+  // Keys follow the offset: the faces are the planes o + k·b.
+  EXPECT_EQ(BlockKeyOf({o.x() + 0.001f, 0.0f, 0.0f}, 0.25, o)[0], 0);
+  EXPECT_EQ(BlockKeyOf({o.x() - 0.001f, 0.0f, 0.0f}, 0.25, o)[0], -1);
+}
+
 // Raw mode's measure: the same surface at another sampling density (a camera step closer or
 // farther) is no change; more surface is. The map's measure counts the points themselves.
 TEST(BlockTrackerTest, CoverageIgnoresTheSamplingDensityAndSeesNewSurface) {
@@ -516,6 +601,7 @@ TEST(BlockTrackerTest, CoverageIgnoresTheSamplingDensityAndSeesNewSurface) {
     BlockTrackerOptions options;
     options.block_size_m = 0.5;
     options.measure = measure;
+    options.grid_phase = BlockGridPhase::kZero;  // the keys below are on the unshifted grid
     BlockTracker tracker(options);
     const auto sparse = tracker.Update(Room(0.02f));
     const auto dense = tracker.Update(Room(0.01f));  // 4x the points on the same surface
@@ -612,6 +698,7 @@ TEST(BlockTrackerTest, ABlockCutByTheViewsEdgeKeepsItsVersionUnlessThePartInView
   BlockTrackerOptions options;
   options.block_size_m = 0.5;
   options.measure = BlockChangeMeasure::kCoverage;
+  options.grid_phase = BlockGridPhase::kZero;  // the keys below are on the unshifted grid
   const CaptureView before = LookingAtTheWall({-0.6f, 0.2f, 1.0f});
   const CaptureView after = LookingAtTheWall({0.6f, 0.2f, 1.0f});  // panned 1.2 m to the right
   const PointCloud room = Room(0.01f);
