@@ -72,12 +72,11 @@ int main(int argc, char** argv) {
   app.add_option("--block-view", producer_options.blocks.view_aware,
                  "raw blocks: compare a block cut by the camera's view on the part in view only "
                  "(default true; false: compare every block whole)");
-  std::map<std::string, fr::BlockGridPhase> grid_phases{{"auto", fr::BlockGridPhase::kAuto},
-                                                        {"zero", fr::BlockGridPhase::kZero}};
-  app.add_option("--block-grid", producer_options.blocks.grid_phase,
-                 "delta map: where the block faces lie: auto (default: shifted, once, to where the "
-                 "first frame has the fewest points) | zero (at multiples of the block size)")
-      ->transform(CLI::CheckedTransformer(grid_phases, CLI::ignore_case));
+  std::string block_grid = "auto";
+  app.add_option("--block-grid", block_grid,
+                 "block streams: where the block faces lie: auto (default: shifted, once, to where "
+                 "the first frame has the fewest points) | zero (at multiples of the block size)")
+      ->check(CLI::IsMember({"auto", "zero"}));
   int raw_coarsen_margin = 1;
   app.add_option("--block-coarsen", raw_coarsen_margin,
                  "raw blocks: re-send a block held more than this many levels finer than the gaze "
@@ -170,6 +169,8 @@ int main(int argc, char** argv) {
   producer_options.map_blocks = producer_options.scene == fr::SceneMode::kMap
                                     ? map_stream == "delta"
                                     : raw_stream == "blocks";
+  producer_options.blocks.grid_phase =
+      block_grid == "zero" ? fr::BlockGridPhase::kZero : fr::BlockGridPhase::kAuto;
   // Raw blocks change often anyway; coarsening keeps what a client renders near what its gaze
   // needs (docs/delta_streaming.md §5). Map mode keeps the finest level received (§3).
   if (producer_options.scene == fr::SceneMode::kRaw)
