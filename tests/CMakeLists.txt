@@ -42,7 +42,7 @@ fr_add_test(sources_test
   SOURCES sources/source_uri_test.cc sources/dataset_readers_test.cc sources/klg_log_test.cc
           sources/synthetic_scene_test.cc sources/bad_input_test.cc sources/tum_association_test.cc
           sources/folder_layouts_test.cc sources/depth_noise_test.cc
-          sources/options_test.cc
+          sources/options_test.cc sources/colour_registration_test.cc
   DEPS fr::sources)
 fr_add_test(foveation_test
   SOURCES foveation/acuity_condition_test.cc foveation/gaze_cone_partitioner_test.cc

@@ -3,6 +3,7 @@
 fr_add_library(sources
   SOURCES
     back_projection.cc
+    colour_registration.cc
     dataset_io.cc
     depth_noise.cc
     klg_log.cc

@@ -68,6 +68,9 @@ StatusOr<std::unique_ptr<SevenScenesSource>> SevenScenesSource::Open(const std::
     FR_ASSIGN_OR_RETURN(k, IntrinsicsPreset("7scenes"));
     k.width = width, k.height = height;
   }
+  if (options.colour_camera != "registered") {
+    src->colour_registration_.emplace(k, SevenScenesKinectColourCamera(width, height));
+  }
   src->info_.uri = uri;
   src->info_.kind = "7scenes";
   src->info_.intrinsics = k;
@@ -102,6 +105,9 @@ StatusOr<RgbdFrame> SevenScenesSource::ReadFrame(std::int64_t index) {
     return NotFoundError(FramePath(frame, ".color.png") + " (or .color.jpg): missing colour image");
   }
   FR_ASSIGN_OR_RETURN(f.rgb, dataset_io::LoadColourRgb(colour, k.width, k.height));
+  if (colour_registration_) {
+    FR_ASSIGN_OR_RETURN(f.rgb, colour_registration_->Apply(f.rgb, f.depth_m, colour));
+  }
   if (info_.has_ground_truth) {
     FR_ASSIGN_OR_RETURN(f.T_world_camera,
                         dataset_io::LoadPoseMatrix(FramePath(frame, ".pose.txt")));

@@ -30,6 +30,12 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
     return InvalidArgumentError("source URI '" + text + "': " + uri.scheme +
                                 ": needs a path, e.g. " + uri.scheme + ":/data/sequence");
   }
+  // Only 7-Scenes folders store a Kinect's colour unregistered; every other source delivers it
+  // on the depth pixels already, and resampling it again would misplace it.
+  if (options.colour_camera == "kinect1" && uri.scheme != "7scenes") {
+    return InvalidArgumentError("source URI '" + text + "': colour=kinect1 applies to 7scenes " +
+                                "folders only (" + uri.scheme + " stores colour registered)");
+  }
   if (uri.scheme == "icl" || uri.scheme == "tum") {
     const auto flavour =
         uri.scheme == "icl" ? TumLayoutSource::Flavour::kIclNuim : TumLayoutSource::Flavour::kTum;

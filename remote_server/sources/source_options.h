@@ -20,6 +20,11 @@ struct SourceOptions {
   // "fx,fy,cx,cy[,k1,k2,p1,p2]", or a file (one line "fx fy cx cy[...]" or a 3x3 K matrix).
   // Empty = the dataset's calibration file when present, else the format's preset.
   std::string intrinsics;
+  // How the colour image relates to the depth image (URI key "colour"): "" = the format's
+  // default, "registered" = as stored, already on the depth camera's pixels (every format but
+  // 7-Scenes), "kinect1" = the raw colour camera of a Kinect v1 beside its depth camera,
+  // resampled onto the depth pixels (the 7-Scenes default; colour_registration.h).
+  std::string colour_camera;
   // Image size for formats that do not store it (.klg). Datasets read it from their images.
   int width = 640;
   int height = 480;

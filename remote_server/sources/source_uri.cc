@@ -50,6 +50,10 @@ Status SourceOptions::Validate() const {
     return InvalidArgumentError("synthetic noise must be none or kinect, got '" + synthetic_noise +
                                 "'");
   }
+  if (!colour_camera.empty() && colour_camera != "registered" && colour_camera != "kinect1") {
+    return InvalidArgumentError("colour must be registered or kinect1, got '" + colour_camera +
+                                "'");
+  }
   if (!(synthetic_speed > 0.0 && synthetic_speed <= 10.0)) {
     return InvalidArgumentError("synthetic speed must be in (0, 10], got " +
                                 std::to_string(synthetic_speed));
@@ -105,6 +109,10 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       options->intrinsics = value;
       continue;
     }
+    if (key == "colour") {
+      options->colour_camera = value;
+      continue;
+    }
     if (key == "noise") {
       options->synthetic_noise = value;
       continue;
@@ -127,7 +135,7 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       return InvalidArgumentError(
           "source URI: unknown query key '" + key +
           "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames, "
-          "noise, speed)");
+          "noise, speed, colour)");
     }
   }
   return options->Validate();

@@ -36,12 +36,12 @@ TEST(SourceUriTest, RejectsUnknownSchemeAndKeys) {
   const auto u = SourceUri::Parse("kinect:/dev/0");
   ASSERT_FALSE(u.ok());
   EXPECT_NE(u.status().message().find("unknown scheme 'kinect'"), std::string::npos);
-  const auto q = SourceUri::Parse("synthetic?colour=red");
+  const auto q = SourceUri::Parse("synthetic?exposure=2");
   ASSERT_TRUE(q.ok());
   SourceOptions o;
   const Status s = q->ApplyQuery(&o);
   EXPECT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("'colour'"), std::string::npos);
+  EXPECT_NE(s.message().find("'exposure'"), std::string::npos);
   EXPECT_FALSE(OpenSource("icl:").ok());
 }
 
