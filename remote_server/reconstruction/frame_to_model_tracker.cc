@@ -1,5 +1,6 @@
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -43,7 +44,8 @@ struct Accumulator {
   Mat6 H = Mat6::Zero();  // upper triangle
   Vec6 g = Vec6::Zero();
   double icp_sq = 0.0;
-  std::size_t icp_inliers = 0, valid = 0;
+  double icp_abs = 0.0, rgb_abs = 0.0;  // Σ |r| of the ICP inliers and of the photometric terms
+  std::size_t icp_inliers = 0, valid = 0, rgb_terms = 0;
   void AddRow(const RowSums& row) {
     for (int j = 0; j < 6; ++j) {
       for (int i = 0; i <= j; ++i) H(i, j) += row.a[i][j];
@@ -54,6 +56,9 @@ struct Accumulator {
     H += o.H;
     g += o.g;
     icp_sq += o.icp_sq;
+    icp_abs += o.icp_abs;
+    rgb_abs += o.rgb_abs;
+    rgb_terms += o.rgb_terms;
     icp_inliers += o.icp_inliers;
     valid += o.valid;
   }
@@ -140,6 +145,26 @@ std::vector<ModelLevel> ModelIntensityPyramid(const ModelPrediction& m, int leve
   return out;
 }
 
+// σ of zero-mean Gaussian residuals from their mean absolute value, σ = √(π/2) E|r|: less
+// swayed than the RMS by the few large residuals the gates let through.
+float MeanAbsToSigma(double sum_abs, std::size_t n) {
+  return 1.2533141f * static_cast<float>(sum_abs / static_cast<double>(n));
+}
+
+// The scales one pass's residuals show, for the next pass; a term with too few residuals to say
+// keeps its scale. The floors keep exact (synthetic) depth or colour from weighing one term
+// without bound: 0.5 mm is below any depth sensor's noise at its nearest range, 0.005 below an
+// 8-bit camera's quantisation and noise.
+ResidualScales MeasuredScales(const Accumulator& a, ResidualScales previous) {
+  constexpr std::size_t kMinTerms = 100;
+  if (a.icp_inliers >= kMinTerms) {
+    previous.icp_m = std::max(MeanAbsToSigma(a.icp_abs, a.icp_inliers), 5e-4f);
+  }
+  if (a.rgb_terms >= kMinTerms)
+    previous.rgb = std::max(MeanAbsToSigma(a.rgb_abs, a.rgb_terms), 5e-3f);
+  return previous;
+}
+
 }  // namespace
 
 StatusOr<RobustLoss> RobustLossFromString(const std::string& s) {
@@ -170,9 +195,10 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   const CameraIntrinsics& mk = model.intrinsics;
   const PinholeProjection model_camera(mk);
   const float cos_normal = std::cos(DegToRad(options_.max_normal_deg));
-  const float inv_icp_sigma2 = 1.0f / (options_.icp_sigma_m * options_.icp_sigma_m);
-  const float rgb_scale = options_.rgb_weight / (options_.rgb_sigma * options_.rgb_sigma);
-
+  // The residual scales this pass weighs with: the last pass's measured ones (the previous
+  // frame's final pass for the first), or the fixed ones.
+  ResidualScales scales =
+      measure_scales() ? last_scales_ : ResidualScales{options_.icp_sigma_m, options_.rgb_sigma};
   // T_rel maps the frame's camera into the model's camera.
   Eigen::Isometry3f T_rel = T_wm.inverse() * initial;
   Accumulator last;
@@ -185,6 +211,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
     const float gate = options_.max_distance_m * (level == 0 ? 1.0f : 1.5f);
     for (int it = 0; it < options_.iterations[level]; ++it) {
       std::vector<Accumulator> acc(kRowChunks);
+      const float icp_sigma = scales.icp_m, rgb_sigma = scales.rgb;
+      const float inv_icp_sigma2 = 1.0f / (icp_sigma * icp_sigma);
+      const float rgb_scale = options_.rgb_weight / (rgb_sigma * rgb_sigma);
       const Eigen::Matrix3f R = T_rel.linear();
       const Eigen::Vector3f t = T_rel.translation();
       const auto body = [&](std::size_t chunk, std::size_t begin, std::size_t end) {
@@ -218,8 +247,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
                   Eigen::Matrix<float, 6, 1> J;
                   J.head<3>() = n;
                   J.tail<3>() = p.cross(n);
-                  row.Add(J, r, Weight(options_.loss, r, options_.icp_sigma_m) * inv_icp_sigma2);
+                  row.Add(J, r, Weight(options_.loss, r, icp_sigma) * inv_icp_sigma2);
                   a.icp_sq += r * r;
+                  a.icp_abs += std::fabs(r);
                   ++a.icp_inliers;
                 }
               }
@@ -242,7 +272,9 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
             Eigen::Matrix<float, 6, 1> J;
             J.head<3>() = dIdp;
             J.tail<3>() = p.cross(dIdp);
-            row.Add(J, r, Weight(options_.loss, r, options_.rgb_sigma) * rgb_scale);
+            row.Add(J, r, Weight(options_.loss, r, rgb_sigma) * rgb_scale);
+            a.rgb_abs += std::fabs(r);
+            ++a.rgb_terms;
           }
           a.AddRow(row);
           row.Clear();
@@ -258,6 +290,7 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
       Accumulator total;
       for (const auto& a : acc) total.Merge(a);
       last = total;
+      if (measure_scales()) scales = MeasuredScales(total, scales);
       ++result.iterations;
       if (total.icp_inliers < 6) break;
       const Mat6 H = total.H.selfadjointView<Eigen::Upper>();
@@ -269,6 +302,8 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   }
 
   result.T_world_camera = Orthonormalized(T_wm * T_rel);
+  result.icp_sigma_m = last.icp_inliers > 0 ? MeanAbsToSigma(last.icp_abs, last.icp_inliers) : 0.0f;
+  result.rgb_sigma = last.rgb_terms > 0 ? MeanAbsToSigma(last.rgb_abs, last.rgb_terms) : 0.0f;
   result.inlier_fraction =
       last.valid > 0 ? static_cast<float>(last.icp_inliers) / last.valid : 0.0f;
   result.icp_rmse_m =
@@ -298,6 +333,7 @@ TrackResult FrameToModelTracker::Track(const FramePyramid& frame, const ModelPre
   } else {
     result.ok = true;
   }
+  if (result.ok) last_scales_ = scales;  // the next frame starts from a trusted frame's
   return result;
 }
 

@@ -1,14 +1,22 @@
 // FrameToModelTracker: the camera pose of a new frame by minimising
-//     E = E_icp + w_rgb · E_rgb
-// (ElasticFusion's joint term, w_rgb = 0.1): E_icp is point-to-plane ICP of the frame's vertices
-// against the map's predicted vertex/normal maps (projective association), E_rgb the photometric
-// error of the frame's intensities against the map's predicted intensity image. Gauss–Newton on
-// se(3) with a left-multiplied increment, coarse to fine over the frame pyramid, Huber-weighted,
-// both cores.
+//     E = Σ ρ(r_icp / σ_icp) + w_rgb · Σ ρ(r_rgb / σ_rgb)
+// E_icp is point-to-plane ICP of the frame's vertices against the map's predicted vertex/normal
+// maps (projective association), E_rgb the photometric error of the frame's intensities against
+// the map's predicted intensity image. Gauss–Newton on se(3) with a left-multiplied increment,
+// coarse to fine over the frame pyramid, Huber-weighted, both cores.
 //
-// Residual scaling: ICP residuals are divided by icp_sigma_m and photometric ones by rgb_sigma
-// before w_rgb applies, so that "0.1" weighs two dimensionless terms (metres and intensity
-// units otherwise make any fixed weight meaningless).
+// Residual scales: each term is divided by its noise scale (and its Huber threshold is that
+// scale) before w_rgb applies, so that w_rgb = 1 would be the maximum-likelihood weighting of two
+// independent noisy measurements; 0.3 measured better on every row with exact poses (a
+// photometric residual is neither independent of its neighbours' nor free of bias: shading,
+// exposure, the map's averaged colours). The scales are measured, not set: each Gauss–Newton pass
+// weighs with the scales the pass before it measured (σ = √(π/2) · mean |r| over the terms it
+// used; the previous trusted frame's last pass for a frame's first; icp_sigma_m / rgb_sigma for
+// the first frame's). A sequence whose colour agrees poorly with its map (misregistered sensors,
+// changing exposure, a renderer's shading) so weighs its colour less by itself, and a pass far
+// from the solution accepts the larger residuals it has. Against fixed scales (1 cm, 0.05) with
+// w_rgb = 0.1, the previous default, this measured better on every row of the table and against
+// both 7-Scenes references (docs/reconstruction.md, "Measured residual scales").
 //
 // Health check: a frame is "lost" when, at the finest level, too few of its valid pixels find
 // an ICP inlier, the normal equations are ill-conditioned (some motion is not observed), or the
@@ -45,7 +53,7 @@ struct TrackerOptions {
   // time; more iterations (ElasticFusion's 10/5/4) measured no better on any dataset
   // (docs/reconstruction.md, iteration sweeps).
   std::vector<int> iterations = {1, 2, 2};
-  float rgb_weight = 0.1f;
+  float rgb_weight = 0.3f;
   bool use_rgb = true;
   RobustLoss loss = RobustLoss::kHuber;
   float icp_sigma_m = 0.01f;
@@ -60,7 +68,17 @@ struct TrackerOptions {
   float max_translation_m = 0.30f;  // per frame
   float max_rotation_deg = 30.0f;
   double convergence_step = 1e-6;  // stop a level when the increment's norm falls below
+  // Scale the residuals by the scales the previous pass measured (icp_sigma_m / rgb_sigma
+  // then only seed the first frame's first pass); false: always by icp_sigma_m / rgb_sigma.
+  bool measure_scales = true;
   Status Validate() const;
+};
+
+// The noise scales the two terms' residuals are divided by: ICP in metres, photometric in
+// intensity units (0..1).
+struct ResidualScales {
+  float icp_m = 0.01f;
+  float rgb = 0.05f;
 };
 
 struct TrackResult {
@@ -74,6 +92,10 @@ struct TrackResult {
   // some motion is not observed (a flat untextured wall slides); the estimate is then not trusted.
   float conditioning = 0.0f;
   int iterations = 0;
+  // The residual scales the finest level's last pass measured (σ = 1.2533 mean |r|); 0 when
+  // too few terms were seen.
+  float icp_sigma_m = 0.0f;
+  float rgb_sigma = 0.0f;
 };
 
 // The nearest rotation (through a unit quaternion). Chained float products drift from
@@ -94,7 +116,9 @@ class FrameToModelTracker {
   const TrackerOptions& options() const { return options_; }
 
  private:
+  bool measure_scales() const { return options_.measure_scales; }
   TrackerOptions options_;
+  ResidualScales last_scales_{options_.icp_sigma_m, options_.rgb_sigma};
   ParallelExecutor* pool_;
 };
 

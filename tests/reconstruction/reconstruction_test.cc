@@ -351,6 +351,44 @@ TEST(FrameToModelTrackerTest, RecoversTheNextPoseFromAPerturbedStart) {
   }
 }
 
+// The tracker measures each term's residual scale (σ = √(π/2) mean |r|) and weighs the next
+// pass with it: colour noise added to the frame shows in its photometric scale (the rendered
+// room's shading and the map's averaged colours already differ by about 0.05), the geometry's
+// scale stays, and the pose is still recovered.
+TEST(FrameToModelTrackerTest, ItMeasuresTheResidualScalesItWeighsWith) {
+  const RgbdFrame f0 = SyntheticFrame(0), f1 = SyntheticFrame(1);
+  const FramePyramid p0 = BuildFramePyramid(f0.depth_m, f0.rgb, f0.intrinsics);
+  const Eigen::Isometry3f T0 = f0.T_world_camera->cast<float>(),
+                          T1 = f1.T_world_camera->cast<float>();
+  SurfelMap map;
+  map.Fuse(p0.levels[0], f0.rgb, T0, 0);
+  ModelPrediction prediction;
+  map.Predict(T0, p0.levels[0].intrinsics, false, 2, &prediction);
+  // The same noise on the three channels is that much noise on the luma.
+  constexpr double kNoise = 0.15;
+  cv::Mat grey_noise(f1.rgb.size(), CV_32FC1), noise3, noisy;
+  cv::RNG(7).fill(grey_noise, cv::RNG::NORMAL, 0.0, kNoise * 255.0);
+  cv::merge(std::vector<cv::Mat>{grey_noise, grey_noise, grey_noise}, noise3);
+  f1.rgb.convertTo(noisy, CV_32FC3);
+  noisy += noise3;
+  noisy.convertTo(noisy, CV_8UC3);
+  const FramePyramid clean_frame = BuildFramePyramid(f1.depth_m, f1.rgb, f1.intrinsics);
+  const FramePyramid noisy_frame = BuildFramePyramid(f1.depth_m, noisy, f1.intrinsics);
+  const TrackResult clean = FrameToModelTracker().Track(clean_frame, prediction, T0, T0);
+  const TrackResult with_noise = FrameToModelTracker().Track(noisy_frame, prediction, T0, T0);
+  ASSERT_TRUE(clean.ok) << clean.reason;
+  ASSERT_TRUE(with_noise.ok) << with_noise.reason;
+  EXPECT_GT(clean.icp_sigma_m, 0.0f);
+  EXPECT_LT(clean.icp_sigma_m, 0.005f) << "exact depth: millimetres at most";
+  EXPECT_GT(clean.rgb_sigma, 0.0f);
+  EXPECT_GT(with_noise.rgb_sigma, 2.0f * clean.rgb_sigma);
+  EXPECT_NEAR(with_noise.rgb_sigma, std::hypot(kNoise, clean.rgb_sigma), 0.3 * kNoise)
+      << "the added noise, measured";
+  EXPECT_LT(with_noise.icp_sigma_m, 0.005f);
+  EXPECT_LT((with_noise.T_world_camera.translation() - T1.translation()).norm(), 2e-3f);
+  EXPECT_LT((clean.T_world_camera.translation() - T1.translation()).norm(), 2e-3f);
+}
+
 // A flat untextured wall fixes only the motion along its normal and the two tilts: the slide
 // along it and the turn about its normal are not observed, so the estimate is not trusted.
 TEST(FrameToModelTrackerTest, AFlatUntexturedWallIsRejectedAsIllConditioned) {

@@ -22,6 +22,7 @@ struct FuseArgs {
   std::string uri, out;
   std::string pose = "track", tracker = "model", loss = "huber", prediction = "stable";
   std::string json_out, trajectory_out;
+  std::string residual_scales = "measured";
   bool all = false, compare_opencv = false;
   float rgb_weight = recon::TrackerOptions().rgb_weight;
   std::vector<int> iterations;
@@ -57,6 +58,11 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   o.fusion.tracker_backend = *backend;
   o.fusion.tracker.rgb_weight = rgb_weight;
   o.fusion.tracker.use_rgb = rgb_weight > 0.0f;
+  if (a.residual_scales != "fixed" && a.residual_scales != "measured") {
+    return Fail(InvalidArgumentError("--residual-scales '" + a.residual_scales +
+                                     "': expected 'measured' or 'fixed'"));
+  }
+  o.fusion.tracker.measure_scales = a.residual_scales == "measured";
   auto robust = recon::RobustLossFromString(loss);
   if (!robust.ok()) return Fail(robust.status().WithContext("--loss"));
   o.fusion.tracker.loss = *robust;
@@ -181,6 +187,9 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
   fuse->add_option("--tracker", a->tracker,
                    "model (frame-to-model ICP + RGB, default) | opencv (RgbdICPOdometry)");
   fuse->add_option("--rgb-weight", a->rgb_weight, "weight of the photometric term (0 = ICP only)");
+  fuse->add_option("--residual-scales", a->residual_scales,
+                   "measured (default: each frame's from the last tracked frame's residuals) | "
+                   "fixed (1 cm ICP, 0.05 luma)");
   fuse->add_option("--loss", a->loss, "the model tracker's robust loss: huber | cauchy | tukey");
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
