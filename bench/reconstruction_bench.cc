@@ -16,6 +16,7 @@
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 #include "remote_server/reconstruction/surfel_map.h"
+#include "remote_server/sources/colour_registration.h"
 #include "remote_server/sources/source_factory.h"
 
 namespace fr::recon {
@@ -118,6 +119,20 @@ void BM_Pyramid(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Pyramid)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The 7-Scenes reader's colour-to-depth registration of one 640x480 frame (the frame's colour
+// is already registered here; the cost does not depend on what the pixels hold).
+void BM_ColourRegistration(benchmark::State& state) {
+  Scene& s = TheScene();
+  const ColourRegistration registration(
+      s.k, SevenScenesKinectColourCamera(s.next_frame.width(), s.next_frame.height()));
+  for (auto _ : state) {
+    auto rgb = registration.Apply(s.next_frame.rgb, s.next_frame.depth_m, "frame");
+    if (!rgb.ok()) std::abort();
+    benchmark::DoNotOptimize(rgb->data);
+  }
+}
+BENCHMARK(BM_ColourRegistration)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace fr::recon

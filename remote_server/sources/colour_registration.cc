@@ -31,6 +31,14 @@ ColourRegistration::ColourRegistration(const CameraIntrinsics& depth, const Colo
     : rays_(depth), colour_(colour) {
   R_ = colour.T_colour_depth.linear().cast<float>();
   t_ = colour.T_colour_depth.translation().cast<float>();
+  // X_c = R (z ray) + t = z (R ray) + t: the rotated rays are the same for every frame
+  // (reconstruction_bench BM_ColourRegistration: 5.4 -> 2.5 ms a 640x480 frame).
+  const std::size_t n = static_cast<std::size_t>(depth.width) * depth.height;
+  rotated_rays_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    rotated_rays_[i] =
+        rays_.valid(i) ? Eigen::Vector3f(R_ * rays_.Point(i, 1.0f)) : Eigen::Vector3f::Zero();
+  }
 }
 
 namespace {
@@ -79,9 +87,10 @@ StatusOr<cv::Mat> ColourRegistration::Apply(const cv::Mat& rgb, const cv::Mat& d
   const std::size_t n = depth_m.total();
   for (std::size_t i = 0; i < n; ++i) {
     mx[i] = my[i] = -1.0f;
-    if (!rays_.valid(i)) continue;
+    if (!rays_.valid(i)) continue;  // a pixel no lens ray reaches
+    const Eigen::Vector3f& ray = rotated_rays_[i];
     const float z = depth[i] > 0.0f ? depth[i] : fill_z;
-    const Eigen::Vector3f p = R_ * rays_.Point(i, z) + t_;
+    const Eigen::Vector3f p = z * ray + t_;
     if (!(p.z() > 0.0f)) continue;
     Eigen::Vector2f uv;
     if (lens) {

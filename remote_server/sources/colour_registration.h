@@ -15,6 +15,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
@@ -52,6 +53,7 @@ class ColourRegistration {
   ColourCamera colour_;
   Eigen::Matrix3f R_;
   Eigen::Vector3f t_;
+  std::vector<Eigen::Vector3f> rotated_rays_;  // R ray_d(u) per depth pixel
 };
 
 }  // namespace fr
