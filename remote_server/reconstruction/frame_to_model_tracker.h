@@ -62,7 +62,7 @@ struct TrackerOptions {
   float max_normal_deg = 30.0f;
   float min_gradient = 0.01f;  // photometric term only where the model image has texture
   float min_inlier_fraction = 0.25f;
-  // Healthy frames measured 1.3e-3 at the least (docs/reconstruction.md, health check); a flat
+  // Healthy frames measured 3.6e-4 at the least (docs/reconstruction.md, health check); a flat
   // untextured wall is many orders below.
   float min_conditioning = 1e-5f;
   float max_translation_m = 0.30f;  // per frame

@@ -347,7 +347,7 @@ TEST(FrameToModelTrackerTest, RecoversTheNextPoseFromAPerturbedStart) {
     EXPECT_LT(Eigen::AngleAxisf(r.T_world_camera.linear().transpose() * T1.linear()).angle(),
               1e-3f);
     EXPECT_GT(r.inlier_fraction, 0.9f);
-    EXPECT_GT(r.conditioning, 1e-4f);  // healthy frames: >= 1.3e-3 on every sequence measured
+    EXPECT_GT(r.conditioning, 1e-4f);  // healthy frames: >= 3.6e-4 on every sequence measured
   }
 }
 
