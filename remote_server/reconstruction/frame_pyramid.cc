@@ -124,6 +124,7 @@ FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
   CameraIntrinsics k = intrinsics;
   for (int level = 0; level < std::max(1, o.levels); ++level) {
     if (level > 0) {
+      if (depth.cols / 2 < o.min_level_width_px) break;
       depth = HalveDepth(depth, o.downsample_depth_tolerance_m);
       cv::Mat half;
       cv::resize(intensity, half, depth.size(), 0, 0, cv::INTER_AREA);
@@ -143,6 +144,7 @@ FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
 
 Status FramePyramidOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireInRange("pyramid.levels", levels, 1, 6));
+  FR_RETURN_IF_ERROR(RequireInRange("pyramid.min_level_width_px", min_level_width_px, 1, 10000));
   FR_RETURN_IF_ERROR(RequirePositive("pyramid.max_depth_m", max_depth_m));
   FR_RETURN_IF_ERROR(
       RequirePositive("pyramid.downsample_depth_tolerance_m", downsample_depth_tolerance_m));

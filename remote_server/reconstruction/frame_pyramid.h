@@ -25,7 +25,13 @@ struct FramePyramid {
 };
 
 struct FramePyramidOptions {
-  int levels = 3;
+  // At most four: the 80x60 level of a 640x480 frame lets the tracker converge from a first
+  // guess several centimetres and degrees off (a Kinect kitchen at 2.5 frames/s;
+  // docs/reconstruction.md, "A fourth pyramid level").
+  int levels = 4;
+  // A coarser level is built only while it is at least this wide: 40x30 of a 320x240 frame
+  // tracked worse than stopping at 80x60 (docs/reconstruction.md), too few pixels for normals.
+  int min_level_width_px = 80;
   // Depths beyond this are treated as invalid (Kinect-class noise grows with z², and far
   // surfels would dominate the map with poorly measured geometry).
   float max_depth_m = 4.0f;

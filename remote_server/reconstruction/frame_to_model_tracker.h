@@ -47,12 +47,13 @@ StatusOr<RobustLoss> RobustLossFromString(const std::string& s);  // "huber" | "
 float RobustWeight(RobustLoss loss, float r, float sigma);
 
 struct TrackerOptions {
-  // Per pyramid level, finest first. From the constant-velocity guess the two coarse levels
-  // converge in two each and one step at full resolution refines what they leave: a second one
-  // changed no ATE on the seven-row table by more than 0.01 cm and cost a third of the tracking
-  // time; more iterations (ElasticFusion's 10/5/4) measured no better on any dataset
-  // (docs/reconstruction.md, iteration sweeps).
-  std::vector<int> iterations = {1, 2, 2};
+  // Per pyramid level, finest first. From the constant-velocity guess the coarse levels converge
+  // in two each and one step at full resolution refines what they leave: a second one changed no
+  // ATE on the seven-row table by more than 0.01 cm and cost a third of the tracking time; more
+  // iterations (ElasticFusion's 10/5/4) measured no better on any dataset (docs/reconstruction.md,
+  // iteration sweeps). The fourth, coarsest level (80x60 of 640x480, 1/64 of the pixels) takes
+  // four: it is where a guess several centimetres off is pulled in, and costs little.
+  std::vector<int> iterations = {1, 2, 2, 4};
   float rgb_weight = 0.3f;
   bool use_rgb = true;
   RobustLoss loss = RobustLoss::kHuber;

@@ -15,7 +15,7 @@ TEST(ReconstructionOptionsTest, DefaultsAreValidAndNonsenseIsRefused) {
   EXPECT_TRUE(SurfelFusionOptions{}.Validate().ok());
   EXPECT_TRUE(ReconstructionRunOptions{}.Validate().ok());
   SurfelFusionOptions o;
-  o.tracker.iterations = {2, 2, 2, 2};  // four levels on a three-level pyramid
+  o.tracker.iterations = {2, 2, 2, 2, 2};  // five levels on a four-level pyramid
   EXPECT_NE(o.Validate().message().find("levels"), std::string::npos);
   o = {};
   o.map.min_view_cosine = 0.0f;

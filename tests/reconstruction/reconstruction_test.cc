@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "foveation/metrics.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
@@ -46,8 +47,9 @@ RgbdFrame PlaneFrame(const Eigen::Isometry3d& T_wc, const Eigen::Vector4d& plane
 TEST(FramePyramidTest, VerticesAndNormalsOfAPlane) {
   const RgbdFrame f = PlaneFrame(Eigen::Isometry3d::Identity(), Eigen::Vector4d(0, 0, 1, -2));
   const FramePyramid p = BuildFramePyramid(f.depth_m, f.rgb, f.intrinsics);
-  ASSERT_EQ(p.levels.size(), 3u);
+  ASSERT_EQ(p.levels.size(), 4u);
   EXPECT_EQ(p.levels[2].vertex.cols, 160);
+  EXPECT_EQ(p.levels[3].vertex.cols, 80);
   for (const auto& l : p.levels) {
     const cv::Vec3f v = l.vertex.at<cv::Vec3f>(l.vertex.rows / 2, l.vertex.cols / 2);
     const cv::Vec3f n = l.normal.at<cv::Vec3f>(l.vertex.rows / 2, l.vertex.cols / 2);
@@ -57,6 +59,22 @@ TEST(FramePyramidTest, VerticesAndNormalsOfAPlane) {
     const cv::Vec3f corner = l.vertex.at<cv::Vec3f>(3, 3);
     EXPECT_NEAR(corner[2], 2.0f, 1e-5);
   }
+}
+
+// A coarser level only while it stays min_level_width_px wide: a 320x240 frame stops at 80x60.
+TEST(FramePyramidTest, ItStopsHalvingAtTheNarrowestLevelItKeeps) {
+  const RgbdFrame f = PlaneFrame(Eigen::Isometry3d::Identity(), Eigen::Vector4d(0, 0, 1, -2));
+  cv::Mat depth, rgb;
+  cv::resize(f.depth_m, depth, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
+  cv::resize(f.rgb, rgb, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
+  const FramePyramid p = BuildFramePyramid(depth, rgb, HalveIntrinsics(f.intrinsics));
+  ASSERT_EQ(p.levels.size(), 3u);
+  EXPECT_EQ(p.levels[2].vertex.cols, 80);
+  FramePyramidOptions o;
+  o.min_level_width_px = 20;
+  EXPECT_EQ(BuildFramePyramid(depth, rgb, HalveIntrinsics(f.intrinsics), o).levels.size(), 4u);
+  o.min_level_width_px = 0;
+  EXPECT_FALSE(o.Validate().ok());
 }
 
 // The bilateral pre-filter on a noisy wall at 2 m with a box 1 m in front: the normals it
@@ -225,6 +243,23 @@ TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
   // bound is loose against noise but fails on drift (before orthonormalising the chained poses,
   // tracking was lost by frame 16).
   EXPECT_LT(run->error->ate_rmse_m, 0.005) << "ATE " << run->error->ate_rmse_m;
+}
+
+// A camera moving eight times the room's speed (6.5 cm and 2.3 degrees a frame, median, changing
+// direction: the constant-velocity guess is centimetres off) with a Kinect-class sensor's noise.
+// Measured (640x480, 60 frames): 0.76 cm ATE with the 80x60 fourth level, 5.2 cm (14 cm at worst)
+// with the three levels that were the default before it.
+TEST(SurfelFusionTest, TheCoarsestLevelPullsInAFastCamera) {
+  auto source = OpenSource("synthetic:room?noise=kinect&speed=8&frames=60");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  ReconstructionRunOptions ro;
+  ASSERT_EQ(ro.fusion.pyramid.levels, 4);
+  SurfelFusion fusion(ro.fusion);
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  EXPECT_EQ(run->lost, 0);
+  EXPECT_LT(run->error->ate_rmse_m, 0.02) << "ATE " << run->error->ate_rmse_m;
 }
 
 // The synthetic room with its flying ball and a Kinect-class sensor's noise: the ball's trail of

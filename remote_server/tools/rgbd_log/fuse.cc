@@ -72,12 +72,13 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   }
   o.fusion.predict_stable_only = prediction == "stable";
   if (!iterations.empty()) {
-    if (iterations.size() > 3 ||
+    if (iterations.size() > 6 ||
         std::any_of(iterations.begin(), iterations.end(), [](int n) { return n < 1 || n > 100; })) {
-      return Fail(InvalidArgumentError(
-          "--iterations: one to three counts in [1, 100], finest level first"));
+      return Fail(
+          InvalidArgumentError("--iterations: one to six counts in [1, 100], finest level first"));
     }
     o.fusion.tracker.iterations = iterations;
+    o.fusion.pyramid.levels = static_cast<int>(iterations.size());  // one level per count
   }
   if (!(convergence_step >= 0.0)) {
     return Fail(InvalidArgumentError("--convergence-step: must be >= 0"));
@@ -194,7 +195,8 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
   fuse->add_option("--iterations", a->iterations,
-                   "the model tracker's Gauss-Newton iterations per level, finest first (1,2,2)")
+                   "the model tracker's Gauss-Newton iterations per level, finest first (1,2,2,4); "
+                   "as many pyramid levels as counts")
       ->delimiter(',');
   fuse->add_option("--convergence-step", a->convergence_step,
                    "stop a level when the step's norm falls below this (default 1e-6)");
