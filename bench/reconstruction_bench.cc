@@ -13,6 +13,7 @@
 #include <benchmark/benchmark.h>
 
 #include "core/parallel_executor.h"
+#include "remote_server/reconstruction/fern_keyframes.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 #include "remote_server/reconstruction/surfel_map.h"
@@ -133,6 +134,27 @@ void BM_ColourRegistration(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ColourRegistration)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// What relocalisation costs a tracked frame: its fern code, and the search of a database of
+// `range(0)` keyframes for the nearest (AddIfNovel does that search once per frame).
+void BM_FernKeyframes(benchmark::State& state) {
+  Scene& s = TheScene();
+  FernOptions o;
+  o.new_keyframe_dissimilarity = 0.0f;  // keep every distinct code
+  FernKeyframes db(o);
+  const FernCode code = db.Encode(s.next_frame.rgb, s.next_frame.depth_m);
+  FernCode other = code;
+  for (std::int64_t i = 0; i < state.range(0); ++i) {
+    other[static_cast<std::size_t>(i) % other.size()] ^= 1;  // each a different code
+    db.AddIfNovel(other, Eigen::Isometry3f::Identity());
+  }
+  for (auto _ : state) {
+    const FernCode c = db.Encode(s.next_frame.rgb, s.next_frame.depth_m);
+    benchmark::DoNotOptimize(db.Nearest(c));
+  }
+  state.counters["keyframes"] = static_cast<double>(db.size());
+}
+BENCHMARK(BM_FernKeyframes)->Arg(1)->Arg(300)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace fr::recon

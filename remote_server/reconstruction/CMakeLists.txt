@@ -1,6 +1,7 @@
 # Surfel fusion with frame-to-model tracking, the OpenCV odometry baseline, trajectory metrics.
 fr_add_library(reconstruction
   SOURCES
+    fern_keyframes.cc
     frame_pyramid.cc
     frame_to_model_tracker.cc
     opencv_odometry.cc

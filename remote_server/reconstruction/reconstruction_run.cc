@@ -67,6 +67,11 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
       ++run.lost;
       log::Warn("reconstruction: tracking lost at frame {}: {}", i, r->lost_reason);
     }
+    if (r->relocalised) {
+      ++run.relocalised;
+      log::Info("reconstruction: frame {} relocalised from keyframe {} ({})", i, r->keyframe,
+                r->rejected_reason);
+    }
     run.frames.push_back(i);
     run.estimate.push_back(r->T_world_camera.cast<double>());
     if (frame->T_world_camera)
@@ -97,6 +102,7 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   run.median_read_ms = Median(read);
   run.median_wait_ms = Median(wait);
   run.surfels = fusion->map().size();
+  run.keyframes = fusion->keyframes();
   run.stable_surfels = fusion->map().stable_count();
   run.memory_bytes = fusion->map().memory_bytes();
   if (all_truth && run.truth.size() >= 3) {

@@ -26,7 +26,8 @@ SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor*
       pool_(pool != nullptr ? pool : owned_pool_.get()),
       map_(options.map, pool_),
       tracker_(options.tracker, pool_),
-      options_status_(options.Validate()) {}
+      options_status_(options.Validate()),
+      keyframes_(options.relocalisation) {}
 
 StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
   FR_ASSIGN_OR_RETURN(PreparedFrame prepared, Prepare(frame));
@@ -84,6 +85,9 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
   level0_ = pyramid.levels[0];  // shares the maps: handed on to the object layer
 
   Eigen::Isometry3f pose = pose_;
+  FernCode code;  // the frame's, once computed
+  const bool remember_keyframes = options_.relocalise && options_.pose == PoseMode::kTrack &&
+                                  options_.tracker_backend == TrackerBackend::kFrameToModel;
   if (options_.pose == PoseMode::kGroundTruth) {
     pose = frame.T_world_camera->cast<float>();
   } else if (time_ == 0 || map_.size() == 0) {
@@ -128,23 +132,27 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
     // the synthetic room (tests/reconstruction: tracking from identity).
     const Eigen::Isometry3f guess = Orthonormalized(pose_ * velocity_);
     StageTimer predict_timer;
-    bool stable_only = options_.predict_stable_only;
-    map_.Predict(guess, k, stable_only, options_.prediction_splat_px, &prediction_);
-    if (stable_only) {
-      cv::Mat z;
-      cv::extractChannel(pyramid.levels[0].vertex, z, 2);
-      const int with_depth = cv::countNonZero(z > 0.0f);
-      const int predicted = cv::countNonZero(prediction_.index >= 0);
-      if (predicted < options_.min_stable_coverage * with_depth) {
-        stable_only = false;
-        map_.Predict(guess, k, stable_only, options_.prediction_splat_px, &prediction_);
-      }
-    }
-    r.predicted_all = !stable_only;
+    r.predicted_all = PredictAt(guess, pyramid, k);
     r.predict_ms = predict_timer.ElapsedMs();
     StageTimer track_timer;
-    const TrackResult t = tracker_.Track(pyramid, prediction_, guess, guess);
+    TrackResult t = tracker_.Track(pyramid, prediction_, guess, guess);
     r.track_ms = track_timer.ElapsedMs();
+    if (!t.ok && options_.relocalise) {
+      code = keyframes_.Encode(frame.rgb, frame.depth_m);
+      if (const std::optional<KeyframeMatch> match = keyframes_.Nearest(code)) {
+        StageTimer relocalise_timer;
+        PredictAt(match->T_world_camera, pyramid, k);
+        const TrackResult again =
+            tracker_.Track(pyramid, prediction_, match->T_world_camera, match->T_world_camera);
+        r.track_ms += relocalise_timer.ElapsedMs();
+        if (again.ok && again.inlier_fraction >= options_.relocalised_min_inlier_fraction) {
+          r.relocalised = true;
+          r.keyframe = match->keyframe;
+          r.rejected_reason = t.reason;
+          t = again;
+        }
+      }
+    }
     r.inlier_fraction = t.inlier_fraction;
     if (!t.ok) {
       // Fall back to the motion model: the frame is not fused, the camera is assumed to keep
@@ -168,15 +176,38 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
   }
   pose = Orthonormalized(pose);
   velocity_ = pose_.inverse() * pose;
-  if (time_ == 0) velocity_ = Eigen::Isometry3f::Identity();
+  // After a relocalisation the motion from the last pose is a jump, not a velocity.
+  if (time_ == 0 || r.relocalised) velocity_ = Eigen::Isometry3f::Identity();
+  if (r.relocalised) ++relocalised_;
   pose_ = pose;
   r.T_world_camera = pose;
   StageTimer fuse_timer;
   r.fuse = map_.Fuse(pyramid.levels[0], frame.rgb, pose, time_);
   r.fuse_ms = fuse_timer.ElapsedMs();
+  if (remember_keyframes) {
+    if (code.empty()) code = keyframes_.Encode(frame.rgb, frame.depth_m);
+    keyframes_.AddIfNovel(code, pose);
+  }
   ++fused_;
   ++time_;
   return r;
+}
+
+bool SurfelFusion::PredictAt(const Eigen::Isometry3f& T, const FramePyramid& pyramid,
+                             const CameraIntrinsics& k) {
+  bool stable_only = options_.predict_stable_only;
+  map_.Predict(T, k, stable_only, options_.prediction_splat_px, &prediction_);
+  if (stable_only) {
+    cv::Mat z;
+    cv::extractChannel(pyramid.levels[0].vertex, z, 2);
+    const int with_depth = cv::countNonZero(z > 0.0f);
+    const int predicted = cv::countNonZero(prediction_.index >= 0);
+    if (predicted < options_.min_stable_coverage * with_depth) {
+      stable_only = false;
+      map_.Predict(T, k, stable_only, options_.prediction_splat_px, &prediction_);
+    }
+  }
+  return !stable_only;
 }
 
 Status SurfelFusionOptions::Validate() const {
@@ -191,6 +222,9 @@ Status SurfelFusionOptions::Validate() const {
   }
   FR_RETURN_IF_ERROR(RequireInRange("fusion.prediction_splat_px", prediction_splat_px, 0, 16));
   FR_RETURN_IF_ERROR(RequireInRange("fusion.min_stable_coverage", min_stable_coverage, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(relocalisation.Validate());
+  FR_RETURN_IF_ERROR(RequireInRange("fusion.relocalised_min_inlier_fraction",
+                                    relocalised_min_inlier_fraction, 0.0, 1.0));
   return RequireInRange("fusion.max_extrapolated_frames", max_extrapolated_frames, 0, 1000);
 }
 

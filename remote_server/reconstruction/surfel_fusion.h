@@ -4,8 +4,9 @@
 // Pose modes: kTrack estimates every pose with FrameToModelTracker (the first frame anchors the
 // map at the source's ground-truth pose when it has one, else at the identity, so that map and
 // raw mode share a world frame); kGroundTruth uses the source's poses (the thesis' experiments)
-// and reports a frame without one as an error. A lost frame keeps the previous pose and is not
-// fused, so a bad frame cannot corrupt the map.
+// and reports a frame without one as an error. A frame the tracker rejects is tracked once more
+// from the pose of the keyframe it looks most like (relocalisation, FernKeyframes); one rejected
+// again is lost: the motion model's pose, not fused, so a bad frame cannot corrupt the map.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +17,7 @@
 
 #include "core/parallel_executor.h"
 #include "core/status.h"
+#include "remote_server/reconstruction/fern_keyframes.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
 #include "remote_server/reconstruction/opencv_odometry.h"
@@ -53,6 +55,14 @@ struct SurfelFusionOptions {
   // A frame the tracker rejects is not fused; its pose is the motion model's (the last motion
   // continued) for up to this many consecutive rejected frames, then held.
   int max_extrapolated_frames = 5;
+  // Relocalisation (frame-to-model tracking only): every tracked frame whose view differs enough
+  // from the keyframes' is remembered by its fern code and pose; a frame the tracker rejects is
+  // tracked again from the pose of the keyframe that looks most like it, and kept when that
+  // estimate passes the health check with at least `relocalised_min_inlier_fraction` of its
+  // pixels matching the map (stricter than tracking's: a wrong keyframe must not place a frame).
+  bool relocalise = true;
+  FernOptions relocalisation;
+  float relocalised_min_inlier_fraction = 0.5f;
   bool anchor_at_first_ground_truth = true;
   Status Validate() const;
 };
@@ -62,6 +72,11 @@ struct FusionFrameResult {
   Eigen::Isometry3f T_world_camera = Eigen::Isometry3f::Identity();
   bool lost = false;  // tracking failed: the motion model's pose, frame not fused
   std::string lost_reason;
+  // The tracker rejected the frame from the motion model's guess and it was tracked from a
+  // keyframe's pose instead (relocalised, fused).
+  bool relocalised = false;
+  std::size_t keyframe = 0;     // the keyframe it was relocalised from
+  std::string rejected_reason;  // why the motion model's guess was rejected
   float inlier_fraction = 0.0f;
   bool predicted_all = false;  // the stable map covered too little: every surfel was predicted
   FuseStats fuse;
@@ -93,6 +108,8 @@ class SurfelFusion {
   const SurfelMap& map() const { return map_; }
   std::int64_t frames_fused() const { return fused_; }
   std::int64_t frames_lost() const { return lost_; }
+  std::int64_t frames_relocalised() const { return relocalised_; }
+  std::size_t keyframes() const { return keyframes_.size(); }
   const Eigen::Isometry3f& current_pose() const { return pose_; }
   // The level-0 vertex, normal and intensity maps of the last frame Process() took (pinhole
   // grid, camera frame), so that the object layer segments and fuses the same maps instead of
@@ -108,12 +125,17 @@ class SurfelFusion {
   Status options_status_;  // Validate() of the options: Process() refuses to run on bad ones
   ModelPrediction prediction_;
   PyramidLevel level0_;
+  // Renders the map at `T` into prediction_ (the stable surfels, or every surfel where they
+  // cover too little of the frame); returns whether every surfel was predicted.
+  bool PredictAt(const Eigen::Isometry3f& T, const FramePyramid& pyramid,
+                 const CameraIntrinsics& k);
   std::unique_ptr<OpenCvOdometry> odometry_;
   LensUndistorter undistorter_;
   Eigen::Isometry3f pose_ = Eigen::Isometry3f::Identity();
   Eigen::Isometry3f velocity_ = Eigen::Isometry3f::Identity();  // last frame-to-frame motion
   std::int32_t time_ = 0;
-  std::int64_t fused_ = 0, lost_ = 0;
+  FernKeyframes keyframes_;
+  std::int64_t fused_ = 0, lost_ = 0, relocalised_ = 0;
   int consecutive_lost_ = 0;
 };
 

@@ -23,7 +23,7 @@ struct FuseArgs {
   std::string pose = "track", tracker = "model", loss = "huber", prediction = "stable";
   std::string json_out, trajectory_out;
   std::string residual_scales = "measured";
-  bool all = false, compare_opencv = false;
+  bool all = false, compare_opencv = false, relocalise = true;
   float rgb_weight = recon::TrackerOptions().rgb_weight;
   std::vector<int> iterations;
   double convergence_step = recon::TrackerOptions().convergence_step;
@@ -63,6 +63,7 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
                                      "': expected 'measured' or 'fixed'"));
   }
   o.fusion.tracker.measure_scales = a.residual_scales == "measured";
+  o.fusion.relocalise = a.relocalise;
   auto robust = recon::RobustLossFromString(loss);
   if (!robust.ok()) return Fail(robust.status().WithContext("--loss"));
   o.fusion.tracker.loss = *robust;
@@ -100,6 +101,10 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   std::printf("%s: %zu frames, %lld lost, %lld unreadable; pose %s, tracker %s\n", uri.c_str(),
               run->frames.size(), static_cast<long long>(run->lost),
               static_cast<long long>(run->bad_frames), pose.c_str(), tracker.c_str());
+  if (run->relocalised > 0) {
+    std::printf("relocalised from a keyframe: %lld frames (%zu keyframes)\n",
+                static_cast<long long>(run->relocalised), run->keyframes);
+  }
   if (run->predicted_all > 0) {
     std::printf("tracked against every surfel (too little stable map): %lld frames\n",
                 static_cast<long long>(run->predicted_all));
@@ -148,6 +153,8 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
                         {"pose", pose},
                         {"frames", run->frames.size()},
                         {"lost", run->lost},
+                        {"relocalised", run->relocalised},
+                        {"keyframes", run->keyframes},
                         {"predicted_all", run->predicted_all},
                         {"bad_frames", run->bad_frames},
                         {"fps", run->fps},
@@ -191,6 +198,8 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
   fuse->add_option("--residual-scales", a->residual_scales,
                    "measured (default: each frame's from the last tracked frame's residuals) | "
                    "fixed (1 cm ICP, 0.05 luma)");
+  fuse->add_flag("--relocalise,!--no-relocalise", a->relocalise,
+                 "track a rejected frame again from its most similar keyframe's pose (default on)");
   fuse->add_option("--loss", a->loss, "the model tracker's robust loss: huber | cauchy | tukey");
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
