@@ -69,8 +69,10 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
     }
     if (r->relocalised) {
       ++run.relocalised;
-      log::Info("reconstruction: frame {} relocalised from keyframe {} ({})", i, r->keyframe,
-                r->rejected_reason);
+      log::Info(
+          "reconstruction: frame {} relocalised from keyframe {}, {:.0f} % of its pixels "
+          "matching the map (from the motion model's guess: {})",
+          i, r->keyframe, 100.0 * r->inlier_fraction, r->rejected_reason);
     }
     run.frames.push_back(i);
     run.estimate.push_back(r->T_world_camera.cast<double>());
