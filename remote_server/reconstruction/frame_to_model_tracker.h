@@ -47,13 +47,13 @@ StatusOr<RobustLoss> RobustLossFromString(const std::string& s);  // "huber" | "
 float RobustWeight(RobustLoss loss, float r, float sigma);
 
 struct TrackerOptions {
-  // Per pyramid level, finest first. From the constant-velocity guess the coarse levels converge
-  // in two each and one step at full resolution refines what they leave: a second one changed no
-  // ATE on the seven-row table by more than 0.01 cm and cost a third of the tracking time; more
-  // iterations (ElasticFusion's 10/5/4) measured no better on any dataset (docs/reconstruction.md,
-  // iteration sweeps). The fourth, coarsest level (80x60 of 640x480, 1/64 of the pixels) takes
-  // four: it is where a guess several centimetres off is pulled in, and costs little.
-  std::vector<int> iterations = {1, 2, 2, 4};
+  // Per pyramid level, finest first, the most Gauss-Newton passes; a level stops earlier when a
+  // step is shorter than convergence_step. Fixed small counts (1/2/2/4) were as accurate at 30 Hz
+  // but left a fast camera unconverged (the noisy room at ten times its speed diverged to 77 cm):
+  // iterated to convergence, with ElasticFusion's 10/5/4 as caps and 8 on the 80x60 level, it
+  // tracks to 0.5 cm there for 10-40 % more pixel work at 30 Hz (docs/reconstruction.md,
+  // "Iterated to convergence").
+  std::vector<int> iterations = {10, 5, 4, 8};
   float rgb_weight = 0.3f;
   bool use_rgb = true;
   RobustLoss loss = RobustLoss::kHuber;
@@ -68,7 +68,9 @@ struct TrackerOptions {
   float min_conditioning = 1e-5f;
   float max_translation_m = 0.30f;  // per frame
   float max_rotation_deg = 30.0f;
-  double convergence_step = 1e-6;  // stop a level when the increment's norm falls below
+  // Stop a level when the increment's norm falls below this: 0.5 mm / 0.5 mrad (1e-3 measured
+  // coarser at ten times the room's speed, 0.92 against 0.53 cm).
+  double convergence_step = 5e-4;
   // Scale the residuals by the scales the previous pass measured (icp_sigma_m / rgb_sigma
   // then only seed the first frame's first pass); false: always by icp_sigma_m / rgb_sigma.
   bool measure_scales = true;

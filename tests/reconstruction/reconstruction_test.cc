@@ -245,12 +245,13 @@ TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
   EXPECT_LT(run->error->ate_rmse_m, 0.005) << "ATE " << run->error->ate_rmse_m;
 }
 
-// A camera moving eight times the room's speed (6.5 cm and 2.3 degrees a frame, median, changing
+// A camera moving ten times the room's speed (about 8 cm and 2.9 degrees a frame, changing
 // direction: the constant-velocity guess is centimetres off) with a Kinect-class sensor's noise.
-// Measured (640x480, 60 frames): 0.76 cm ATE with the 80x60 fourth level, 5.2 cm (14 cm at worst)
-// with the three levels that were the default before it.
-TEST(SurfelFusionTest, TheCoarsestLevelPullsInAFastCamera) {
-  auto source = OpenSource("synthetic:room?noise=kinect&speed=8&frames=60");
+// Measured (640x480, 60 frames): 0.43 cm ATE with the 80x60 fourth level and each level iterated
+// to convergence; 4.6 cm with the fourth level at fixed counts (1/2/2/4), 10.1 cm with the three
+// levels at 1/2/2 that were the default before both.
+TEST(SurfelFusionTest, AFastCameraIsPulledInByTheCoarsestLevelAndConvergedIterations) {
+  auto source = OpenSource("synthetic:room?noise=kinect&speed=10&frames=60");
   ASSERT_TRUE(source.ok()) << source.status().ToString();
   ReconstructionRunOptions ro;
   ASSERT_EQ(ro.fusion.pyramid.levels, 4);

@@ -203,12 +203,13 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
   fuse->add_option("--loss", a->loss, "the model tracker's robust loss: huber | cauchy | tukey");
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
-  fuse->add_option("--iterations", a->iterations,
-                   "the model tracker's Gauss-Newton iterations per level, finest first (1,2,2,4); "
-                   "as many pyramid levels as counts")
+  fuse->add_option(
+          "--iterations", a->iterations,
+          "the model tracker's most Gauss-Newton passes per level, finest first (10,5,4,8); "
+          "as many pyramid levels as counts")
       ->delimiter(',');
   fuse->add_option("--convergence-step", a->convergence_step,
-                   "stop a level when the step's norm falls below this (default 1e-6)");
+                   "stop a level when the step's norm falls below this (default 5e-4)");
   fuse->add_flag("--compare-opencv", a->compare_opencv, "also run OpenCV's RgbdICPOdometry");
   fuse->add_option("--json", a->json_out, "write the figures as JSON");
   fuse->add_option("--trajectory", a->trajectory_out, "write the estimated poses (TUM format)");
