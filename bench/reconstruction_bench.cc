@@ -13,6 +13,7 @@
 #include <benchmark/benchmark.h>
 
 #include "core/parallel_executor.h"
+#include "remote_server/reconstruction/feature_odometry.h"
 #include "remote_server/reconstruction/fern_keyframes.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
@@ -28,7 +29,7 @@ constexpr int kMapFrames = 20;
 struct Scene {
   ParallelExecutor pool;
   SurfelMap map{SurfelMapOptions{}, &pool};
-  FramePyramid next;
+  FramePyramid last, next;  // the last frame fused and the one tracked
   RgbdFrame next_frame;
   Eigen::Isometry3f T_last = Eigen::Isometry3f::Identity();
   CameraIntrinsics k;
@@ -51,6 +52,7 @@ Scene& TheScene() {
       if (i < kMapFrames) {
         s->T_last = frame->T_world_camera->cast<float>();
         s->map.Fuse(p.levels[0], frame->rgb, s->T_last, i);
+        s->last = p;
       } else {
         s->next = p;
         s->next_frame = std::move(*frame);
@@ -155,6 +157,23 @@ void BM_FernKeyframes(benchmark::State& state) {
   state.counters["keyframes"] = static_cast<double>(db.size());
 }
 BENCHMARK(BM_FernKeyframes)->Arg(1)->Arg(300)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// What a rejected or suspicious frame's check by features costs before its second tracking: the
+// ORB keypoints of the last fused frame and of the frame, their matching and PnP RANSAC.
+void BM_FeatureOdometry(benchmark::State& state) {
+  Scene& s = TheScene();
+  const FeatureOdometry odometry;
+  int inliers = 0;
+  for (auto _ : state) {
+    const FeatureView reference = odometry.Describe(s.last.levels[0]);
+    const FeatureView frame = odometry.Describe(s.next.levels[0]);
+    const auto motion = odometry.Estimate(reference, frame);
+    inliers = motion ? motion->inliers : 0;
+    benchmark::DoNotOptimize(motion);
+  }
+  state.counters["inliers"] = inliers;
+}
+BENCHMARK(BM_FeatureOdometry)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace fr::recon

@@ -94,6 +94,7 @@ fr_add_test(objects_test
 fr_add_test(reconstruction_test
   SOURCES reconstruction/reconstruction_test.cc reconstruction/options_test.cc
           reconstruction/lens_distortion_test.cc reconstruction/relocalisation_test.cc
+          reconstruction/feature_odometry_test.cc
   DEPS fr::reconstruction fr::foveation)
 fr_add_test(gaze_test
   SOURCES gaze/trace_io_test.cc gaze/event_detector_test.cc gaze/gaze_predictor_test.cc

@@ -74,6 +74,15 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
           "matching the map (from the motion model's guess: {})",
           i, r->keyframe, 100.0 * r->inlier_fraction, r->rejected_reason);
     }
+    if (r->features_tried) ++run.feature_tries;
+    if (r->recovered) {
+      ++run.recovered;
+      log::Info(
+          "reconstruction: frame {} recovered from the features' motion since the last fused "
+          "frame ({} RANSAC inliers), {:.0f} % of its pixels matching the map (from the motion "
+          "model's guess: {})",
+          i, r->feature_inliers, 100.0 * r->inlier_fraction, r->rejected_reason);
+    }
     run.frames.push_back(i);
     run.estimate.push_back(r->T_world_camera.cast<double>());
     if (frame->T_world_camera)

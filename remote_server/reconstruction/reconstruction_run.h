@@ -36,8 +36,11 @@ struct ReconstructionRun {
   std::vector<Eigen::Isometry3d> truth;     // same length when every frame has a pose
   std::optional<TrajectoryError> error;     // when the source has poses
   std::int64_t lost = 0, bad_frames = 0;
-  std::int64_t relocalised = 0;    // frames tracked again from a keyframe after the guess failed
-  std::size_t keyframes = 0;       // keyframes remembered for relocalisation at the end
+  std::int64_t relocalised = 0;  // frames tracked again from a keyframe after the guess failed
+  std::int64_t recovered = 0;    // frames tracked again from the features' motion (then fused)
+  std::int64_t feature_tries =
+      0;                      // frames whose features' motion was measured (rejected or suspicious)
+  std::size_t keyframes = 0;  // keyframes remembered for relocalisation at the end
   std::int64_t predicted_all = 0;  // frames tracked against every surfel (too little stable map)
   double fps = 0;                  // tracking + fusion only (the stages' times, not reading)
   double wall_fps = 0;  // frames processed per second of wall-clock, reading and decoding included

@@ -3,6 +3,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/clock.h"
+#include "core/statistics.h"
 #include "core/units.h"
 #include "core/validate.h"
 
@@ -27,7 +28,8 @@ SurfelFusion::SurfelFusion(const SurfelFusionOptions& options, ParallelExecutor*
       map_(options.map, pool_),
       tracker_(options.tracker, pool_),
       options_status_(options.Validate()),
-      keyframes_(options.relocalisation) {}
+      keyframes_(options.relocalisation),
+      features_(options.features) {}
 
 StatusOr<FusionFrameResult> SurfelFusion::Process(const RgbdFrame& frame) {
   FR_ASSIGN_OR_RETURN(PreparedFrame prepared, Prepare(frame));
@@ -85,6 +87,9 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
   level0_ = pyramid.levels[0];  // shares the maps: handed on to the object layer
 
   Eigen::Isometry3f pose = pose_;
+  // Whether the frame before this one was fused (then pose_ is a measured pose, not the motion
+  // model's).
+  const bool previous_fused = consecutive_lost_ == 0;
   FernCode code;  // the frame's, once computed
   const bool remember_keyframes = options_.relocalise && options_.pose == PoseMode::kTrack &&
                                   options_.tracker_backend == TrackerBackend::kFrameToModel;
@@ -153,6 +158,22 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
         }
       }
     }
+    if (options_.recover_by_features && (!t.ok || Suspicious(t))) {
+      StageTimer recover_timer;
+      r.features_tried = true;
+      const std::optional<TrackResult> again = TrackFromFeatures(pyramid, k, &r.feature_inliers);
+      r.track_ms += recover_timer.ElapsedMs();
+      // A rejected frame takes any estimate that passes the health check, a suspicious one only
+      // a better one.
+      if (again && again->ok && (!t.ok || again->inlier_fraction > t.inlier_fraction)) {
+        r.recovered = true;
+        r.rejected_reason =
+            t.ok ? "only " + std::to_string(static_cast<int>(100 * t.inlier_fraction)) +
+                       "% of the frame's pixels match the map, suspiciously fewer than before"
+                 : t.reason;
+        t = *again;
+      }
+    }
     r.inlier_fraction = t.inlier_fraction;
     if (!t.ok) {
       // Fall back to the motion model: the frame is not fused, the camera is assumed to keep
@@ -176,14 +197,26 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
   }
   pose = Orthonormalized(pose);
   velocity_ = pose_.inverse() * pose;
-  // After a relocalisation the motion from the last pose is a jump, not a velocity.
-  if (time_ == 0 || r.relocalised) velocity_ = Eigen::Isometry3f::Identity();
+  // After a relocalisation the motion from the last pose is a jump, not a velocity; so is a
+  // recovery after lost frames (the last pose was the motion model's).
+  if (time_ == 0 || r.relocalised || (r.recovered && !previous_fused)) {
+    velocity_ = Eigen::Isometry3f::Identity();
+  }
   if (r.relocalised) ++relocalised_;
+  if (r.recovered) ++recovered_;
   pose_ = pose;
   r.T_world_camera = pose;
   StageTimer fuse_timer;
   r.fuse = map_.Fuse(pyramid.levels[0], frame.rgb, pose, time_);
   r.fuse_ms = fuse_timer.ElapsedMs();
+  reference_level_ = pyramid.levels[0];
+  reference_pose_ = pose;
+  reference_view_.reset();
+  if (r.inlier_fraction > 0.0f) {  // a tracked frame (not the first, not placed at its truth)
+    inlier_history_.push_back(r.inlier_fraction);
+    while (static_cast<int>(inlier_history_.size()) > options_.inlier_history)
+      inlier_history_.pop_front();
+  }
   if (remember_keyframes) {
     if (code.empty()) code = keyframes_.Encode(frame.rgb, frame.depth_m);
     keyframes_.AddIfNovel(code, pose);
@@ -191,6 +224,27 @@ StatusOr<FusionFrameResult> SurfelFusion::Process(const PreparedFrame& prepared)
   ++fused_;
   ++time_;
   return r;
+}
+
+std::optional<TrackResult> SurfelFusion::TrackFromFeatures(const FramePyramid& pyramid,
+                                                           const CameraIntrinsics& k,
+                                                           int* feature_inliers) {
+  if (reference_level_.vertex.empty()) return std::nullopt;
+  if (!reference_view_) reference_view_ = features_.Describe(reference_level_);
+  const std::optional<FeatureMotion> motion =
+      features_.Estimate(*reference_view_, features_.Describe(pyramid.levels[0]));
+  if (!motion) return std::nullopt;
+  *feature_inliers = motion->inliers;
+  const Eigen::Isometry3f start = Orthonormalized(reference_pose_ * motion->T_reference_frame);
+  PredictAt(start, pyramid, k);
+  return tracker_.Track(pyramid, prediction_, start, start);
+}
+
+bool SurfelFusion::Suspicious(const TrackResult& t) const {
+  // Too few fused frames yet for a median worth comparing with (the map is young).
+  if (inlier_history_.size() < 5) return false;
+  std::vector<double> recent(inlier_history_.begin(), inlier_history_.end());
+  return t.inlier_fraction < options_.suspicious_inlier_drop * Median(std::move(recent));
 }
 
 bool SurfelFusion::PredictAt(const Eigen::Isometry3f& T, const FramePyramid& pyramid,
@@ -223,6 +277,10 @@ Status SurfelFusionOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireInRange("fusion.prediction_splat_px", prediction_splat_px, 0, 16));
   FR_RETURN_IF_ERROR(RequireInRange("fusion.min_stable_coverage", min_stable_coverage, 0.0, 1.0));
   FR_RETURN_IF_ERROR(relocalisation.Validate());
+  FR_RETURN_IF_ERROR(features.Validate());
+  FR_RETURN_IF_ERROR(
+      RequireInRange("fusion.suspicious_inlier_drop", suspicious_inlier_drop, 0.0, 1.0));
+  FR_RETURN_IF_ERROR(RequireInRange("fusion.inlier_history", inlier_history, 1, 10000));
   FR_RETURN_IF_ERROR(RequireInRange("fusion.relocalised_min_inlier_fraction",
                                     relocalised_min_inlier_fraction, 0.0, 1.0));
   return RequireInRange("fusion.max_extrapolated_frames", max_extrapolated_frames, 0, 1000);

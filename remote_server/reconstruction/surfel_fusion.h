@@ -6,10 +6,13 @@
 // raw mode share a world frame); kGroundTruth uses the source's poses (the thesis' experiments)
 // and reports a frame without one as an error. A frame the tracker rejects is tracked once more
 // from the pose of the keyframe it looks most like (relocalisation, FernKeyframes); one rejected
+// again is tracked from the motion sparse features measure from the last fused frame
+// (FeatureOdometry: a camera that moved further than the dense tracker's basin); one rejected
 // again is lost: the motion model's pose, not fused, so a bad frame cannot corrupt the map.
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
 
@@ -17,6 +20,7 @@
 
 #include "core/parallel_executor.h"
 #include "core/status.h"
+#include "remote_server/reconstruction/feature_odometry.h"
 #include "remote_server/reconstruction/fern_keyframes.h"
 #include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/reconstruction/frame_to_model_tracker.h"
@@ -63,6 +67,22 @@ struct SurfelFusionOptions {
   bool relocalise = true;
   FernOptions relocalisation;
   float relocalised_min_inlier_fraction = 0.5f;
+  // Recovery by features (frame-to-model tracking only): a frame still rejected is tracked once
+  // more from the pose FeatureOdometry measures from the last fused frame (ORB + PnP RANSAC), and
+  // kept when that estimate passes the tracker's own health check. (No stricter inlier fraction
+  // than tracking's, unlike relocalisation: the start is a measured motion, verified by its
+  // RANSAC inliers, not a keyframe that only looks alike; 0.35 and 0.5 lost frames that 0.25
+  // tracks on the strided kitchen, docs/reconstruction.md.)
+  bool recover_by_features = true;
+  FeatureOdometryOptions features;
+  // A frame the tracker accepts with an inlier fraction below this fraction of the median of the
+  // last `inlier_history` fused frames' is checked the same way: tracked again from the features'
+  // motion, and that estimate kept when it passes the health check with more pixels matching the
+  // map. (A camera that jumped — frames dropped — can converge onto a wrong pose of a scene of
+  // planes that still matches half its pixels: the noisy room, 10 frames then 5 skipped, 39 cm off
+  // with 54 % matching after 85 % before; docs/reconstruction.md.)
+  float suspicious_inlier_drop = 0.75f;
+  int inlier_history = 15;
   bool anchor_at_first_ground_truth = true;
   Status Validate() const;
 };
@@ -77,6 +97,12 @@ struct FusionFrameResult {
   bool relocalised = false;
   std::size_t keyframe = 0;     // the keyframe it was relocalised from
   std::string rejected_reason;  // why the motion model's guess was rejected
+  // The frame was rejected from the motion model's guess (and by relocalisation), or accepted
+  // with suspiciously few pixels matching the map, and tracked from the motion sparse features
+  // measured from the last fused frame instead (fused).
+  bool recovered = false;
+  bool features_tried = false;  // rejected or suspicious: the features' motion was measured
+  int feature_inliers = 0;      // its RANSAC inliers (0: no motion found)
   float inlier_fraction = 0.0f;
   bool predicted_all = false;  // the stable map covered too little: every surfel was predicted
   FuseStats fuse;
@@ -109,6 +135,7 @@ class SurfelFusion {
   std::int64_t frames_fused() const { return fused_; }
   std::int64_t frames_lost() const { return lost_; }
   std::int64_t frames_relocalised() const { return relocalised_; }
+  std::int64_t frames_recovered() const { return recovered_; }
   std::size_t keyframes() const { return keyframes_.size(); }
   const Eigen::Isometry3f& current_pose() const { return pose_; }
   // The level-0 vertex, normal and intensity maps of the last frame Process() took (pinhole
@@ -135,7 +162,18 @@ class SurfelFusion {
   Eigen::Isometry3f velocity_ = Eigen::Isometry3f::Identity();  // last frame-to-frame motion
   std::int32_t time_ = 0;
   FernKeyframes keyframes_;
-  std::int64_t fused_ = 0, lost_ = 0, relocalised_ = 0;
+  // The frame tracked once more, from the features' motion since the last fused frame (nothing
+  // when the features give none); `*feature_inliers` their RANSAC inliers.
+  std::optional<TrackResult> TrackFromFeatures(const FramePyramid& pyramid,
+                                               const CameraIntrinsics& k, int* feature_inliers);
+  // Whether an accepted estimate matches suspiciously fewer pixels than the recent frames did.
+  bool Suspicious(const TrackResult& t) const;
+  std::deque<float> inlier_history_;  // the last fused frames' inlier fractions
+  FeatureOdometry features_;
+  PyramidLevel reference_level_;  // level 0 of the last fused frame (shared maps)
+  Eigen::Isometry3f reference_pose_ = Eigen::Isometry3f::Identity();
+  std::optional<FeatureView> reference_view_;  // its features, described when first needed
+  std::int64_t fused_ = 0, lost_ = 0, relocalised_ = 0, recovered_ = 0;
   int consecutive_lost_ = 0;
 };
 

@@ -105,6 +105,7 @@ struct KidnapResult {
 KidnapResult RunKidnapped(bool relocalise) {
   SurfelFusionOptions o;
   o.relocalise = relocalise;
+  o.recover_by_features = false;  // relocalisation alone
   SurfelFusion fusion(o);
   std::vector<std::int64_t> order;
   for (std::int64_t i = 0; i < 80; i += 2) order.push_back(i);

@@ -23,7 +23,7 @@ struct FuseArgs {
   std::string pose = "track", tracker = "model", loss = "huber", prediction = "stable";
   std::string json_out, trajectory_out;
   std::string residual_scales = "measured";
-  bool all = false, compare_opencv = false, relocalise = true;
+  bool all = false, compare_opencv = false, relocalise = true, feature_recovery = true;
   float rgb_weight = recon::TrackerOptions().rgb_weight;
   std::vector<int> iterations;
   double convergence_step = recon::TrackerOptions().convergence_step;
@@ -64,6 +64,7 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   }
   o.fusion.tracker.measure_scales = a.residual_scales == "measured";
   o.fusion.relocalise = a.relocalise;
+  o.fusion.recover_by_features = a.feature_recovery;
   auto robust = recon::RobustLossFromString(loss);
   if (!robust.ok()) return Fail(robust.status().WithContext("--loss"));
   o.fusion.tracker.loss = *robust;
@@ -104,6 +105,12 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
   if (run->relocalised > 0) {
     std::printf("relocalised from a keyframe: %lld frames (%zu keyframes)\n",
                 static_cast<long long>(run->relocalised), run->keyframes);
+  }
+  if (run->feature_tries > 0) {
+    std::printf(
+        "recovered from the features' motion since the last fused frame: %lld frames (%lld "
+        "rejected or suspicious frames tried)\n",
+        static_cast<long long>(run->recovered), static_cast<long long>(run->feature_tries));
   }
   if (run->predicted_all > 0) {
     std::printf("tracked against every surfel (too little stable map): %lld frames\n",
@@ -154,6 +161,8 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
                         {"frames", run->frames.size()},
                         {"lost", run->lost},
                         {"relocalised", run->relocalised},
+                        {"recovered", run->recovered},
+                        {"feature_tries", run->feature_tries},
                         {"keyframes", run->keyframes},
                         {"predicted_all", run->predicted_all},
                         {"bad_frames", run->bad_frames},
@@ -200,6 +209,9 @@ Subcommand AddFuseCommand(CLI::App* app, SourceCli* cli) {
                    "fixed (1 cm ICP, 0.05 luma)");
   fuse->add_flag("--relocalise,!--no-relocalise", a->relocalise,
                  "track a rejected frame again from its most similar keyframe's pose (default on)");
+  fuse->add_flag("--feature-recovery,!--no-feature-recovery", a->feature_recovery,
+                 "track a frame still rejected again from the motion ORB features measure from "
+                 "the last fused frame (default on)");
   fuse->add_option("--loss", a->loss, "the model tracker's robust loss: huber | cauchy | tukey");
   fuse->add_option("--prediction", a->prediction,
                    "what the model tracker aligns with: stable (surfels, default) | all");
