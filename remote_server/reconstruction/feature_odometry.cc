@@ -5,11 +5,22 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <opencv2/core/ocl.hpp>
 #include <opencv2/features2d.hpp>
 
 #include "core/validate.h"
 
 namespace fr::recon {
+namespace {
+
+// ORB and the brute-force matcher ask OpenCV whether OpenCL is active before their CPU paths, and
+// the first such question loads the OpenCL ICD loader and a device runtime — seconds of stall in
+// the middle of a session on a machine with a GPU driver, for images that are cv::Mat on the CPU
+// anyway (and the loaded runtime's dynamic TLS crashed LeakSanitizer's exit scan). The setting is
+// per thread: the calling thread's OpenCV calls run on the CPU.
+void UseTheCpu() { cv::ocl::setUseOpenCL(false); }
+
+}  // namespace
 
 FeatureOdometry::FeatureOdometry(const FeatureOdometryOptions& options) : options_(options) {}
 
@@ -17,6 +28,7 @@ FeatureView FeatureOdometry::Describe(const PyramidLevel& level) const {
   FeatureView view;
   view.intrinsics = level.intrinsics;
   if (level.intensity.empty()) return view;
+  UseTheCpu();
   cv::Mat grey;
   level.intensity.convertTo(grey, CV_8U, 255.0);
   const cv::Ptr<cv::ORB> orb = cv::ORB::create(options_.max_features);
@@ -48,6 +60,7 @@ std::optional<FeatureMotion> FeatureOdometry::Estimate(const FeatureView& refere
   for (int r = 0; r < train.rows; ++r)
     reference.descriptors.row(with_depth[r]).copyTo(train.row(r));
 
+  UseTheCpu();
   cv::BFMatcher matcher(cv::NORM_HAMMING);
   std::vector<std::vector<cv::DMatch>> knn;
   matcher.knnMatch(frame.descriptors, train, knn, 2);

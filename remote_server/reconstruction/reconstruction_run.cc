@@ -74,6 +74,8 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
           "matching the map (from the motion model's guess: {})",
           i, r->keyframe, 100.0 * r->inlier_fraction, r->rejected_reason);
     }
+    log::Debug("reconstruction: frame {}: {}, {:.0f} % of its pixels matching the map", i,
+               r->lost ? "lost" : "fused", 100.0 * r->inlier_fraction);
     if (r->features_tried) ++run.feature_tries;
     if (r->recovered) {
       ++run.recovered;
