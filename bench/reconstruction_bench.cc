@@ -114,14 +114,22 @@ void BM_Fuse(benchmark::State& state) {
 }
 BENCHMARK(BM_Fuse)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Arg: the bilateral pre-filter's range in disparity (1, the default) or a fixed depth σ (0).
 void BM_Pyramid(benchmark::State& state) {
   Scene& s = TheScene();
+  FramePyramidOptions o;
+  o.bilateral_range_follows_disparity = state.range(0) != 0;
   for (auto _ : state) {
-    const FramePyramid p = BuildFramePyramid(s.next_frame.depth_m, s.next_frame.rgb, s.k);
+    const FramePyramid p = BuildFramePyramid(s.next_frame.depth_m, s.next_frame.rgb, s.k, o);
     benchmark::DoNotOptimize(p.levels.data());
   }
 }
-BENCHMARK(BM_Pyramid)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Pyramid)
+    ->ArgName("disparity")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The 7-Scenes reader's colour-to-depth registration of one 640x480 frame (the frame's colour
 // is already registered here; the cost does not depend on what the pixels hold).

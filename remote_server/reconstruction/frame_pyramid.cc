@@ -54,6 +54,38 @@ cv::Mat HalveDepth(const cv::Mat& depth, float tolerance) {
   return out;
 }
 
+// Missing depth (0) stays missing and takes no part: its range distance to any real depth is
+// metres, many σ, so its weight vanishes.
+cv::Mat BilateralInDepth(const cv::Mat& depth_m, const FramePyramidOptions& o) {
+  cv::Mat filtered;
+  cv::bilateralFilter(depth_m, filtered, 2 * o.bilateral_radius_px + 1, o.bilateral_sigma_depth_m,
+                      o.bilateral_sigma_space_px);
+  filtered.setTo(0.0f, depth_m <= 0.0f);
+  return filtered;
+}
+
+// The same filter on w = 1/z, with σ_w = σ_ref / z_ref² · f_ref / f: a depth z then sees
+// σ_z ≈ z² σ_w = σ_ref (z / z_ref)² (f_ref / f), the growth of a disparity sensor's noise and
+// steps. Missing depth becomes w = -1, at least 1 m⁻¹ from any depth (over 30 σ_w at the
+// default, 0.015 m⁻¹ at 525 px), so it still takes no part.
+cv::Mat BilateralInDisparity(const cv::Mat& depth_m, double fx, const FramePyramidOptions& o) {
+  const cv::Mat valid = depth_m > 0.0f;  // NaN and negative depths are missing too
+  const cv::Mat missing = ~valid;
+  cv::Mat inverse;
+  cv::divide(1.0, depth_m, inverse);
+  inverse.setTo(-1.0f, missing);
+  const double sigma_inverse = o.bilateral_sigma_depth_m /
+                               (kBilateralReferenceDepthM * kBilateralReferenceDepthM) *
+                               (kBilateralReferenceFocalPx / fx);
+  cv::Mat filtered;
+  cv::bilateralFilter(inverse, filtered, 2 * o.bilateral_radius_px + 1, sigma_inverse,
+                      o.bilateral_sigma_space_px);
+  cv::Mat depth;
+  cv::divide(1.0, filtered, depth);
+  depth.setTo(0.0f, missing | (filtered <= 0.0f));
+  return depth;
+}
+
 }  // namespace
 
 CameraIntrinsics HalveIntrinsics(const CameraIntrinsics& k) {
@@ -105,13 +137,8 @@ FramePyramid BuildFramePyramid(const cv::Mat& depth_m, const cv::Mat& rgb,
   FramePyramid p;
   cv::Mat depth = depth_m;
   if (o.bilateral_sigma_depth_m > 0.0f) {
-    // Missing depth (0) stays missing and takes no part: its range distance to any real depth
-    // is metres, many σ, so its weight vanishes.
-    cv::Mat filtered;
-    cv::bilateralFilter(depth_m, filtered, 2 * o.bilateral_radius_px + 1, o.bilateral_sigma_depth_m,
-                        o.bilateral_sigma_space_px);
-    filtered.setTo(0.0f, depth_m <= 0.0f);
-    depth = filtered;
+    depth = o.bilateral_range_follows_disparity ? BilateralInDisparity(depth_m, intrinsics.fx, o)
+                                                : BilateralInDepth(depth_m, o);
   }
   cv::Mat intensity;
   if (!rgb.empty()) {

@@ -24,6 +24,9 @@ struct FramePyramid {
   std::vector<PyramidLevel> levels;
 };
 
+inline constexpr float kBilateralReferenceDepthM = 2.0f;
+inline constexpr float kBilateralReferenceFocalPx = 525.0f;
+
 struct FramePyramidOptions {
   // At most four: the 80x60 level of a 640x480 frame lets the tracker converge from a first
   // guess several centimetres and degrees off (a Kinect kitchen at 2.5 frames/s;
@@ -44,7 +47,16 @@ struct FramePyramidOptions {
   // bilateral filter): range σ in metres (0 = off), spatial σ and radius in pixels. A
   // structured-light sensor's per-pixel noise and disparity steps otherwise turn flat surfaces
   // into staircases whose normals do not match the map's.
-  float bilateral_sigma_depth_m = 0.06f;  // docs/reconstruction.md: chosen on five sequences
+  //
+  // A structured-light or stereo sensor measures disparity d = f·b / z, so its noise and its
+  // quantisation are uniform in d: in depth they grow as z² / f. With
+  // `bilateral_range_follows_disparity` the filter therefore runs on inverse depth, and the range
+  // σ below is the one at the reference depth and focal length (kBilateralReferenceDepthM,
+  // kBilateralReferenceFocalPx): σ_z(z) = σ · (z / 2 m)² · (525 px / f). Off, the same σ holds at
+  // every depth and focal length — which left a 320x240 capture's 2.5-7.8 cm disparity steps
+  // unsmoothed (docs/reconstruction.md, "The pre-filter in disparity").
+  float bilateral_sigma_depth_m = 0.06f;  // docs/reconstruction.md: chosen on the whole table
+  bool bilateral_range_follows_disparity = true;
   float bilateral_sigma_space_px = 4.5f;
   int bilateral_radius_px = 2;
   Status Validate() const;

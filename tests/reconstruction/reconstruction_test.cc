@@ -1,6 +1,7 @@
 // Surfel fusion and tracking on the synthetic scene (exact ground truth) and, when present, on
 // the real datasets.
 #include <cmath>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -116,6 +117,73 @@ TEST(FramePyramidTest, TheBilateralFilterSmoothsNoiseAndKeepsDepthEdges) {
   }
   EXPECT_GT(valid, 1000);
   EXPECT_EQ(between, 0) << "the filter blurred the depth step";
+}
+
+// Depth error (RMS, metres) and mean normal error (degrees) of a pyramid's finest level against
+// the exact depth's, over the pixels both have a normal.
+std::pair<double, double> LevelErrors(const PyramidLevel& a, const PyramidLevel& exact) {
+  double dz2 = 0, angle = 0;
+  int n = 0;
+  for (int v = 0; v < a.normal.rows; ++v) {
+    for (int u = 0; u < a.normal.cols; ++u) {
+      const cv::Vec3f x = a.normal.at<cv::Vec3f>(v, u), y = exact.normal.at<cv::Vec3f>(v, u);
+      if (x[2] == 0.0f || y[2] == 0.0f) continue;
+      angle += std::acos(std::min(1.0f, x.dot(y))) * 180.0 / M_PI;
+      dz2 += std::pow(a.vertex.at<cv::Vec3f>(v, u)[2] - exact.vertex.at<cv::Vec3f>(v, u)[2], 2);
+      ++n;
+    }
+  }
+  EXPECT_GT(n, 10000) << "too few normals";
+  return {n > 0 ? std::sqrt(dz2 / n) : 1e9, n > 0 ? angle / n : 180.0};
+}
+
+// A disparity sensor's noise and steps grow as z² / f (5.7-9.7 cm at 3-4 m for a 320x240
+// Kinect-class frame, f = 262.5 px): a range σ held at every depth leaves them, the filter on
+// inverse depth (the default) averages them, at both sizes of the noisy room. Near the camera
+// it smooths less: a 2 cm step at 0.7 m stays a step, which the fixed σ blurred.
+TEST(FramePyramidTest, TheBilateralFilterFollowsTheDisparitySteps) {
+  ASSERT_TRUE(FramePyramidOptions().bilateral_range_follows_disparity);
+  FramePyramidOptions fixed_options;
+  fixed_options.bilateral_range_follows_disparity = false;
+  FramePyramidOptions unfiltered;
+  unfiltered.bilateral_sigma_depth_m = 0.0f;
+  for (const std::string size : {"&width=320&height=240", "&width=640&height=480"}) {
+    for (const int frame : {120, 236}) {
+      const RgbdFrame noisy =
+          SyntheticFrame(frame, ("synthetic:room-static?noise=kinect" + size).c_str());
+      const RgbdFrame exact =
+          SyntheticFrame(frame, ("synthetic:room-static?noise=none" + size).c_str());
+      const FramePyramid reference =
+          BuildFramePyramid(exact.depth_m, cv::Mat(), exact.intrinsics, unfiltered);
+      auto errors = [&](const FramePyramidOptions& o) {
+        return LevelErrors(
+            BuildFramePyramid(noisy.depth_m, cv::Mat(), noisy.intrinsics, o).levels[0],
+            reference.levels[0]);
+      };
+      const auto [fixed_rms, fixed_angle] = errors(fixed_options);
+      const auto [rms, angle] = errors(FramePyramidOptions{});
+      EXPECT_LT(rms, 0.9 * fixed_rms) << size << " frame " << frame;
+      EXPECT_LT(angle, fixed_angle) << size << " frame " << frame;
+    }
+  }
+
+  CameraIntrinsics k;
+  k.width = 320, k.height = 240, k.fx = k.fy = 262.5, k.cx = 159.5, k.cy = 119.5;
+  cv::Mat near(240, 320, CV_32FC1, cv::Scalar(0.70));
+  near(cv::Rect(160, 0, 160, 240)).setTo(0.68);
+  auto blurred = [&](const FramePyramidOptions& o) {
+    const FramePyramid p = BuildFramePyramid(near, cv::Mat(), k, o);
+    int between = 0;
+    for (int v = 10; v < 230; ++v) {
+      for (int u = 150; u < 170; ++u) {
+        const float z = p.levels[0].vertex.at<cv::Vec3f>(v, u)[2];
+        between += z > 0.685f && z < 0.695f;
+      }
+    }
+    return between;
+  };
+  EXPECT_GT(blurred(fixed_options), 200) << "the fixed sigma did not blur: the case shows nothing";
+  EXPECT_EQ(blurred(FramePyramidOptions{}), 0) << "the step at 0.7 m was blurred";
 }
 
 TEST(SurfelMapTest, FusingTheSameFrameTwiceKeepsTheCountAndRaisesConfidence) {
@@ -281,6 +349,31 @@ TEST(SurfelFusionTest, AMovingObjectDoesNotDragTheTracker) {
   // The first frames have no stable map yet: they are tracked against every surfel.
   EXPECT_GT(run->predicted_all, 0);
   EXPECT_LT(run->predicted_all, 40);
+}
+
+// A 320x240 Kinect-class camera moving six times the room's speed: its disparity steps (2.5 cm
+// at 2 m, 7.8 cm at 3.5 m) are wider than a 6 cm range σ held at every depth, and the tracker
+// slid off the map (measured, 60 frames: 25.1 cm ATE, 126 cm at the worst); with the
+// pre-filter's range following the disparity it tracks to 0.94 cm (3.5 cm at the worst).
+TEST(SurfelFusionTest, ALowResolutionNoisyCameraIsTrackedWithThePreFilterInDisparity) {
+  auto ate_m = [](bool range_follows_disparity) {
+    auto source = OpenSource("synthetic:room?width=320&height=240&noise=kinect&speed=6&frames=60");
+    EXPECT_TRUE(source.ok()) << source.status().ToString();
+    if (!source.ok()) return 1e9;
+    ReconstructionRunOptions ro;
+    ro.fusion.pyramid.bilateral_range_follows_disparity = range_follows_disparity;
+    SurfelFusion fusion(ro.fusion);
+    auto run = RunReconstruction(source->get(), &fusion, ro);
+    EXPECT_TRUE(run.ok()) << run.status().ToString();
+    if (!run.ok() || !run->error.has_value()) return 1e9;
+    EXPECT_TRUE(!range_follows_disparity || run->lost == 0) << run->lost << " frames lost";
+    return run->error->ate_rmse_m;
+  };
+  ASSERT_TRUE(FramePyramidOptions().bilateral_range_follows_disparity);
+  const double ate = ate_m(true);
+  EXPECT_LT(ate, 0.02) << "ATE " << ate;
+  const double fixed_ate = ate_m(false);
+  EXPECT_GT(fixed_ate, 0.05) << "with a fixed range sigma the case shows nothing: " << fixed_ate;
 }
 
 // The map's projections, fusion and the tracker split their work into a fixed number of chunks
