@@ -35,6 +35,9 @@ struct SourceOptions {
   std::int64_t synthetic_frames = 900;
   std::string synthetic_noise = "none";
   double synthetic_speed = 1.0;
+  // The synthetic camera's horizontal field of view in degrees; 0 = a Kinect v1's (525 px focal
+  // length at 640 px, 62.7°) at any size. Square pixels, the principal point at the centre.
+  double synthetic_hfov_deg = 0.0;
   // The synthetic scene renders its frames at this nice value (0 = the caller's priority;
   // SyntheticSceneOptions::render_nice). Servers set kServerSyntheticRenderNice: the emulated
   // camera, unlike a real one, costs the host CPU, and should not take it from the pipeline.

@@ -58,6 +58,11 @@ Status SourceOptions::Validate() const {
     return InvalidArgumentError("synthetic speed must be in (0, 10], got " +
                                 std::to_string(synthetic_speed));
   }
+  if (!(synthetic_hfov_deg == 0.0 || (synthetic_hfov_deg >= 20.0 && synthetic_hfov_deg <= 120.0))) {
+    return InvalidArgumentError(
+        "synthetic hfov must be 0 (the default) or in [20, 120] degrees, got " +
+        std::to_string(synthetic_hfov_deg));
+  }
   if (synthetic_frames <= 0) {
     return InvalidArgumentError("synthetic frames must be > 0, got " +
                                 std::to_string(synthetic_frames));
@@ -126,16 +131,17 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
     } else if (key == "frames") {
       FR_ASSIGN_OR_RETURN(const std::int64_t n, ParseInteger(key, value, 1, 1e15));
       options->synthetic_frames = n;
-    } else if (key == "depth_scale" || key == "max_gap_s" || key == "speed") {
+    } else if (key == "depth_scale" || key == "max_gap_s" || key == "speed" || key == "hfov") {
       FR_ASSIGN_OR_RETURN(const double v, ParseDouble(key, value));
       (key == "depth_scale" ? options->depth_scale
        : key == "max_gap_s" ? options->max_gap_s
-                            : options->synthetic_speed) = v;
+       : key == "speed"     ? options->synthetic_speed
+                            : options->synthetic_hfov_deg) = v;
     } else {
       return InvalidArgumentError(
           "source URI: unknown query key '" + key +
           "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames, "
-          "noise, speed, colour)");
+          "noise, speed, hfov, colour)");
     }
   }
   return options->Validate();

@@ -15,8 +15,12 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
   o.render_nice = options.synthetic_render_nice;
   o.intrinsics.width = options.width;
   o.intrinsics.height = options.height;
-  // Keep the field of view of the 640x480 default when another size is asked for.
-  o.intrinsics.fx = o.intrinsics.fy = 525.0 * options.width / 640.0;
+  // Keep the field of view of the 640x480 default when another size is asked for, unless one
+  // is asked for: f = (w / 2) / tan(hfov / 2).
+  o.intrinsics.fx = o.intrinsics.fy =
+      options.synthetic_hfov_deg > 0.0
+          ? 0.5 * options.width / std::tan(0.5 * options.synthetic_hfov_deg * M_PI / 180.0)
+          : 525.0 * options.width / 640.0;
   o.intrinsics.cx = (options.width - 1) / 2.0;
   o.intrinsics.cy = (options.height - 1) / 2.0;
   if (!options.intrinsics.empty()) {

@@ -134,5 +134,29 @@ TEST(DepthNoiseTest, TheSyntheticSourceTakesNoiseAndSpeedFromItsUri) {
   }
 }
 
+// `hfov` sets the focal length for the image's width: 87° (a RealSense D435's depth camera) at
+// 640 px is f = 320 / tan(43.5°) = 337.2 px; the view widens around the same centre ray.
+TEST(DepthNoiseTest, TheSyntheticSourceTakesItsFieldOfViewFromItsUri) {
+  auto wide = OpenSource("synthetic?hfov=87");
+  auto standard = OpenSource("synthetic");
+  ASSERT_TRUE(wide.ok() && standard.ok());
+  EXPECT_NEAR((*wide)->info().intrinsics.fx, 320.0 / std::tan(43.5 * M_PI / 180.0), 1e-9);
+  EXPECT_EQ((*wide)->info().intrinsics.fx, (*wide)->info().intrinsics.fy);
+  EXPECT_EQ((*standard)->info().intrinsics.fx, 525.0);
+  auto a = (*wide)->ReadFrame(5);
+  auto b = (*standard)->ReadFrame(5);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->intrinsics.fx, (*wide)->info().intrinsics.fx);
+  // The four pixels around the principal point (319.5, 239.5) sit symmetrically about the same
+  // centre ray: their mean depth is the same surface point's, to second order.
+  auto centre = [](const cv::Mat& d) { return cv::mean(d(cv::Rect(319, 239, 2, 2)))[0]; };
+  EXPECT_NEAR(centre(a->depth_m), centre(b->depth_m), 1e-3);
+  for (const char* bad : {"synthetic?hfov=10", "synthetic?hfov=121", "synthetic?hfov=-5"}) {
+    auto s = OpenSource(bad);
+    ASSERT_FALSE(s.ok()) << bad;
+    EXPECT_NE(s.status().message().find("hfov"), std::string::npos) << s.status();
+  }
+}
+
 }  // namespace
 }  // namespace fr
