@@ -296,13 +296,7 @@ void BM_GeometricSegmentation(benchmark::State& state) {
   if (!source.ok()) std::abort();
   auto rgbd = (*source)->ReadFrame(0);
   if (!rgbd.ok()) std::abort();
-  recon::FramePyramidOptions po;
-  po.levels = 1;
-  po.max_depth_m = 10.0f;
-  CameraIntrinsics k = rgbd->intrinsics;
-  k.width = rgbd->width();
-  k.height = rgbd->height();
-  const auto level = recon::BuildFramePyramid(rgbd->depth_m, cv::Mat(), k, po).levels[0];
+  const recon::PyramidLevel level = objects::SegmentationLevel(*rgbd, {});
   objects::GeometricSegmenter segmenter;
   for (auto _ : state) benchmark::DoNotOptimize(segmenter.Segment(level));
 }

@@ -1,5 +1,7 @@
 #include "remote_server/objects/object_pipeline.h"
 
+#include <utility>
+
 #include <opencv2/imgproc.hpp>
 
 #include "core/clock.h"
@@ -29,6 +31,26 @@ StatusOr<std::unique_ptr<ObjectPipeline>> ObjectPipeline::Create(
   return p;
 }
 
+recon::PyramidLevel SegmentationLevel(const RgbdFrame& frame,
+                                      const ObjectPipelineOptions& options) {
+  CameraIntrinsics k = frame.intrinsics;
+  k.width = frame.width();
+  k.height = frame.height();
+  cv::Mat depth;  // not the frame's buffer: the filter does not work in place
+  if (options.smooth_depth) {
+    // Kinect-class depth noise makes per-pixel normals fold everywhere; a bilateral filter
+    // (edge-preserving, as ElasticFusion uses for its vertex maps) keeps the real folds.
+    cv::bilateralFilter(frame.depth_m, depth, 5, options.smooth_sigma_depth_m, 4.5);
+    depth.setTo(0.0f, frame.depth_m <= 0.0f);
+  } else {
+    depth = frame.depth_m;
+  }
+  recon::FramePyramidOptions po;  // the reconstruction's pre-filter stays on
+  po.levels = 1;
+  po.max_depth_m = options.max_depth_m;
+  return std::move(recon::BuildFramePyramid(depth, cv::Mat(), k, po).levels[0]);  // no intensity
+}
+
 const std::vector<std::string>& ObjectPipeline::class_names() const { return names_; }
 
 StatusOr<FrameObjects> ObjectPipeline::Process(const RgbdFrame& frame,
@@ -43,23 +65,10 @@ StatusOr<FrameObjects> ObjectPipeline::Process(const RgbdFrame& frame,
   if (async_ != nullptr && !frame.rgb.empty()) async_->Submit(frame.index, frame.rgb);
 
   StageTimer timer;
-  recon::FramePyramid pyramid;
+  recon::PyramidLevel own_level;
   if (level0 == nullptr) {
-    CameraIntrinsics k = frame.intrinsics;
-    k.width = frame.width();
-    k.height = frame.height();
-    recon::FramePyramidOptions po;
-    po.levels = 1;
-    po.max_depth_m = options_.max_depth_m;
-    cv::Mat depth = options_.smooth_depth ? cv::Mat() : frame.depth_m;
-    if (options_.smooth_depth) {
-      // Kinect-class depth noise makes per-pixel normals fold everywhere; a bilateral filter
-      // (edge-preserving, as ElasticFusion uses for its vertex maps) keeps the real folds.
-      cv::bilateralFilter(frame.depth_m, depth, 5, options_.smooth_sigma_depth_m, 4.5);
-      depth.setTo(0.0f, frame.depth_m <= 0.0f);
-    }
-    pyramid = recon::BuildFramePyramid(depth, cv::Mat(), k, po);  // no intensity needed
-    level0 = &pyramid.levels[0];
+    own_level = SegmentationLevel(frame, options_);
+    level0 = &own_level;
   }
   const GeometricSegmentation geometry = segmenter_.Segment(*level0);
   const double segmentation_ms = timer.ElapsedMs();

@@ -10,6 +10,7 @@
 #include "remote_server/objects/geometric_segmenter.h"
 #include "remote_server/objects/mask_merger.h"
 #include "remote_server/objects/object_tracker.h"
+#include "remote_server/reconstruction/frame_pyramid.h"
 #include "remote_server/sources/rgbd_frame.h"
 
 namespace fr::objects {
@@ -23,10 +24,20 @@ struct ObjectPipelineOptions {
   bool synchronous_detection = false;
   // Depth cut-off of the segmentation's vertex map (beyond it pixels are background).
   float max_depth_m = 10.0f;
-  bool smooth_depth = true;  // bilateral filter before normals (sensor noise)
+  // Raw mode: an edge-preserving bilateral filter of the depth (range σ in metres at every depth)
+  // before the pyramid's own pre-filter (SegmentationLevel).
+  bool smooth_depth = true;
   float smooth_sigma_depth_m = 0.03f;
   Status Validate() const;
 };
+
+// The level-0 vertex / normal maps the segmentation works on in raw mode (map mode hands over the
+// reconstruction's level 0 instead): the depth filtered by the object layer's own bilateral
+// filter (`smooth_sigma_depth_m`, none when `smooth_depth` is off), then the reconstruction's
+// pyramid with its pre-filter on inverse depth, to `max_depth_m`. Two filters on purpose: on
+// Kinect-noisy depth either one alone leaves more objects merged into the floor or lost to
+// specks (docs/objects.md, "The depth filters").
+recon::PyramidLevel SegmentationLevel(const RgbdFrame& frame, const ObjectPipelineOptions& options);
 
 class ObjectPipeline {
  public:

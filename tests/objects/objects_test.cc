@@ -3,6 +3,7 @@
 // foveation and filtering in the frame encoder.
 #include <map>
 #include <set>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -33,57 +34,61 @@ LabelledFrame Synthetic(std::int64_t index, const std::string& scene = "room") {
   return f;
 }
 
-recon::PyramidLevel Level0(const RgbdFrame& f) {
-  recon::FramePyramidOptions po;
-  po.levels = 1;
-  po.max_depth_m = 10.0f;
-  CameraIntrinsics k = f.intrinsics;
-  k.width = f.width();
-  k.height = f.height();
-  return recon::BuildFramePyramid(f.depth_m, f.rgb, k, po).levels[0];
-}
+// Level 0 as the object layer builds it in raw mode.
+recon::PyramidLevel Level0(const RgbdFrame& f) { return SegmentationLevel(f, {}); }
 
 bool IsThing(int id) {
   return id == SyntheticScene::kTable || id == SyntheticScene::kBall ||
          (id >= SyntheticScene::kFirstBox && id < SyntheticScene::kBall);
 }
 
+// Objects (table, boxes, ball; at least 3000 pixels of a 640x480 frame) whose best segment
+// covers more than 40 % of them and is more than 95 % theirs.
+struct SegmentationScore {
+  int objects = 0, well_segmented = 0;
+  std::string missed;  // "object <id> frame <n>" of the others
+};
+void ScoreSegmentation(std::int64_t frame, const cv::Mat& truth, const GeometricSegmentation& g,
+                       SegmentationScore* score) {
+  std::map<int, std::map<int, int>> joint;  // joint[truth][segment] pixel counts
+  std::map<int, int> truth_area, segment_area;
+  for (int v = 0; v < truth.rows; ++v) {
+    for (int u = 0; u < truth.cols; ++u) {
+      const int t = truth.at<std::uint16_t>(v, u), s = g.labels.at<int>(v, u);
+      ++truth_area[t];
+      if (s > 0) ++joint[t][s], ++segment_area[s];
+    }
+  }
+  for (const auto& [t, area] : truth_area) {
+    if (!IsThing(t) || area < 3000) continue;
+    int best = 0, best_count = 0;
+    for (const auto& [s, n] : joint[t]) {
+      if (n > best_count) best = s, best_count = n;
+    }
+    ++score->objects;
+    // The table's top and sides are separate parts by design (their convex edge is a depth
+    // discontinuity over the window), hence only 40 % coverage; 95 %: no leak into the floor or
+    // the walls.
+    if (best > 0 && static_cast<double>(best_count) / area > 0.4 &&
+        static_cast<double>(best_count) / segment_area[best] > 0.95) {
+      ++score->well_segmented;
+    } else {
+      score->missed += " object " + std::to_string(t) + " frame " + std::to_string(frame);
+    }
+  }
+}
+
 TEST(GeometricSegmenterTest, SeparatesTableBoxesAndBallFromFloorAndWalls) {
   GeometricSegmenter segmenter;
-  int objects_checked = 0;
+  SegmentationScore score;
   for (std::int64_t index : {0, 40, 80}) {
     const LabelledFrame f = Synthetic(index);
     const GeometricSegmentation g = segmenter.Segment(Level0(f.frame));
     ASSERT_FALSE(g.segments.empty());
-    // joint[truth][segment] pixel counts
-    std::map<int, std::map<int, int>> joint;
-    std::map<int, int> truth_area, segment_area;
-    for (int v = 0; v < f.truth.rows; ++v) {
-      for (int u = 0; u < f.truth.cols; ++u) {
-        const int t = f.truth.at<std::uint16_t>(v, u), s = g.labels.at<int>(v, u);
-        ++truth_area[t];
-        if (s > 0) ++joint[t][s], ++segment_area[s];
-      }
-    }
-    for (const auto& [t, area] : truth_area) {
-      if (!IsThing(t) || area < 3000) continue;
-      // The segment that covers most of the object...
-      int best = 0, best_count = 0;
-      for (const auto& [s, n] : joint[t]) {
-        if (n > best_count) best = s, best_count = n;
-      }
-      ASSERT_GT(best, 0) << "object " << t << " has no segment in frame " << index;
-      // ... covers a good part of it (the table's top and sides are separate parts by design:
-      // their convex edge is a depth discontinuity over the window) ...
-      EXPECT_GT(static_cast<double>(best_count) / area, 0.4)
-          << "object " << t << " frame " << index;
-      // ... and does not leak into the floor or the walls.
-      EXPECT_GT(static_cast<double>(best_count) / segment_area[best], 0.95)
-          << "object " << t << " frame " << index;
-      ++objects_checked;
-    }
+    ScoreSegmentation(index, f.truth, g, &score);
   }
-  EXPECT_GE(objects_checked, 4);
+  EXPECT_GE(score.objects, 4);
+  EXPECT_EQ(score.well_segmented, score.objects) << "not segmented:" << score.missed;
 }
 
 TEST(GeometricSegmenterTest, ConcaveFoldAndDepthStepAreEdgesAPlaneIsNot) {
@@ -207,6 +212,60 @@ TEST(ObjectTrackerTest, IdsStayStableWhileObjectsStayInView) {
     ++tracked;
   }
   EXPECT_GE(tracked, 2);
+}
+
+TEST(ObjectPipelineTest, TwoDepthFiltersSegmentMoreObjectsOfANoisyRoomThanEither) {
+  // The Kinect-noisy room, every 20th frame: the segmentation level (the object layer's filter,
+  // then the pyramid's on inverse depth) against each filter alone (docs/objects.md: 28, 24 and
+  // 26 of 39 objects).
+  auto source = OpenSource("synthetic:?noise=kinect");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  auto* room = dynamic_cast<SyntheticSource*>(source->get());
+  ASSERT_NE(room, nullptr);
+  ObjectPipelineOptions object_filter_only;
+  recon::FramePyramidOptions pyramid_filter_only;
+  pyramid_filter_only.levels = 1;
+  pyramid_filter_only.max_depth_m = object_filter_only.max_depth_m;
+  GeometricSegmenter segmenter;
+  SegmentationScore both, object_only, pyramid_only;
+  for (std::int64_t index = 0; index < 300; index += 20) {
+    cv::Mat truth;
+    auto frame = room->ReadFrameWithLabels(index, &truth);
+    ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+    const recon::PyramidLevel level = SegmentationLevel(*frame, {});
+    ScoreSegmentation(index, truth, segmenter.Segment(level), &both);
+    // The object layer's filter alone: its output fed to a pyramid without a pre-filter.
+    cv::Mat smoothed;
+    cv::bilateralFilter(frame->depth_m, smoothed, 5, object_filter_only.smooth_sigma_depth_m, 4.5);
+    smoothed.setTo(0.0f, frame->depth_m <= 0.0f);
+    recon::FramePyramidOptions unfiltered = pyramid_filter_only;
+    unfiltered.bilateral_sigma_depth_m = 0.0f;
+    CameraIntrinsics k = frame->intrinsics;
+    k.width = frame->width();
+    k.height = frame->height();
+    ScoreSegmentation(
+        index, truth,
+        segmenter.Segment(recon::BuildFramePyramid(smoothed, {}, k, unfiltered).levels[0]),
+        &object_only);
+    ScoreSegmentation(
+        index, truth,
+        segmenter.Segment(
+            recon::BuildFramePyramid(frame->depth_m, {}, k, pyramid_filter_only).levels[0]),
+        &pyramid_only);
+    if (index == 100) {
+      // The pipeline segments that level when it builds its own.
+      auto pipeline = ObjectPipeline::Create({});
+      ASSERT_TRUE(pipeline.ok());
+      auto own = (*pipeline)->Process(*frame);
+      ASSERT_TRUE(own.ok());
+      auto handed = (*pipeline)->Process(*frame, &level);
+      ASSERT_TRUE(handed.ok());
+      EXPECT_EQ(cv::countNonZero(own->instance_map != handed->instance_map), 0);
+    }
+  }
+  EXPECT_GE(both.objects, 30);
+  EXPECT_GT(both.well_segmented, object_only.well_segmented) << "of " << both.objects;
+  EXPECT_GT(both.well_segmented, pyramid_only.well_segmented) << "of " << both.objects;
 }
 
 TEST(ObjectDetectorTest, DecodesYoloRegionRowsAndAppliesNms) {
