@@ -128,6 +128,11 @@ StatusOr<ReconstructionRun> RunReconstruction(RgbdSource* source, SurfelFusion* 
   } else {
     run.truth.clear();
   }
+  if (opencv && run.estimate.size() >= 3 && opencv_estimate.size() == run.estimate.size()) {
+    FR_ASSIGN_OR_RETURN(TrajectoryError between,
+                        CompareTrajectories(run.estimate, opencv_estimate));
+    run.versus_opencv = between;
+  }
   double osum = 0;
   for (double t : opencv_ms) osum += t;
   run.opencv_fps = osum > 0 ? 1000.0 * opencv_ms.size() / osum : 0.0;

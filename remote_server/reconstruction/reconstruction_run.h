@@ -52,6 +52,11 @@ struct ReconstructionRun {
   std::size_t surfels = 0, stable_surfels = 0, memory_bytes = 0;
   // OpenCV's RgbdICPOdometry on the same frames (when requested).
   std::optional<TrajectoryError> opencv_error;
+  // The two trackers' trajectories compared with each other (the estimate aligned to OpenCV's),
+  // with or without source poses: where two independent trackers agree far more closely than
+  // either agrees with the source's poses, those poses are the larger error
+  // (docs/reconstruction.md, "How far apart the two trackers are").
+  std::optional<TrajectoryError> versus_opencv;
   double opencv_fps = 0;
   std::int64_t opencv_failures = 0;
 };

@@ -313,6 +313,36 @@ TEST(SurfelFusionTest, TrackingFromIdentityRecoversTheSyntheticTrajectory) {
   EXPECT_LT(run->error->ate_rmse_m, 0.005) << "ATE " << run->error->ate_rmse_m;
 }
 
+// With the OpenCV comparison the run also scores the two trackers against each other, aligned as
+// an ATE is. Through the source's poses g, with T_a, T_b the two optimal alignments, the alignment
+// T_b^-1 T_a maps the estimate onto OpenCV's within |T_a a - g| + |g - T_b b| per frame, so by
+// Minkowski's inequality the optimum between them is at most the sum of the two ATEs.
+TEST(ReconstructionRunTest, TheComparisonScoresTheTwoTrackersAgainstEachOther) {
+  auto source = OpenSource("synthetic:room?width=320&height=240&noise=kinect&frames=30");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  ReconstructionRunOptions ro;
+  ro.compare_opencv = true;
+  SurfelFusion fusion(ro.fusion);
+  auto run = RunReconstruction(source->get(), &fusion, ro);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  ASSERT_TRUE(run->error.has_value());
+  ASSERT_TRUE(run->opencv_error.has_value());
+  ASSERT_TRUE(run->versus_opencv.has_value());
+  EXPECT_EQ(run->versus_opencv->poses, run->frames.size());
+  EXPECT_TRUE(std::isfinite(run->versus_opencv->ate_rmse_m));
+  EXPECT_GT(run->versus_opencv->ate_rmse_m, 0.0) << "two different trackers agree exactly?";
+  EXPECT_LE(run->versus_opencv->ate_rmse_m,
+            run->error->ate_rmse_m + run->opencv_error->ate_rmse_m + 1e-9);
+  // Without the comparison there is nothing to compare with.
+  ReconstructionRunOptions alone;
+  SurfelFusion fusion_alone(alone.fusion);
+  auto source_alone = OpenSource("synthetic:room?width=320&height=240&noise=kinect&frames=5");
+  ASSERT_TRUE(source_alone.ok());
+  auto run_alone = RunReconstruction(source_alone->get(), &fusion_alone, alone);
+  ASSERT_TRUE(run_alone.ok()) << run_alone.status().ToString();
+  EXPECT_FALSE(run_alone->versus_opencv.has_value());
+}
+
 // A camera moving ten times the room's speed (about 8 cm and 2.9 degrees a frame, changing
 // direction: the constant-velocity guess is centimetres off) with a Kinect-class sensor's noise.
 // Measured (640x480, 60 frames): 0.43 cm ATE with the 80x60 fourth level and each level iterated

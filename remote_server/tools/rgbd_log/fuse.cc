@@ -143,6 +143,14 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
         run->opencv_error->rpe_rotation_rmse_deg, run->opencv_fps,
         static_cast<long long>(run->opencv_failures));
   }
+  if (run->versus_opencv) {
+    std::printf(
+        "the two trackers against each other: ATE RMSE %.2f cm (max %.2f), RPE %.2f cm / "
+        "%.3f deg per frame\n",
+        100 * run->versus_opencv->ate_rmse_m, 100 * run->versus_opencv->ate_max_m,
+        100 * run->versus_opencv->rpe_translation_rmse_m,
+        run->versus_opencv->rpe_rotation_rmse_deg);
+  }
   if (!trajectory_out.empty()) {
     // TUM format: timestamp tx ty tz qx qy qz qw (timestamp = source frame index / 30 s).
     std::FILE* f = std::fopen(trajectory_out.c_str(), "w");
@@ -186,6 +194,7 @@ int RunFuse(const FuseArgs& a, const SourceCli& cli) {
       j["opencv"]["fps"] = run->opencv_fps;
       j["opencv"]["failures"] = run->opencv_failures;
     }
+    if (run->versus_opencv) j["model_vs_opencv"] = ErrorJson(*run->versus_opencv);
     std::ofstream(json_out) << j.dump(2) << "\n";
   }
   return 0;
