@@ -21,9 +21,11 @@
 #include "core/visual_field.h"
 #include "foveation/foveated_sampler.h"
 #include "remote_server/objects/object_pipeline.h"
+#include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/depth_noise.h"
 #include "remote_server/sources/source_factory.h"
+#include "remote_server/streaming/frame_encoder.h"
 #include "remote_server/streaming/map_blocks.h"
 
 namespace fr {
@@ -313,6 +315,44 @@ void BM_ObjectPipelineGeometricOnly(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize((*pipeline)->Process(*rgbd));
 }
 BENCHMARK(BM_ObjectPipelineGeometricOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The server's per-client work for an object condition with foveation (Algorithm 2) on the same
+// frame and its object layer (geometric segments): `partition_ms` is the partitioning stage the
+// chunks report (the fovea distance over the foreground objects, then every object's cones).
+void BM_EncodeObjects(benchmark::State& state, const char* condition_name) {
+  static const SceneFrame scene = [] {
+    SceneFrame s;
+    auto source = OpenSource(TheFrame().source);
+    if (!source.ok()) std::abort();
+    auto rgbd = (*source)->ReadFrame(0);
+    if (!rgbd.ok()) std::abort();
+    std::vector<std::uint32_t> pixels;
+    BackProjector(rgbd->intrinsics).Project(*rgbd, {}, &s.cloud, &pixels);
+    auto pipeline = objects::ObjectPipeline::Create({});
+    if (!pipeline.ok()) std::abort();
+    auto frame_objects = (*pipeline)->Process(*rgbd);
+    if (!frame_objects.ok()) std::abort();
+    s.objects =
+        std::make_shared<objects::SceneObjects>(objects::MakeSceneObjects(*frame_objects, pixels));
+    s.frame_id = 1;
+    return s;
+  }();
+  const auto condition = foveation::ParseCondition(condition_name);
+  if (!condition.ok()) std::abort();
+  FrameEncoder encoder(FrameEncoderOptions{}, &Pool());
+  EncodedFrame out;
+  double partition_ms = 0.0;
+  for (auto _ : state) {
+    if (!encoder.Encode(scene, TheFrame().gaze, *condition, &out).ok()) std::abort();
+    partition_ms += out.chunks.front().timings.partition_ms;
+  }
+  state.counters["partition_ms"] = partition_ms / static_cast<double>(state.iterations());
+  state.counters["chunks"] = static_cast<double>(out.chunks.size());
+}
+BENCHMARK_CAPTURE(BM_EncodeObjects, GEOM_FOV, "GEOM_FOV")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_EncodeObjects, FOV, "FOV")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The embedded synthetic source: ray casting one 640×480 frame (the README demo's log_read),
 // and with the structured-light noise model (noise:1, the noisy rows of docs/reconstruction.md).

@@ -7,13 +7,13 @@
 
 #include "core/clock.h"
 #include "core/visual_field.h"
+#include "foveation/internal/parallel_min_points.h"
 #include "foveation/internal/voxel_accumulator.h"
 
 namespace fr::foveation {
 namespace {
 
 constexpr double kMaxVoxelsPerAxis = 2'000'000.0;  // below the accumulator's 2^21 key range
-constexpr std::size_t kParallelMinPoints = 20'000;
 
 void CopyPoints(const PointCloud& in, const std::vector<std::uint32_t>& idx, std::size_t begin,
                 std::size_t end, PointCloud* out) {
@@ -470,7 +470,7 @@ void FoveatedSampler::RunContinuous(const PointCloud& cloud, const Gaze& gaze, c
       s.labels[i] = static_cast<std::uint8_t>(level + 1);
     }
   };
-  if (executor_ != nullptr) {
+  if (executor_ != nullptr && cloud.size() >= kParallelMinPoints) {
     executor_->Run(cloud.size(), level_kernel);
   } else {
     level_kernel(0, 0, cloud.size());

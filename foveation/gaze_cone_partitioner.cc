@@ -6,6 +6,7 @@
 
 #include "core/units.h"
 #include "core/validate.h"
+#include "foveation/internal/parallel_min_points.h"
 
 namespace fr::foveation {
 
@@ -63,7 +64,8 @@ void GazeConePartitioner::Partition(const PointCloud& cloud, const Gaze& gaze,
       ++local[label == kCulled ? 33 : label];
     }
   };
-  if (executor_ != nullptr && executor_->workers() <= partial_counts.size()) {
+  if (executor_ != nullptr && n >= kParallelMinPoints &&
+      executor_->workers() <= partial_counts.size()) {
     executor_->Run(n, kernel);
   } else {
     kernel(0, 0, n);
