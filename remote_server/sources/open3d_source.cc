@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <sstream>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -77,6 +78,33 @@ std::string FirstExisting(const fs::path& dir, std::initializer_list<const char*
     if (dataset_io::FileExists((dir / n).string())) return (dir / n).string();
   }
   return "";
+}
+
+// The folder's trajectory: trajectory.log or odometry.log (Open3D's names), else the one
+// "<sequence>-traj.txt" (Augmented ICL-NUIM's ground truth, as Open3D's dataset module lays it
+// out: livingroom1-traj.txt); "" when there is none, an error when several such files compete.
+StatusOr<std::string> FindTrajectory(const fs::path& root) {
+  const std::string named = FirstExisting(root, {"trajectory.log", "odometry.log"});
+  if (!named.empty()) return named;
+  std::error_code ec;
+  std::vector<std::string> found;
+  for (const auto& entry : fs::directory_iterator(root, ec)) {
+    const std::string name = entry.path().filename().string();
+    constexpr std::string_view kSuffix = "-traj.txt";
+    if (name.size() > kSuffix.size() &&
+        name.compare(name.size() - kSuffix.size(), kSuffix.size(), kSuffix) == 0 &&
+        entry.is_regular_file(ec)) {
+      found.push_back(entry.path().string());
+    }
+  }
+  if (ec) return IoError(root.string() + ": " + ec.message());
+  if (found.size() > 1) {
+    std::sort(found.begin(), found.end());
+    return InvalidArgumentError(root.string() + ": several trajectories (" + found[0] + ", " +
+                                found[1] + (found.size() > 2 ? ", ..." : "") +
+                                "); keep one, or name it trajectory.log");
+  }
+  return found.empty() ? std::string() : found.front();
 }
 
 }  // namespace
@@ -178,22 +206,28 @@ StatusOr<std::unique_ptr<Open3dSource>> Open3dSource::Open(const std::string& di
   if (!fs::is_directory(dir, ec)) return NotFoundError(dir + ": not a directory");
   const fs::path root(dir);
   fs::path colour_dir;
-  for (const char* name : {"color", "image", "rgb"}) {
+  for (const char* name : {"color", "colors", "image", "rgb"}) {
     if (fs::is_directory(root / name, ec)) {
       colour_dir = root / name;
       break;
     }
   }
-  if (colour_dir.empty()) return NotFoundError(dir + ": no color/ (or image/, rgb/) folder");
-  if (!fs::is_directory(root / "depth", ec)) return NotFoundError(dir + ": no depth/ folder");
+  if (colour_dir.empty()) {
+    return NotFoundError(dir + ": no color/ (or colors/, image/, rgb/) folder");
+  }
+  const std::string depth_name = options.depth_folder.empty() ? "depth" : options.depth_folder;
+  const fs::path depth_dir = root / depth_name;
+  if (!fs::is_directory(depth_dir, ec)) {
+    return NotFoundError(dir + ": no " + depth_name + "/ folder");
+  }
   FR_ASSIGN_OR_RETURN(const auto colours, ListImages(colour_dir, {".png", ".jpg", ".jpeg"}));
-  FR_ASSIGN_OR_RETURN(const auto depths, ListImages(root / "depth", {".png"}));
-  if (depths.empty()) return NotFoundError((root / "depth").string() + ": no PNG depth images");
+  FR_ASSIGN_OR_RETURN(const auto depths, ListImages(depth_dir, {".png"}));
+  if (depths.empty()) return NotFoundError(depth_dir.string() + ": no PNG depth images");
   if (colours.size() != depths.size()) {
     return InvalidArgumentError(dir + ": " + std::to_string(colours.size()) + " colour images in " +
                                 colour_dir.filename().string() + "/ but " +
-                                std::to_string(depths.size()) +
-                                " depth images in depth/ (they are paired by sorted name)");
+                                std::to_string(depths.size()) + " depth images in " + depth_name +
+                                "/ (they are paired by sorted name)");
   }
   auto src = std::unique_ptr<Open3dSource>(new Open3dSource());
   src->depth_scale_ = options.depth_scale > 0.0 ? options.depth_scale : 1000.0;
@@ -223,7 +257,7 @@ StatusOr<std::unique_ptr<Open3dSource>> Open3dSource::Open(const std::string& di
     FR_ASSIGN_OR_RETURN(k, IntrinsicsPreset("primesense"));
     k.width = width, k.height = height;
   }
-  const std::string log = FirstExisting(root, {"trajectory.log", "odometry.log"});
+  FR_ASSIGN_OR_RETURN(const std::string log, FindTrajectory(root));
   if (!log.empty()) {
     FR_ASSIGN_OR_RETURN(src->poses_, LoadRedwoodLog(log));
     if (src->poses_.size() > src->frames_.size()) {

@@ -1,9 +1,11 @@
 // Open3dSource: the Open3D / Redwood RGB-D folder layout (Open3D's tutorials and sample data,
-// the Redwood indoor scans):
-//   color/ (or image/, rgb/)   colour images, PNG or JPG
-//   depth/                     16-bit depth PNGs (millimetres unless --depth-scale)
-//   trajectory.log or odometry.log (optional)   Redwood log: per frame a line "id id n" and
-//                              the 4x4 camera-to-world matrix in four rows
+// the Redwood indoor scans, Augmented ICL-NUIM as Open3D's dataset module downloads it):
+//   color/ (or colors/, image/, rgb/)   colour images, PNG or JPG
+//   depth/                     16-bit depth PNGs (millimetres unless --depth-scale); another
+//                              folder with ?depth=NAME (Augmented ICL-NUIM's depth_noisy/)
+//   trajectory.log or odometry.log, else one <sequence>-traj.txt (optional)   Redwood log: per
+//                              frame a line "id id n" and the 4x4 camera-to-world matrix in
+//                              four rows
 //   camera_intrinsic.json or intrinsic.json (optional)   as Open3D writes a
 //                              PinholeCameraIntrinsic: width, height, intrinsic_matrix (3x3,
 //                              column-major); absent: Open3D's PrimeSense default

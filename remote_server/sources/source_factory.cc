@@ -36,6 +36,10 @@ StatusOr<std::unique_ptr<RgbdSource>> OpenSource(const std::string& text,
     return InvalidArgumentError("source URI '" + text + "': colour=kinect1 applies to 7scenes " +
                                 "folders only (" + uri.scheme + " stores colour registered)");
   }
+  if (!options.depth_folder.empty() && uri.scheme != "open3d") {
+    return InvalidArgumentError("source URI '" + text + "': depth=" + options.depth_folder +
+                                " applies to open3d folders only");
+  }
   if (uri.scheme == "icl" || uri.scheme == "tum") {
     const auto flavour =
         uri.scheme == "icl" ? TumLayoutSource::Flavour::kIclNuim : TumLayoutSource::Flavour::kTum;

@@ -25,6 +25,10 @@ struct SourceOptions {
   // 7-Scenes), "kinect1" = the raw colour camera of a Kinect v1 beside its depth camera,
   // resampled onto the depth pixels (the 7-Scenes default; colour_registration.h).
   std::string colour_camera;
+  // The depth folder of an Open3D / Redwood layout (URI key "depth"; open3d only): "" = depth/.
+  // Open3D's Augmented ICL-NUIM folders hold the renders' clean depth in depth/ and the same
+  // frames through a simulated Kinect in depth_noisy/ (open3d_source.h).
+  std::string depth_folder;
   // Image size for formats that do not store it (.klg). Datasets read it from their images.
   int width = 640;
   int height = 480;

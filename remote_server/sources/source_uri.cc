@@ -54,6 +54,11 @@ Status SourceOptions::Validate() const {
     return InvalidArgumentError("colour must be registered or kinect1, got '" + colour_camera +
                                 "'");
   }
+  if (!depth_folder.empty() && (depth_folder.find('/') != std::string::npos ||
+                                depth_folder == "." || depth_folder == "..")) {
+    return InvalidArgumentError("depth must name a folder inside the source's folder, got '" +
+                                depth_folder + "'");
+  }
   if (!(synthetic_speed > 0.0 && synthetic_speed <= 10.0)) {
     return InvalidArgumentError("synthetic speed must be in (0, 10], got " +
                                 std::to_string(synthetic_speed));
@@ -118,6 +123,10 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       options->colour_camera = value;
       continue;
     }
+    if (key == "depth") {
+      options->depth_folder = value;
+      continue;
+    }
     if (key == "noise") {
       options->synthetic_noise = value;
       continue;
@@ -141,7 +150,7 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       return InvalidArgumentError(
           "source URI: unknown query key '" + key +
           "' (known: depth_scale, max_gap_s, intrinsics, width, height, seed, frames, "
-          "noise, speed, hfov, colour)");
+          "noise, speed, hfov, colour, depth)");
     }
   }
   return options->Validate();

@@ -153,6 +153,63 @@ TEST(FolderLayoutTest, Open3dWithoutJsonUsesThePrimeSenseDefaultAndSortsNamesAsN
   }
 }
 
+// Augmented ICL-NUIM as Open3D's dataset module lays it out (RedwoodIndoorLivingRoom1):
+// colors/, depth/ (the renders' clean depth), depth_noisy/ (the same frames through a simulated
+// Kinect) and the ground truth in livingroom1-traj.txt.
+std::string MakeAugmentedIclNuimFolder(int frames) {
+  const fs::path dir = testing::MakeScratchDir("augmented_icl");
+  for (const char* sub : {"colors", "depth", "depth_noisy"}) fs::create_directories(dir / sub);
+  std::string log;
+  for (int i = 0; i < frames; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%05d", i);
+    WriteColour(dir / "colors" / (std::string(name) + ".jpg"), 60 + 30 * i);
+    WriteDepthMm(dir / "depth" / (std::string(name) + ".png"), 2000 + i);
+    WriteDepthMm(dir / "depth_noisy" / (std::string(name) + ".png"), 2100 + i);
+    log += std::to_string(i) + " " + std::to_string(i) + " " + std::to_string(i + 1) + "\n" +
+           PoseRows(-0.3 + 0.02 * i);
+  }
+  WriteText(dir / "livingroom1-traj.txt", log);
+  return dir.string();
+}
+
+TEST(FolderLayoutTest, AugmentedIclNuimFolderReadsItsTrajectoryAndEitherDepth) {
+  const std::string dir = MakeAugmentedIclNuimFolder(2);
+  for (const bool noisy : {false, true}) {
+    auto s = OpenSource("open3d:" + dir + (noisy ? "?depth=depth_noisy" : ""));
+    ASSERT_TRUE(s.ok()) << s.status();
+    EXPECT_EQ((*s)->info().frame_count, 2);
+    EXPECT_TRUE((*s)->info().has_ground_truth) << "the poses of livingroom1-traj.txt";
+    EXPECT_DOUBLE_EQ((*s)->info().intrinsics.fx, 525.0) << "the renders' camera";
+    for (int i = 0; i < 2; ++i) {
+      auto f = (*s)->ReadFrame(i);
+      ASSERT_TRUE(f.ok()) << f.status();
+      EXPECT_NEAR(f->depth_m.at<float>(3, 3), ((noisy ? 2100 : 2000) + i) / 1000.0, 1e-6);
+      EXPECT_NEAR(f->rgb.at<cv::Vec3b>(3, 3)[0], 60 + 30 * i, 3);
+      ASSERT_TRUE(f->T_world_camera.has_value());
+      EXPECT_NEAR(f->T_world_camera->translation().x(), -0.3 + 0.02 * i, 1e-9);
+    }
+  }
+}
+
+TEST(FolderLayoutTest, AugmentedIclNuimBadInputsAreNamed) {
+  const std::string dir = MakeAugmentedIclNuimFolder(2);
+  ExpectMessageHas(OpenSource("open3d:" + dir + "?depth=depth_simulated").status(),
+                   "no depth_simulated/ folder");
+  ExpectMessageHas(OpenSource("open3d:" + dir + "?depth=../depth").status(), "depth must name",
+                   "'../depth'");
+  ExpectMessageHas(OpenSource("icl:" + dir + "?depth=depth_noisy").status(),
+                   "applies to open3d folders only");
+  fs::remove(fs::path(dir) / "depth_noisy" / "00001.png");
+  ExpectMessageHas(OpenSource("open3d:" + dir + "?depth=depth_noisy").status(),
+                   "2 colour images in colors/", "1 depth images in depth_noisy/");
+  WriteText(fs::path(dir) / "livingroom1-traj.txt", "0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1\n");
+  ExpectMessageHas(OpenSource("open3d:" + dir).status(), "livingroom1-traj.txt:4", "4 numbers");
+  WriteText(fs::path(dir) / "office1-traj.txt", "0 0 1\n" + PoseRows(0));
+  ExpectMessageHas(OpenSource("open3d:" + dir).status(), "several trajectories",
+                   "office1-traj.txt");
+}
+
 TEST(FolderLayoutTest, Open3dBadInputsNameFileAndLineOrField) {
   {  // a depth image without its colour image
     const std::string dir = MakeOpen3dFolder(3);
