@@ -8,6 +8,7 @@ fr_add_library(sources
     depth_noise.cc
     klg_log.cc
     lens_distortion.cc
+    noisy_depth_source.cc
     open3d_source.cc
     openni2_source.cc
     rgbd_frame.cc

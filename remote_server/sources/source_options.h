@@ -32,12 +32,14 @@ struct SourceOptions {
   // Image size for formats that do not store it (.klg). Datasets read it from their images.
   int width = 640;
   int height = 480;
-  // Synthetic scene: random seed and number of frames; its depth noise ("none": exact depth,
-  // "kinect": a structured-light sensor, depth_noise.h) and how fast the camera and the ball
+  // Synthetic scene: random seed and number of frames, and how fast the camera and the ball
   // move (1 = the default trajectory; 2 = twice as far per frame).
   std::uint32_t seed = 1;
   std::int64_t synthetic_frames = 900;
-  std::string synthetic_noise = "none";
+  // Depth noise (URI key "noise"): "none" = the depth as stored or rendered, "kinect" = read
+  // through a structured-light sensor's model (depth_noise.h; drawn from `seed` and the frame
+  // index) — the synthetic room's, or a recorded source's clean renders (noisy_depth_source.h).
+  std::string depth_noise = "none";
   double synthetic_speed = 1.0;
   // The synthetic camera's horizontal field of view in degrees; 0 = a Kinect v1's (525 px focal
   // length at 640 px, 62.7°) at any size. Square pixels, the principal point at the centre.

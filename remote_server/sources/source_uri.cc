@@ -46,9 +46,8 @@ Status SourceOptions::Validate() const {
     return InvalidArgumentError("width/height must be in 1..8192, got " + std::to_string(width) +
                                 "x" + std::to_string(height));
   }
-  if (synthetic_noise != "none" && synthetic_noise != "kinect") {
-    return InvalidArgumentError("synthetic noise must be none or kinect, got '" + synthetic_noise +
-                                "'");
+  if (depth_noise != "none" && depth_noise != "kinect") {
+    return InvalidArgumentError("noise must be none or kinect, got '" + depth_noise + "'");
   }
   if (!colour_camera.empty() && colour_camera != "registered" && colour_camera != "kinect1") {
     return InvalidArgumentError("colour must be registered or kinect1, got '" + colour_camera +
@@ -128,7 +127,7 @@ Status SourceUri::ApplyQuery(SourceOptions* options) const {
       continue;
     }
     if (key == "noise") {
-      options->synthetic_noise = value;
+      options->depth_noise = value;
       continue;
     }
     if (key == "width" || key == "height") {

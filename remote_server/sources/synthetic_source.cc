@@ -30,7 +30,7 @@ StatusOr<std::unique_ptr<SyntheticSource>> SyntheticSource::Open(const std::stri
   }
   FR_RETURN_IF_ERROR(o.Validate().WithContext(uri));
   auto src = std::unique_ptr<SyntheticSource>(new SyntheticSource(o));
-  src->noisy_ = options.synthetic_noise == "kinect";
+  src->noisy_ = options.depth_noise == "kinect";
   src->speed_ = options.synthetic_speed;
   src->info_.uri = uri;
   src->info_.kind = "synthetic";

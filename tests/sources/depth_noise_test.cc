@@ -4,10 +4,14 @@
 #include "remote_server/sources/depth_noise.h"
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "remote_server/sources/source_factory.h"
+#include "tests/support/test_support.h"
 
 namespace fr {
 namespace {
@@ -156,6 +160,53 @@ TEST(DepthNoiseTest, TheSyntheticSourceTakesItsFieldOfViewFromItsUri) {
     ASSERT_FALSE(s.ok()) << bad;
     EXPECT_NE(s.status().message().find("hfov"), std::string::npos) << s.status();
   }
+}
+
+// A recorded source's clean depth (a render's, as ICL-NUIM's) read through the same model with
+// ?noise=kinect: each frame is the model applied to the stored depth with the source's seed and
+// the frame's index; colour and poses stay as stored.
+TEST(DepthNoiseTest, ARecordedSourceIsReadThroughTheModelWithNoiseKinect) {
+  const std::string dir = testing::MakeScratchDir("noisy_open3d");
+  namespace fs = std::filesystem;
+  fs::create_directories(fs::path(dir) / "color");
+  fs::create_directories(fs::path(dir) / "depth");
+  std::string log;
+  for (int i = 0; i < 2; ++i) {
+    cv::Mat depth(480, 640, CV_16UC1, cv::Scalar(2000 + 100 * i));
+    depth(cv::Rect(200, 150, 200, 150)).setTo(1200);  // a box before the wall: edges
+    ASSERT_TRUE(cv::imwrite(dir + "/depth/" + std::to_string(i) + ".png", depth));
+    ASSERT_TRUE(cv::imwrite(dir + "/color/" + std::to_string(i) + ".png",
+                            cv::Mat(480, 640, CV_8UC3, cv::Scalar(30, 60, 90 + i))));
+    log += std::to_string(i) + " " + std::to_string(i) + " 2\n1 0 0 " + std::to_string(0.1 * i) +
+           "\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  std::ofstream(fs::path(dir) / "trajectory.log") << log;
+  auto clean = OpenSource("open3d:" + dir);
+  auto noisy = OpenSource("open3d:" + dir + "?noise=kinect");
+  auto other_seed = OpenSource("open3d:" + dir + "?noise=kinect&seed=7");
+  ASSERT_TRUE(clean.ok() && noisy.ok() && other_seed.ok()) << noisy.status();
+  EXPECT_EQ((*noisy)->info().frame_count, 2);
+  EXPECT_TRUE((*noisy)->info().has_ground_truth);
+  for (int i = 0; i < 2; ++i) {
+    auto a = (*clean)->ReadFrame(i);
+    auto b = (*noisy)->ReadFrame(i);
+    auto c = (*other_seed)->ReadFrame(i);
+    ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+    const cv::Mat expected =
+        ApplyStructuredLightNoise(a->depth_m, a->intrinsics, DepthNoiseOptions{}, 1, i);
+    EXPECT_EQ(cv::norm(b->depth_m, expected, cv::NORM_INF), 0.0) << "frame " << i;
+    EXPECT_GT(cv::norm(a->depth_m, b->depth_m, cv::NORM_L1), 0.0);
+    EXPECT_GT(cv::norm(b->depth_m, c->depth_m, cv::NORM_L1), 0.0) << "another seed, other noise";
+    const double valid = ComputeDepthStats(b->depth_m).valid_fraction();
+    EXPECT_GT(valid, 0.9);
+    EXPECT_LT(valid, 1.0) << "the box's edges lose their depth";
+    EXPECT_EQ(cv::norm(a->rgb, b->rgb, cv::NORM_INF), 0.0) << "the noise is depth only";
+    ASSERT_TRUE(b->T_world_camera.has_value());
+    EXPECT_NEAR(b->T_world_camera->translation().x(), 0.1 * i, 1e-9);
+  }
+  auto live = OpenSource("openni2?noise=kinect");
+  ASSERT_FALSE(live.ok());
+  EXPECT_NE(live.status().message().find("not a live camera"), std::string::npos) << live.status();
 }
 
 }  // namespace
