@@ -205,20 +205,31 @@ void FoveatedSampler::GroupByLabel(const PointCloud& cloud, int groups) {
   });
 }
 
-double FoveatedSampler::FoveaDistance(const PointCloud& cloud, const Gaze& gaze,
-                                      bool* is_fallback) const {
-  const Scratch& s = *scratch_;
-  *is_fallback = s.offsets[1] == s.offsets[0];
-  if (!*is_fallback) return (s.centroid[0] - gaze.origin_m.cast<double>()).norm();
-  // Fallback: the point closest in angle to the gaze ray stands for the gaze target G.
-  double best_cos = -2.0, best_dist = options_.fallback_distance_m;
+namespace {
+
+// The fallback of the fovea-centroid rule: with no point in the fovea cone, the point closest
+// in angle to the gaze ray stands for the gaze target G. Updates (best_cos, best_dist) with
+// `cloud`'s points, so that several clouds give the answer of their union.
+void ClosestInAngle(const PointCloud& cloud, const Gaze& gaze, double* best_cos,
+                    double* best_dist) {
   for (const auto& p : cloud.positions) {
     const Eigen::Vector3f v = p - gaze.origin_m;
     const float len = v.norm();
     if (len <= 0.0f) continue;
     const double c = v.dot(gaze.direction) / len;
-    if (c > best_cos) best_cos = c, best_dist = len;
+    if (c > *best_cos) *best_cos = c, *best_dist = len;
   }
+}
+
+}  // namespace
+
+double FoveatedSampler::FoveaDistance(const PointCloud& cloud, const Gaze& gaze,
+                                      bool* is_fallback) const {
+  const Scratch& s = *scratch_;
+  *is_fallback = s.offsets[1] == s.offsets[0];
+  if (!*is_fallback) return (s.centroid[0] - gaze.origin_m.cast<double>()).norm();
+  double best_cos = -2.0, best_dist = options_.fallback_distance_m;
+  ClosestInAngle(cloud, gaze, &best_cos, &best_dist);
   return best_dist;
 }
 
@@ -297,6 +308,30 @@ double FoveatedSampler::FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze
   GroupByLabel(cloud, 2);
   bool fallback = false;
   return FoveaDistance(cloud, gaze, &fallback);
+}
+
+double FoveatedSampler::FoveaDistanceM(const std::vector<const PointCloud*>& clouds,
+                                       const Gaze& gaze) {
+  static const std::vector<double> kFoveaOnly = {kFoveaBoundDeg};
+  // The fovea centroid of the union: the sum and count of every cloud's fovea points.
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t count = 0;
+  for (const PointCloud* cloud : clouds) {
+    if (cloud->empty()) continue;
+    partitioner_.Partition(*cloud, gaze, kFoveaOnly, options_.partition, &scratch_->labels);
+    const auto& labels = scratch_->labels;
+    for (std::size_t i = 0; i < cloud->size(); ++i) {
+      if (labels[i] != 0) continue;
+      sum += cloud->positions[i].cast<double>();
+      ++count;
+    }
+  }
+  if (count > 0) {
+    return (sum / static_cast<double>(count) - gaze.origin_m.cast<double>()).norm();
+  }
+  double best_cos = -2.0, best_dist = options_.fallback_distance_m;
+  for (const PointCloud* cloud : clouds) ClosestInAngle(*cloud, gaze, &best_cos, &best_dist);
+  return best_dist;
 }
 
 void FoveatedSampler::RunBanded(const PointCloud& cloud, const Gaze& gaze, const Condition& c,

@@ -130,6 +130,9 @@ class FoveatedSampler {
 
   // d0 of `cloud` for `gaze` (the fovea-centroid rule with its fallback), without sampling.
   double FoveaDistanceM(const PointCloud& cloud, const Gaze& gaze);
+  // d0 of the union of `clouds` (an object layer's clouds), as FoveaDistanceM of their
+  // concatenation gives it, without making the concatenation.
+  double FoveaDistanceM(const std::vector<const PointCloud*>& clouds, const Gaze& gaze);
 
   // The voxel size of banded region `region` for a fovea distance d0 (thesis chain, Eq. 3.21).
   double BandVoxelSizeM(const Condition& condition, int region, double d0_m) const;

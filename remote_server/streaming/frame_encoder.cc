@@ -127,7 +127,6 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest&
   }
   object_clouds_.resize(n_objects);
   for (auto& c : object_clouds_) c.clear();
-  selected_.clear();
   const bool geometric_only = condition.objects == ObjectSelection::kGeometric;
   for (std::size_t i = 0; i < scene.cloud.size(); ++i) {
     const std::size_t k = layer.point_instance[i];
@@ -140,18 +139,19 @@ Status FrameEncoder::EncodeObjects(const SceneFrame& scene, const EncodeRequest&
   const bool foveate = condition.kind != foveation::ConditionKind::kReference;
   double d0 = 0.0;
   if (foveate) {
-    // One fovea distance for every object: the selected scene's (foreground first, Algorithm 2).
-    for (std::size_t k = 0; k < n_objects; ++k) {
-      if (!objects::IsForeground(layer.instances[k].kind)) continue;
-      const auto& c = object_clouds_[k];
-      for (std::size_t i = 0; i < c.size(); ++i) AppendPoint(c, i, &selected_);
-    }
-    if (selected_.empty()) {
-      for (const auto& c : object_clouds_)
-        for (std::size_t i = 0; i < c.size(); ++i) AppendPoint(c, i, &selected_);
-    }
+    // One fovea distance for every object: the selected scene's (foreground first, Algorithm 2),
+    // taken over the object clouds in place (copying them into one cloud for it cost more than
+    // the partition: foveation_bench BM_EncodeObjects, docs/objects.md).
     const StageTimer t;
-    d0 = sampler_.FoveaDistanceM(selected_, gaze);
+    std::vector<const PointCloud*> scene_part;
+    for (std::size_t k = 0; k < n_objects; ++k) {
+      if (objects::IsForeground(layer.instances[k].kind) && !object_clouds_[k].empty())
+        scene_part.push_back(&object_clouds_[k]);
+    }
+    if (scene_part.empty()) {
+      for (const auto& c : object_clouds_) scene_part.push_back(&c);
+    }
+    d0 = sampler_.FoveaDistanceM(scene_part, gaze);
     partition_ms += t.ElapsedMs();
   }
   object_foveated_.resize(n_objects);

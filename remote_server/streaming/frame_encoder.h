@@ -109,7 +109,6 @@ class FrameEncoder {
   std::deque<PointCloud> slices_;  // clouds of split jobs (stable addresses)
   std::vector<PointCloud> object_clouds_;
   std::vector<foveation::FoveatedFrame> object_foveated_;
-  PointCloud selected_;
   FrameEncoderOptions options_;
   ParallelExecutor* executor_;
   foveation::FoveatedSampler sampler_;

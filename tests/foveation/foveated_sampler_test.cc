@@ -196,6 +196,42 @@ TEST(FoveatedSamplerTest, EmptyFoveaFallsBackToTheNearestRayPoint) {
   EXPECT_EQ(out.points_out(), 0u);
 }
 
+// The object layer's d0 (Algorithm 2) over several clouds in place is the d0 of their
+// concatenation: with points in the fovea cone (a near box in front of a wall, split unevenly
+// across the clouds, one of them empty) and without (the fallback's nearest-in-angle point).
+TEST(FoveatedSamplerTest, FoveaDistanceOverSeveralCloudsIsThatOfTheirUnion) {
+  const PointCloud wall = Wall(3.0f, 1.5f, 0.01f), box = Wall(1.2f, 0.08f, 0.004f);
+  std::vector<PointCloud> parts(4);
+  PointCloud whole;
+  const auto append = [](const PointCloud& from, std::size_t i, PointCloud* to) {
+    to->positions.push_back(from.positions[i]);
+    to->colours_rgb.push_back(from.colours_rgb[i]);
+  };
+  for (std::size_t i = 0; i < wall.size(); ++i) {
+    append(wall, i, &parts[i % 3 == 0 ? 0 : 1]);
+    append(wall, i, &whole);
+  }
+  for (std::size_t i = 0; i < box.size(); ++i) {
+    append(box, i, &parts[i < box.size() / 3 ? 1 : 3]);  // parts[2] stays empty
+    append(box, i, &whole);
+  }
+  ParallelExecutor pool(2);
+  FoveatedSampler sampler(FoveationOptions{}, &pool);
+  const std::vector<const PointCloud*> in_place = {&parts[0], &parts[1], &parts[2], &parts[3]};
+  const double d0 = sampler.FoveaDistanceM(whole, LookAlongZ());
+  EXPECT_GT(d0, 1.2) << "the box and the wall behind it share the cone";
+  EXPECT_LT(d0, 3.0);
+  EXPECT_NEAR(sampler.FoveaDistanceM(in_place, LookAlongZ()), d0, 1e-9 * d0);
+  // Looking 40° aside, past every point's 5° cone: the nearest-in-angle point of the union.
+  Gaze aside = LookAlongZ();
+  aside.direction = Eigen::Vector3f(std::sin(0.7f), 0.0f, std::cos(0.7f));
+  const double fallback = sampler.FoveaDistanceM(whole, aside);
+  EXPECT_NEAR(fallback, 3.0 / std::cos(std::atan(1.5 / 3.0)), 0.02) << "the wall's edge";
+  EXPECT_DOUBLE_EQ(sampler.FoveaDistanceM(in_place, aside), fallback);
+  EXPECT_DOUBLE_EQ(sampler.FoveaDistanceM(std::vector<const PointCloud*>{}, aside),
+                   FoveationOptions{}.fallback_distance_m);
+}
+
 TEST(FoveatedSamplerTest, PerRegionDistanceUsesEachRegionsCentroid) {
   // Fovea at 1 m, the rest of the cloud on a wall at 4 m.
   PointCloud c = Wall(1.0f, 0.05f, 0.002f);
