@@ -82,11 +82,18 @@ std::optional<FeatureMotion> FeatureOdometry::Estimate(const FeatureView& refere
   const double error_px = options_.reprojection_px * k.width / 640.0;
   cv::Mat rvec, tvec;
   std::vector<int> inliers;
-  if (!cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false,
-                          options_.ransac_iterations, static_cast<float>(error_px), 0.999, inliers,
-                          cv::SOLVEPNP_SQPNP)) {
+  bool solved = false;
+  try {
+    solved = cv::solvePnPRansac(object, image, K, cv::noArray(), rvec, tvec, false,
+                                options_.ransac_iterations, static_cast<float>(error_px), 0.999,
+                                inliers, cv::SOLVEPNP_SQPNP);
+  } catch (const cv::Exception&) {
+    // OpenCV 4.6's SQPnP asserts on some inlier sets (its point-variance and null-space checks;
+    // FeatureOdometryTest.ASetSqpnpRefusesIsNoEstimateNotAnException): no estimate, as too few
+    // inliers are — never an exception out of the tracker.
     return std::nullopt;
   }
+  if (!solved) return std::nullopt;
   motion.inliers = static_cast<int>(inliers.size());
   if (motion.inliers < options_.min_inliers) return std::nullopt;
   cv::Matx33d R_cv;

@@ -33,7 +33,11 @@ bool OpenCvOdometry::Step(const RgbdFrame& f) {
   bool ok = true;
   if (impl_->previous) {
     cv::Mat Rt;
-    ok = impl_->odometry->compute(impl_->previous, frame, Rt);
+    try {
+      ok = impl_->odometry->compute(impl_->previous, frame, Rt);
+    } catch (const cv::Exception&) {
+      ok = false;  // OpenCV's assertions on degenerate frames are a failed step, as false is
+    }
     if (ok) {
       // Rt maps points of the source (previous) frame into the destination (current) one.
       Eigen::Matrix4d M;

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -80,6 +82,106 @@ TEST(FeatureOdometryTest, TheSameViewIsNoMotionAndAnEmptyViewIsNoEstimate) {
   EXPECT_FALSE(odometry.Estimate(view, none).has_value());
   EXPECT_FALSE(odometry.Estimate(none, view).has_value());
   EXPECT_FALSE(odometry.Estimate(view, FeatureView{}).has_value());
+}
+
+// OpenCV 4.6's SQPnP asserts (throws cv::Exception: "point_coordinate_variance >=
+// POINT_VARIANCE_THRESHOLD", "++num_null_vectors_ <= 6") on some RANSAC inlier sets; the noisy
+// ICL-NUIM renders without a depth filter reached it and ended the process. These are the matches
+// of one such frame (reference keypoint x, y, z in metres, frame keypoint u, v; ORB finds a corner
+// at several scales, so 3-D points repeat). Such a set is no estimate, as too few inliers are.
+TEST(FeatureOdometryTest, ASetSqpnpRefusesIsNoEstimateNotAnException) {
+  static constexpr float kMatches[][5] = {
+      {-1.28015268f, -0.254198462f, 2.40458012f, 43.0f, 252.0f},
+      {0.608875692f, -0.136686385f, 1.86390531f, 182.0f, 133.0f},
+      {-1.27557254f, 0.281679392f, 2.40458012f, 38.0f, 137.0f},
+      {-1.26992476f, -0.304511249f, 2.36842108f, 89.0f, 138.0f},
+      {-0.768292606f, 0.158536583f, 2.56097555f, 172.0f, 273.0f},
+      {-0.890082657f, 0.245454535f, 2.60330582f, 89.0f, 147.0f},
+      {-0.713709652f, 0.0701612905f, 2.54032254f, 46.0f, 218.0f},
+      {0.131944448f, 0.368055552f, 1.45833337f, 119.0f, 149.0f},
+      {-0.880165339f, 0.300000012f, 2.60330582f, 148.0f, 209.0f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 526.0f, 283.0f},
+      {0.892727256f, 0.398181796f, 1.90909088f, 87.0f, 132.0f},
+      {0.419999987f, 0.392903209f, 2.03225803f, 470.0f, 372.0f},
+      {-0.890082657f, 0.245454535f, 2.60330582f, 90.0f, 181.0f},
+      {-0.880165339f, 0.300000012f, 2.60330582f, 146.0f, 179.0f},
+      {-1.27557254f, 0.281679392f, 2.40458012f, 40.0f, 171.0f},
+      {-0.768292606f, 0.158536583f, 2.56097555f, 79.0f, 287.0f},
+      {0.329605252f, 0.384868413f, 2.07236838f, 460.800018f, 368.400024f},
+      {-0.890082657f, 0.245454535f, 2.60330582f, 88.8000031f, 145.200012f},
+      {-0.880165339f, 0.300000012f, 2.60330582f, 60.0000038f, 152.400009f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 525.600037f, 283.200012f},
+      {-1.25769222f, 0.219230771f, 2.42307687f, 66.0f, 153.600006f},
+      {-1.27557254f, 0.281679392f, 2.40458012f, 58.8000031f, 164.400009f},
+      {-0.890082657f, 0.245454535f, 2.60330582f, 90.0f, 180.0f},
+      {-0.880165339f, 0.300000012f, 2.60330582f, 40.8000031f, 182.400009f},
+      {-0.880165339f, 0.300000012f, 2.60330582f, 63.6000023f, 188.400009f},
+      {-1.2357142f, -0.402380943f, 2.5f, 69.6000061f, 243.600006f},
+      {-1.24047613f, -0.34523809f, 2.5f, 163.200012f, 192.0f},
+      {-1.24559999f, 0.309599996f, 2.51999998f, 91.2000046f, 205.200012f},
+      {-1.27557254f, 0.281679392f, 2.40458012f, 43.2000008f, 206.400009f},
+      {0.135882348f, 0.397058815f, 1.85294116f, 337.200012f, 351.600006f},
+      {-0.9375f, 0.0675000027f, 2.625f, 70.8000031f, 255.600006f},
+      {0.691189408f, -0.0462555028f, 1.38766515f, 448.800018f, 290.400024f},
+      {-0.753658533f, 0.334146351f, 2.56097555f, 96.4800034f, 213.12001f},
+      {-0.990983546f, -0.907377005f, 2.58196712f, 120.960007f, 182.880005f},
+      {-0.999173522f, -0.820661128f, 2.60330582f, 119.520004f, 149.76001f},
+      {-0.158450693f, 0.251408458f, 2.21830988f, 72.0f, 221.76001f},
+      {-1.23170733f, -0.192682922f, 2.56097555f, 73.4400024f, 230.400009f},
+      {-1.27557254f, 0.281679392f, 2.40458012f, 57.6000023f, 164.160004f},
+      {-0.768292606f, 0.207317069f, 2.56097555f, 167.040009f, 161.279999f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 525.600037f, 282.240021f},
+      {0.246710524f, 0.392763138f, 2.07236838f, 514.944031f, 385.344025f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 525.312073f, 283.392029f},
+      {0.169834718f, -0.0533057861f, 1.30165291f, 127.872009f, 276.480042f},
+      {-0.753658533f, 0.334146351f, 2.56097555f, 95.0400085f, 212.544022f},
+      {-0.87520659f, 0.076859504f, 2.60330582f, 145.152008f, 169.344009f},
+      {0.0810344815f, -0.0948275849f, 1.81034482f, 250.560028f, 293.76004f},
+      {0.124309391f, -0.134254143f, 1.74033153f, 165.888016f, 133.056015f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 526.694458f, 282.009644f},
+      {-1.24015749f, -0.304724395f, 2.48031497f, 261.273651f, 284.083252f},
+      {-0.734146297f, 0.373170704f, 2.56097555f, 182.476822f, 132.710419f},
+      {-0.154225364f, 0.36549294f, 2.21830988f, 437.944427f, 353.341522f},
+      {0.239597321f, 0.380536914f, 2.11409402f, 121.927711f, 166.717484f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 527.523987f, 281.180237f},
+      {-0.969421446f, -0.681818128f, 2.60330582f, 325.970001f, 226.43718f},
+      {-0.480952352f, 0.366666645f, 1.66666663f, 186.624039f, 335.923279f},
+      {-0.480952352f, 0.366666645f, 1.66666663f, 182.145081f, 337.41629f},
+      {0.205357149f, 0.39464286f, 1.875f, 131.383331f, 173.187119f},
+      {-1.22195113f, -0.470731676f, 2.56097555f, 525.533325f, 283.668549f},
+      {0.100000001f, -0.13934426f, 1.72131145f, 155.27121f, 265.752655f},
+      {-0.718548417f, 0.118548386f, 2.54032254f, 179.159088f, 262.766663f},
+      {0.0988826826f, -0.139106154f, 1.75977659f, 146.313263f, 259.78067f},
+      {-0.969421446f, -0.681818128f, 2.60330582f, 325.472351f, 226.934845f},
+      {0.135882348f, 0.397058815f, 1.85294116f, 128.994553f, 211.40773f},
+      {-0.748780489f, 0.329268277f, 2.56097555f, 150.493637f, 157.660004f}};
+  FeatureView reference, frame;
+  reference.intrinsics.width = frame.intrinsics.width = 640;
+  reference.intrinsics.height = frame.intrinsics.height = 480;
+  reference.intrinsics.fx = reference.intrinsics.fy = 525.0;
+  reference.intrinsics.cx = 319.5, reference.intrinsics.cy = 239.5;
+  frame.intrinsics = reference.intrinsics;
+  const int n = static_cast<int>(std::size(kMatches));
+  // Each match its own random descriptor, the same in both views: every match passes the ratio
+  // test (random 256-bit rows are ~128 bits apart) and the matches are these.
+  cv::Mat descriptors(n, 32, CV_8U);
+  cv::RNG rng(7);
+  rng.fill(descriptors, cv::RNG::UNIFORM, 0, 256);
+  reference.descriptors = descriptors;
+  frame.descriptors = descriptors.clone();
+  for (const auto& m : kMatches) {
+    reference.points.emplace_back(m[0], m[1], m[2]);
+    reference.pixels.emplace_back(0.0f, 0.0f);
+    frame.points.emplace_back(0.0f, 0.0f, 0.0f);
+    frame.pixels.emplace_back(m[3], m[4]);
+  }
+  const FeatureOdometry odometry;
+  std::optional<FeatureMotion> motion;
+  ASSERT_NO_THROW(motion = odometry.Estimate(reference, frame));
+  if (motion.has_value()) {
+    EXPECT_GE(motion->inliers, odometry.options().min_inliers);
+    EXPECT_TRUE(motion->T_reference_frame.matrix().allFinite());
+  }
 }
 
 TEST(FeatureOdometryTest, NonsenseOptionsAreRefusedByName) {
