@@ -699,5 +699,31 @@ TEST(RealDataReconstructionTest, SevenScenesKitchenTracksWithinBound) {
   EXPECT_LT(run->error->ate_rmse_m, 0.05) << "ATE " << run->error->ate_rmse_m;
 }
 
+// ICL-NUIM's clean renders read through a Kinect's noise (a real room's textures, a
+// structured-light sensor's depth): tracked as the clean renders are. The truth (the render
+// poses, docs/reconstruction.md "ICL-NUIM against the poses it was rendered at") is not in
+// ../shared, but the clean run is within 0.03 cm of it, so the noisy run's distance from the clean
+// run bounds its own error. Without the depth pre-filter this run is lost from its second frame.
+TEST(RealDataReconstructionTest, IclNuimThroughAKinectsNoiseTracksAsItsCleanRendersDo) {
+  FR_REQUIRE_DATASET(dir, "icl_nuim_livingroom1");
+  ReconstructionRunOptions ro;
+  ro.count = 60;
+  std::vector<Eigen::Isometry3d> trajectories[2];
+  for (const bool noisy : {false, true}) {
+    auto source = OpenSource("icl:" + dir + (noisy ? "?noise=kinect" : ""));
+    ASSERT_TRUE(source.ok()) << source.status().ToString();
+    SurfelFusion fusion(ro.fusion);
+    auto run = RunReconstruction(source->get(), &fusion, ro);
+    ASSERT_TRUE(run.ok()) << run.status().ToString();
+    EXPECT_EQ(run->lost, 0) << (noisy ? "noisy" : "clean");
+    trajectories[noisy] = run->estimate;
+  }
+  auto apart = CompareTrajectories(trajectories[1], trajectories[0]);
+  ASSERT_TRUE(apart.ok()) << apart.status().ToString();
+  EXPECT_TRUE(std::isfinite(apart->ate_rmse_m));
+  EXPECT_LT(apart->ate_rmse_m, 0.002)
+      << "the noisy run is " << apart->ate_rmse_m << " m from the clean one";
+}
+
 }  // namespace
 }  // namespace fr::recon
