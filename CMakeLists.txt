@@ -37,7 +37,7 @@ include(cmake/FrTargets.cmake)
 # --- dependencies (Debian bookworm packages; scripts/install-deps.sh installs them) ---
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs rgbd dnn features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs rgbd dnn features2d calib3d quality)
 find_package(ZLIB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

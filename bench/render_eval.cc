@@ -1,6 +1,8 @@
 #include "bench/render_eval.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 
@@ -12,10 +14,12 @@
 #include "core/units.h"
 #include "core/validate.h"
 #include "foveation/condition.h"
+#include "gaze/gaze_source.h"
 #include "remote_server/objects/object_pipeline.h"
 #include "remote_server/objects/object_scene.h"
 #include "remote_server/sources/back_projection.h"
 #include "remote_server/sources/source_factory.h"
+#include "remote_server/sources/synthetic_source.h"
 #include "remote_server/streaming/frame_encoder.h"
 #include "user_client/decoder_pool.h"
 #include "user_client/render/render_context.h"
@@ -25,6 +29,7 @@ namespace {
 
 struct Rendered {
   cv::Mat rgb;
+  cv::Mat depth_m;
   std::size_t points = 0;
   Summary draw_ms;
 };
@@ -69,7 +74,7 @@ StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* rendere
   std::vector<gl::RenderRegion> regions;
   Rendered out;
   for (const auto& r : decoded.regions) {
-    regions.push_back({&r.cloud, r.voxel_size_m});
+    regions.push_back({&r.cloud, r.voxel_size_m, r.capture_spacing});
     out.points += r.cloud.size();
   }
   renderer->Upload(regions, view, head);
@@ -81,6 +86,7 @@ StatusOr<Rendered> Render(gl::RenderContext* context, gl::PointRenderer* rendere
     ms.push_back(t.ElapsedMs());
   }
   out.draw_ms = Summarise(ms);
+  renderer->ReadEyeDepth(view, &out.depth_m);
   return out;
 }
 
@@ -122,14 +128,122 @@ StatusOr<std::string> ReferenceCondition(const std::string& condition_name) {
   }
 }
 
+StatusOr<ViewerPose> ParseViewerPose(const std::string& spec, const Eigen::Isometry3f& capture,
+                                     const Eigen::Isometry3f& first, float axis_depth_m) {
+  ViewerPose p;
+  p.name = spec;
+  const std::size_t colon = spec.find(':');
+  const std::string kind = spec.substr(0, colon);
+  const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  auto number = [&](double* v) {
+    char* end = nullptr;
+    *v = std::strtod(arg.c_str(), &end);
+    return !arg.empty() && end != nullptr && *end == '\0' && std::isfinite(*v);
+  };
+  auto along_axis = [](const Eigen::Isometry3f& T) { return T.linear().col(2).normalized(); };
+  if (kind == "camera" && arg.empty()) {
+    p.T_world_head = capture;
+  } else if (kind == "first" && arg.empty()) {
+    p.T_world_head = first;
+  } else if (kind == "nearer") {
+    double d = 0;
+    if (!number(&d) || d < -10 || d > 10) {
+      return InvalidArgumentError("--poses: nearer:<metres in [-10, 10]>, got '" + spec + "'");
+    }
+    p.T_world_head = capture;
+    p.T_world_head.translation() += static_cast<float>(d) * along_axis(capture);
+  } else if (kind == "offaxis") {
+    double deg = 0;
+    if (!number(&deg) || std::abs(deg) > 90) {
+      return InvalidArgumentError("--poses: offaxis:<degrees in [-90, 90]>, got '" + spec + "'");
+    }
+    // A turn about the capture's vertical (its y axis) through the surface point on its axis:
+    // that point stays on the turned axis.
+    const Eigen::Vector3f target = capture.translation() + axis_depth_m * along_axis(capture);
+    const Eigen::Matrix3f turn =
+        Eigen::AngleAxisf(static_cast<float>(DegToRad(deg)), capture.linear().col(1).normalized())
+            .toRotationMatrix();
+    p.T_world_head.linear() = turn * capture.linear();
+    p.T_world_head.translation() = target + turn * (capture.translation() - target);
+  } else if (kind == "scanpath") {
+    const std::size_t at = arg.find('@');
+    ScanpathOptions so;
+    double t_s = 1.0;
+    try {
+      if (!arg.empty()) so.seed = static_cast<std::uint32_t>(std::stoul(arg.substr(0, at)));
+      if (at != std::string::npos) t_s = std::stod(arg.substr(at + 1));
+    } catch (const std::exception&) {
+      return InvalidArgumentError("--poses: scanpath[:<seed>[@<seconds>]], got '" + spec + "'");
+    }
+    if (!(t_s >= 0.0)) return InvalidArgumentError("--poses: '" + spec + "': negative time");
+    p.T_world_head = first;
+    p.gaze_direction = ScanpathGazeSource(first, so).Sample(t_s).direction.normalized();
+    return p;
+  } else {
+    return InvalidArgumentError("--poses: '" + spec +
+                                "' is not camera, first, nearer:<m>, offaxis:<deg> or "
+                                "scanpath[:<seed>[@<s>]]");
+  }
+  p.gaze_direction = along_axis(p.T_world_head);
+  return p;
+}
+
+const BandQuality& RenderEvalRow::band(const std::string& name) const {
+  for (const BandQuality& q : quality)
+    if (q.band.name == name) return q;
+  static const BandQuality none;
+  return none;
+}
+
+namespace {
+
+// The depth of the surface on the frame's optical axis: the median valid depth of the 21×21
+// pixels around the principal point (1 m when there is none).
+float AxisDepth(const RgbdFrame& frame) {
+  std::vector<float> d;
+  const int cu = static_cast<int>(frame.intrinsics.cx), cv_ = static_cast<int>(frame.intrinsics.cy);
+  for (int v = std::max(0, cv_ - 10); v <= std::min(frame.height() - 1, cv_ + 10); ++v)
+    for (int u = std::max(0, cu - 10); u <= std::min(frame.width() - 1, cu + 10); ++u)
+      if (const float z = frame.depth_m.at<float>(v, u); z > 0.0f) d.push_back(z);
+  if (d.empty()) return 1.0f;
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  return d[d.size() / 2];
+}
+
+// The truth of one viewer pose: the synthetic room ray cast where the capture saw it, a recorded
+// frame's depth mesh otherwise.
+TruthImage TruthFor(RgbdSource* source, const RgbdFrame& frame,
+                    const std::vector<gl::EyeView>& eyes, const RenderEvalOptions& o) {
+  if (const auto* synthetic = dynamic_cast<const SyntheticSource*>(source)) {
+    const double t_s = synthetic->SceneTimeS(frame.index);
+    TruthImage truth = RayCastTruth(synthetic->scene(), t_s, eyes, o.width, o.height);
+    CaptureVisibility capture;
+    capture.T_world_camera = frame.T_world_camera->cast<float>();
+    capture.intrinsics = frame.intrinsics;
+    cv::Mat rgb;
+    synthetic->scene().Render(t_s, *frame.T_world_camera, frame.intrinsics, &rgb,
+                              &capture.exact_depth_m, nullptr);
+    capture.measured_depth_m = frame.depth_m;
+    MaskByCaptureVisibility(eyes, capture, &truth);
+    return truth;
+  }
+  return DepthMeshTruth(frame, eyes, o.width, o.height, o.mesh);
+}
+
+}  // namespace
+
 StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
   FR_RETURN_IF_ERROR(o.Validate());
   FR_ASSIGN_OR_RETURN(auto source, OpenSource(o.source));
   FR_ASSIGN_OR_RETURN(RgbdFrame frame, source->ReadFrame(o.frame));
+  FR_ASSIGN_OR_RETURN(const RgbdFrame first_frame, source->ReadFrame(0));
   SceneFrame scene;
   scene.frame_id = static_cast<std::uint64_t>(o.frame + 1);
+  scene.T_world_camera = frame.T_world_camera;
   std::vector<std::uint32_t> pixels;
-  BackProjector(frame.intrinsics).Project(frame, {}, &scene.cloud, &pixels);
+  const BackProjector projector(frame.intrinsics);
+  projector.Project(frame, {}, &scene.cloud, &pixels);
+  scene.capture_spacing = projector.Spacing(frame, {});
   if (UsesObjects(o.conditions)) {
     objects::ObjectPipelineOptions object_options;
     object_options.detector.model_path = o.detector_model;
@@ -138,12 +252,11 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
     FR_ASSIGN_OR_RETURN(const objects::FrameObjects fo, pipeline->Process(frame));
     scene.objects = std::make_shared<objects::SceneObjects>(objects::MakeSceneObjects(fo, pixels));
   }
-  // The eye at the camera, looking along its axis; the head is the camera.
-  const Eigen::Isometry3f head =
+  const Eigen::Isometry3f capture =
       frame.T_world_camera ? frame.T_world_camera->cast<float>() : Eigen::Isometry3f::Identity();
-  foveation::Gaze gaze;
-  gaze.origin_m = head.translation();
-  gaze.direction = head.linear().col(2).normalized();
+  const Eigen::Isometry3f first = first_frame.T_world_camera
+                                      ? first_frame.T_world_camera->cast<float>()
+                                      : Eigen::Isometry3f::Identity();
   FR_ASSIGN_OR_RETURN(auto context, gl::CreateOffscreenContext(o.width, o.height));
   FR_ASSIGN_OR_RETURN(auto renderer, gl::PointRenderer::Create(context.get()));
   FR_RETURN_IF_ERROR(MakeDirectories(o.save_dir, "--save"));
@@ -151,47 +264,73 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
     if (o.save_dir.empty()) return;
     cv::Mat bgr;
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    cv::imwrite((std::filesystem::path(o.save_dir) / (name + ".png")).string(), bgr);
+    std::string file = name;
+    std::replace(file.begin(), file.end(), ':', '_');
+    std::replace(file.begin(), file.end(), '@', '_');
+    cv::imwrite((std::filesystem::path(o.save_dir) / (file + ".png")).string(), bgr);
   };
   ServerPoints server;
-  auto render = [&](const std::string& c, int repeats) {
-    return Render(context.get(), renderer.get(), &server, scene, gaze, c, head, o.view, repeats);
-  };
+  const std::vector<FieldBand> bands = FieldBands();
   RenderEvalResult result;
-  FR_ASSIGN_OR_RETURN(Rendered reference, render("FREF", o.timing_repeats));
-  result.reference_points = reference.points;
-  result.reference_covered_px =
-      static_cast<std::size_t>(cv::countNonZero(CoveredMask(reference.rgb, o.view.background)));
-  result.reference_draw_ms = reference.draw_ms;
-  save("FREF", reference.rgb);
-  // Covered masks of the references, each rendered once.
-  std::map<std::string, cv::Mat> reference_covered = {
-      {"FREF", CoveredMask(reference.rgb, o.view.background)}};
-  for (const std::string& c : o.conditions) {
-    FR_ASSIGN_OR_RETURN(const std::string ref_name, ReferenceCondition(c));
-    if (reference_covered.count(ref_name) == 0) {
-      FR_ASSIGN_OR_RETURN(Rendered ref, render(ref_name, 1));
-      reference_covered[ref_name] = CoveredMask(ref.rgb, o.view.background);
-      save(ref_name, ref.rgb);
+  for (std::size_t pi = 0; pi < o.poses.size(); ++pi) {
+    FR_ASSIGN_OR_RETURN(const ViewerPose pose,
+                        ParseViewerPose(o.poses[pi], capture, first, AxisDepth(frame)));
+    foveation::Gaze gaze;
+    gaze.origin_m = pose.T_world_head.translation();
+    gaze.direction = pose.gaze_direction;
+    const std::vector<gl::EyeView> eyes =
+        gl::EyeViews(pose.T_world_head, o.view, o.width, o.height);
+    const TruthImage truth = TruthFor(source.get(), frame, eyes, o);
+    const cv::Mat eccentricity = EccentricityImage(eyes, o.width, o.height, gaze.direction);
+    result.truth_covered_px.push_back(truth.covered_px());
+    save(pose.name + "_truth", truth.rgb);
+    auto render = [&](const std::string& c, int repeats) {
+      return Render(context.get(), renderer.get(), &server, scene, gaze, c, pose.T_world_head,
+                    o.view, repeats);
+    };
+    FR_ASSIGN_OR_RETURN(Rendered reference, render("FREF", o.timing_repeats));
+    if (pi == 0) {
+      result.reference_points = reference.points;
+      result.reference_covered_px =
+          static_cast<std::size_t>(cv::countNonZero(CoveredMask(reference.rgb, o.view.background)));
+      result.reference_draw_ms = reference.draw_ms;
     }
-    const cv::Mat& ref_covered = reference_covered[ref_name];
-    FR_ASSIGN_OR_RETURN(Rendered r, render(c, o.timing_repeats));
-    const cv::Mat covered = CoveredMask(r.rgb, o.view.background);
-    cv::Mat holes;
-    cv::bitwise_and(ref_covered, ~covered, holes);
-    RenderEvalRow row;
-    row.condition = c;
-    row.reference = ref_name;
-    row.points = r.points;
-    row.covered_px = static_cast<std::size_t>(cv::countNonZero(covered));
-    row.hole_px = static_cast<std::size_t>(cv::countNonZero(holes));
-    row.reference_covered_px = static_cast<std::size_t>(cv::countNonZero(ref_covered));
-    row.hole_fraction = row.reference_covered_px > 0
-                            ? static_cast<double>(row.hole_px) / row.reference_covered_px
-                            : 0.0;
-    row.draw_ms = r.draw_ms;
-    result.rows.push_back(row);
-    save(c, r.rgb);
+    // Covered masks of the hole measure's references, each rendered once per pose.
+    std::map<std::string, cv::Mat> reference_covered = {
+        {"FREF", CoveredMask(reference.rgb, o.view.background)}};
+    std::vector<std::string> conditions = o.conditions;
+    if (o.reference == "truth" &&
+        std::find(conditions.begin(), conditions.end(), "FREF") == conditions.end()) {
+      conditions.insert(conditions.begin(), "FREF");  // the untouched cloud, against the truth too
+    }
+    for (const std::string& c : conditions) {
+      FR_ASSIGN_OR_RETURN(const std::string ref_name, ReferenceCondition(c));
+      if (reference_covered.count(ref_name) == 0) {
+        FR_ASSIGN_OR_RETURN(Rendered ref, render(ref_name, 1));
+        reference_covered[ref_name] = CoveredMask(ref.rgb, o.view.background);
+      }
+      const cv::Mat& ref_covered = reference_covered[ref_name];
+      FR_ASSIGN_OR_RETURN(
+          Rendered r, c == "FREF" ? StatusOr<Rendered>(reference) : render(c, o.timing_repeats));
+      const cv::Mat covered = CoveredMask(r.rgb, o.view.background);
+      cv::Mat holes;
+      cv::bitwise_and(ref_covered, ~covered, holes);
+      RenderEvalRow row;
+      row.pose = pose.name;
+      row.condition = c;
+      row.reference = ref_name;
+      row.points = r.points;
+      row.covered_px = static_cast<std::size_t>(cv::countNonZero(covered));
+      row.hole_px = static_cast<std::size_t>(cv::countNonZero(holes));
+      row.reference_covered_px = static_cast<std::size_t>(cv::countNonZero(ref_covered));
+      row.hole_fraction = row.reference_covered_px > 0
+                              ? static_cast<double>(row.hole_px) / row.reference_covered_px
+                              : 0.0;
+      row.quality = CompareWithTruth(truth, {r.rgb, r.depth_m}, eccentricity, bands, o.comparison);
+      row.draw_ms = r.draw_ms;
+      result.rows.push_back(row);
+      save(pose.name + "_" + c, r.rgb);
+    }
   }
   return result;
 }
@@ -252,6 +391,11 @@ Status RenderEvalOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireInRange("--height", height, 16, 16384));
   FR_RETURN_IF_ERROR(view.Validate());
   if (conditions.empty()) return InvalidArgumentError("--conditions: at least one");
+  if (poses.empty()) return InvalidArgumentError("--poses: at least one");
+  if (reference != "truth" && reference != "fref") {
+    return InvalidArgumentError("--reference must be truth or fref, got '" + reference + "'");
+  }
+  FR_RETURN_IF_ERROR(RequireInRange("mesh.max_relative_step", mesh.max_relative_step, 1e-4, 1.0));
   return RequireInRange("timing_repeats", timing_repeats, 1, 10000);
 }
 

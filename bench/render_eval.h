@@ -1,20 +1,27 @@
-// What the user sees, measured off-screen: a source frame foveated for a fixed gaze and drawn by
-// the client's renderer (OSMesa), per condition — the holes (pixels the condition's reference
-// render covers and the condition's render leaves as background), and the time to draw; and a
-// seam profile across the band boundaries on a flat wall. The points are the server's
-// (FrameEncoder: the plain conditions' sampler, the object conditions' per-object path) decoded
-// by the client's decoder; no network, and the raw codec (Draco's quantisation moves points by
-// under a millimetre). The reference of a plain condition is FREF; that of an object condition
-// with foveation (X_FOV) is the same objects untouched (X; FOV's is REF), so that the objects a
-// condition leaves out on purpose are not counted as holes.
+// What the user sees, measured off-screen against the truth: a source frame foveated for a
+// viewer's gaze and drawn by the client's renderer (OSMesa), per condition and per viewer pose —
+// the crack and spill pixels, PSNR and SSIM of each band of the visual field against what that
+// eye would see of the surface the points came from (render_truth.h, render_quality.h), and the
+// time to draw. The points are the server's (FrameEncoder: the plain conditions' sampler, the
+// object conditions' per-object path) decoded by the client's decoder; no network, and the raw
+// codec (Draco's quantisation moves points by under a millimetre).
+//
+// The older measure is kept (`reference = "fref"`): holes, pixels the condition's reference
+// render covers and the condition's render leaves as background. The reference of a plain
+// condition is FREF; that of an object condition with foveation (X_FOV) is the same objects
+// untouched (X; FOV's is REF), so that the objects a condition leaves out on purpose are not
+// counted as holes. FREF has the cracks of its own splats, so this measure cannot see them.
 // fr_render_eval (render_eval_main.cc) prints and writes them; docs/rendering.md.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "bench/render_quality.h"
+#include "bench/render_truth.h"
 #include "core/point_cloud.h"
 #include "core/statistics.h"
 #include "core/status.h"
@@ -22,34 +29,62 @@
 
 namespace fr::bench {
 
+// Where the viewer's head is and where the eye looks, relative to the frame:
+//   camera           the head at the capture pose, the gaze along its axis
+//   nearer:<m>       the head moved <m> metres forward along the capture axis
+//   offaxis:<deg>    the head turned <deg> about the vertical through the surface point on the
+//                    capture axis, still looking at it
+//   first            the head at the source's first pose (a client's default view while the
+//                    camera moves on), the gaze along its axis
+//   scanpath:<seed>@<s>  the head at the first pose, the gaze of `scanpath:<seed>` at <s> seconds
+struct ViewerPose {
+  std::string name;
+  Eigen::Isometry3f T_world_head = Eigen::Isometry3f::Identity();
+  Eigen::Vector3f gaze_direction = Eigen::Vector3f::UnitZ();  // world frame, unit
+};
+// `capture` the frame's camera pose, `first` the source's first, `axis_depth_m` the distance of
+// the surface on the capture axis.
+StatusOr<ViewerPose> ParseViewerPose(const std::string& spec, const Eigen::Isometry3f& capture,
+                                     const Eigen::Isometry3f& first, float axis_depth_m);
+
 struct RenderEvalOptions {
   std::string source = "synthetic";
   std::int64_t frame = 0;
-  int width = 720, height = 800;
+  int width = 720, height = 800;  // the whole target (stereo: both eyes side by side)
   gl::RenderViewOptions view;
   std::vector<std::string> conditions = {"F1", "F2", "F3", "continuous"};
+  std::vector<std::string> poses = {"camera"};
+  // "truth": every condition (FREF too) against the truth; "fref": the hole measure against each
+  // condition's reference render.
+  std::string reference = "truth";
+  DepthMeshOptions mesh;  // the recorded sources' truth
+  TruthComparisonOptions comparison;
   // Object conditions: the COCO detector (Darknet directory or .onnx); empty = geometric
   // segments only (SEMA and SEMA_FOV are then empty).
   std::string detector_model;
   int timing_repeats = 10;
-  std::string save_dir;  // when set: every render as PNG
+  std::string save_dir;  // when set: every render (and each pose's truth) as PNG
   Status Validate() const;
 };
 
 struct RenderEvalRow {
+  std::string pose;
   std::string condition;
   std::string reference;  // the condition its holes are counted against (ReferenceCondition)
   std::size_t points = 0;
   std::size_t covered_px = 0, hole_px = 0;
   std::size_t reference_covered_px = 0;  // 0: the reference shows nothing (no holes to count)
   double hole_fraction = 0;              // hole_px / reference_covered_px
+  std::vector<BandQuality> quality;      // against the truth, per FieldBands() band
   Summary draw_ms;                       // Draw + the finished frame, over the repeats
+  const BandQuality& band(const std::string& name) const;
 };
 
 struct RenderEvalResult {
-  std::size_t reference_points = 0, reference_covered_px = 0;
+  std::size_t reference_points = 0, reference_covered_px = 0;  // FREF from the first pose
+  std::vector<std::size_t> truth_covered_px;                   // per pose
   Summary reference_draw_ms;
-  std::vector<RenderEvalRow> rows;
+  std::vector<RenderEvalRow> rows;  // pose-major, in the options' order
 };
 
 StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& options);

@@ -111,6 +111,9 @@ int main(int argc, char** argv) {
     block.block_level = 2, block.block_version = 5, block.map_sequence = 9;
     proto::RegionChunk compact = block;  // a later chunk of a delta frame (v6)
     compact.region_index = 1, compact.frame_fields = false;
+    proto::RegionChunk raw = chunk;  // a raw frame's samples with their capture spacing (v7)
+    raw.capture_origin_m = {0.5f, -1.0f, 1.5f};
+    raw.capture_axis_per_px = {0.0f, 0.0f, 1.0f / 525.0f};
     proto::RegionChunk removal;
     removal.frame_id = 4, removal.kind = proto::ChunkKind::kBlockRemove;
     removal.block_key = {1, 2, 3}, removal.map_sequence = 10;
@@ -121,6 +124,7 @@ int main(int argc, char** argv) {
     Write(dir, "set_condition", Encode(proto::SetCondition{"auto:F1"}));
     Write(dir, "chunk", Encode(chunk));
     Write(dir, "chunk_object", Encode(object));
+    Write(dir, "chunk_spacing", Encode(raw));
     Write(dir, "chunk_block", Encode(block));
     Write(dir, "chunk_block_compact", Encode(compact));
     Write(dir, "chunk_block_removal", Encode(removal));

@@ -138,6 +138,12 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.eccentricity_hi_deg);
   w.Put(c.codec);
   w.Put(c.point_count);
+  const bool spacing = HasCaptureSpacing(c);
+  w.Put<std::uint8_t>(spacing ? 1 : 0);
+  if (spacing) {
+    PutArray(w, c.capture_origin_m);
+    PutArray(w, c.capture_axis_per_px);
+  }
   if (c.frame_fields) {
     w.Put(c.object.id);
     w.Put(c.object.kind);
@@ -157,8 +163,30 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.block_version);
   w.Put(c.map_sequence);
 }
+}  // namespace
+
+CaptureSpacing CaptureSpacingOf(const RegionChunk& c) {
+  CaptureSpacing s;
+  if (!HasCaptureSpacing(c)) return s;
+  s.origin_m = Eigen::Vector3f(c.capture_origin_m[0], c.capture_origin_m[1], c.capture_origin_m[2]);
+  s.axis_per_px =
+      Eigen::Vector3f(c.capture_axis_per_px[0], c.capture_axis_per_px[1], c.capture_axis_per_px[2]);
+  return s;
+}
+
+void SetCaptureSpacing(const CaptureSpacing& spacing, RegionChunk* c) {
+  const bool valid = spacing.valid();
+  for (int i = 0; i < 3; ++i) {
+    c->capture_origin_m[i] = valid ? spacing.origin_m[i] : 0.0f;
+    c->capture_axis_per_px[i] = valid ? spacing.axis_per_px[i] : 0.0f;
+  }
+}
+
+namespace {
+
 std::size_t ChunkFieldBytes(const RegionChunk& c) {
-  const std::size_t always = 8 + 2 + 2 + 1 + 3 * 4 + 1 + 4 + (1 + 3 * 4 + 1 + 4 + 4);
+  const std::size_t always = 8 + 2 + 2 + 1 + 3 * 4 + 1 + 4 + (1 + 3 * 4 + 1 + 4 + 4) + 1 +
+                             (HasCaptureSpacing(c) ? 6 * 4 : 0);
   if (!c.frame_fields) return always;
   return always + 8 + 8 + 5 * 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
          std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4);
@@ -392,6 +420,28 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.eccentricity_hi_deg, "RegionChunk", "eccentricity_hi_deg");
   FR_GET(r, &m.codec, "RegionChunk", "codec");
   FR_GET(r, &m.point_count, "RegionChunk", "point_count");
+  std::uint8_t spacing = 0;
+  FR_GET(r, &spacing, "RegionChunk", "capture spacing flag");
+  if (spacing > 1) {
+    return MalformedError("RegionChunk: capture spacing flag " + std::to_string(spacing) +
+                          " is not 0 or 1");
+  }
+  if (spacing == 1) {
+    for (auto& v : m.capture_origin_m) FR_GET(r, &v, "RegionChunk", "capture_origin_m");
+    for (auto& v : m.capture_axis_per_px) FR_GET(r, &v, "RegionChunk", "capture_axis_per_px");
+    double axis2 = 0;
+    for (int i = 0; i < 3; ++i) {
+      if (!std::isfinite(m.capture_origin_m[i]) || !std::isfinite(m.capture_axis_per_px[i])) {
+        return MalformedError("RegionChunk: capture spacing is not finite");
+      }
+      axis2 += static_cast<double>(m.capture_axis_per_px[i]) * m.capture_axis_per_px[i];
+    }
+    if (!(axis2 > 0.0) || axis2 > 1.0) {
+      return MalformedError(
+          "RegionChunk: capture_axis_per_px is zero or longer than 1 (a focal length under one "
+          "pixel)");
+    }
+  }
   if (m.frame_fields) {
     FR_GET(r, &m.object.id, "RegionChunk", "object.id");
     FR_GET(r, &m.object.kind, "RegionChunk", "object.kind");

@@ -14,6 +14,7 @@
 #include <variant>
 #include <vector>
 
+#include "core/sample_spacing.h"
 #include "core/status.h"
 
 namespace fr::proto {
@@ -21,8 +22,9 @@ namespace fr::proto {
 inline constexpr std::uint32_t kMagic = 0x52564F46;  // "FOVR" on the wire
 // 2: object labels, ObjectFilter. 3: join secrets, Bye codes, FrameReceipt, the client's message
 // limit and latency target in Hello, gaze echo and rate-control fields in RegionChunk. 4: the
-// predicted gaze's target display time and uncertainty in Gaze.
-inline constexpr std::uint16_t kProtocolVersion = 6;
+// predicted gaze's target display time and uncertainty in Gaze. 7: the capture's sample spacing
+// in RegionChunk.
+inline constexpr std::uint16_t kProtocolVersion = 7;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;  // 64 MiB
 // Chunks per frame: regions (split to fit the client's message limit), or regions × objects for
@@ -165,6 +167,12 @@ struct RegionChunk {
   float eccentricity_lo_deg = 0, eccentricity_hi_deg = 0;
   std::uint8_t codec = 0;  // codec::CodecId
   std::uint32_t point_count = 0;
+  // How far apart the chunk's points were captured (core/sample_spacing.h: a point p stands for
+  // (p − capture_origin_m) · capture_axis_per_px metres of surface), so that the client sizes
+  // their splats; a zero axis = not given (surfels carry their radius, and a voxel sample stands
+  // for its voxel). Finite; the axis at most 1 / px (a focal length of at least one pixel).
+  std::array<float, 3> capture_origin_m{};
+  std::array<float, 3> capture_axis_per_px{};
   ObjectLabel object;
   // The Gaze message this frame was foveated with (sequence 0 = none yet: the camera's view),
   // echoed so that the client can measure gaze-to-photon latency in its own clock.
@@ -190,6 +198,15 @@ struct RegionChunk {
   bool frame_fields = true;
   std::vector<std::uint8_t> payload;
 };
+
+// True when the chunk gives its capture's sample spacing (a non-zero axis).
+inline bool HasCaptureSpacing(const RegionChunk& c) {
+  return c.capture_axis_per_px[0] != 0.0f || c.capture_axis_per_px[1] != 0.0f ||
+         c.capture_axis_per_px[2] != 0.0f;
+}
+// The chunk's capture spacing, and the chunk fields of one (an invalid spacing clears them).
+CaptureSpacing CaptureSpacingOf(const RegionChunk& c);
+void SetCaptureSpacing(const CaptureSpacing& spacing, RegionChunk* c);
 
 struct Ping {
   std::int64_t client_time_us = 0;

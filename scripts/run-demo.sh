@@ -2,7 +2,8 @@
 # The main job end to end on the embedded synthetic scene (no external data):
 # builds, starts remote_server on a free loopback port, streams to an off-screen user_client
 # with a synthetic scanpath gaze, once foveated (F2) and once full (FREF), saves rendered PNGs
-# and prints the latency / bandwidth summary of both.
+# and prints the latency / bandwidth summary of both; then measures what the client drew against
+# the truth from the demo's viewpoint (fr_render_eval: cracks and foveal SSIM of F2 and FREF).
 #   scripts/run-demo.sh [source-uri]      default: synthetic
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -10,7 +11,7 @@ cd "$root"
 bash scripts/install-deps.sh
 export CCACHE_BASEDIR="$root"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
-cmake --build build -j "$(nproc)" --target remote_server user_client
+cmake --build build -j "$(nproc)" --target remote_server user_client fr_render_eval
 
 source_uri="${1:-synthetic}"
 out="$root/out/demo"
@@ -34,6 +35,14 @@ run FREF 45
 kill $server 2>/dev/null || true
 wait $server 2>/dev/null || true
 
+# What the client draws against the truth (docs/rendering.md): frames 30 and 70 of the source,
+# seen as the demo sees them (the head at the source's first pose, 1440 x 1600), F2 and FREF.
+for frame in 30 70; do
+  ./build/bench/fr_render_eval --source "$source_uri" --frame "$frame" --poses first \
+    --conditions F2 --width 1440 --height 1600 --repeats 3 --log-level warn \
+    --save "$out/truth_$frame" --json "$out/render_$frame.json" > /dev/null
+done
+
 python3 - "$out" <<'PY'
 import json, sys
 out = sys.argv[1]
@@ -51,5 +60,20 @@ print(f"{'frames rendered':24}{f2['frames_rendered']:12d}{ref['frames_rendered']
 print(f"{'frames dropped':24}{f2['frames_dropped']:12d}{ref['frames_dropped']:12d}")
 print(f"F2 end-to-end latency is {ref['e2e_ms']['median']/max(f2['e2e_ms']['median'],1e-9):.1f}x lower; "
       f"bytes per frame {100*f2['bytes_per_frame']['median']/max(ref['bytes_per_frame']['median'],1):.0f} % of FREF")
+print("\n== against the truth (fr_render_eval: what the eye would see of the scene, frames 30 and 70)")
+print(f"{'':24}{'F2':>12}{'FREF':>12}")
+rows = {}
+for frame in (30, 70):
+    for r in json.load(open(f"{out}/render_{frame}.json"))["rows"]:
+        b = {x["band"]: x for x in r["bands"]}
+        rows.setdefault(r["condition"], []).append(b)
+for label, band, key, scale in (("cracks, fovea (%)", "fovea", "crack_fraction", 100),
+                                ("cracks, whole view (%)", "view", "crack_fraction", 100),
+                                ("SSIM, fovea", "fovea", "ssim", 1)):
+    vals = [max(b[band][key] for b in rows[c]) if key == "crack_fraction" else
+            min(b[band][key] for b in rows[c]) for c in ("F2", "FREF")]
+    print(f"{label:24}" + "".join(f"{scale * v:12.3f}" for v in vals))
+print("(worst of the two frames; cracks: pixels the truth covers that show background or a surface behind)")
 print(f"rendered frames: {out}/F2/*.png, {out}/FREF/*.png; statistics: {out}/F2.json, {out}/FREF.json")
+print(f"truth and renders of frames 30 and 70: {out}/truth_30/, {out}/truth_70/")
 PY

@@ -80,7 +80,7 @@ target_compile_definitions(tls_test PRIVATE FR_USER_CLIENT_BINARY="$<TARGET_FILE
 add_dependencies(tls_test user_client)
 fr_add_test(bench_test
   SOURCES bench/options_test.cc bench/fr_bench_test.cc bench/gaze_eval_test.cc
-          bench/render_eval_test.cc bench/many_clients_test.cc
+          bench/render_eval_test.cc bench/render_truth_test.cc bench/many_clients_test.cc
   DEPS fr::bench_lib)
 target_compile_definitions(bench_test PRIVATE FR_GAZE_EVAL_BINARY="$<TARGET_FILE:fr_gaze_eval>")
 add_dependencies(bench_test fr_gaze_eval)
@@ -102,6 +102,7 @@ fr_add_test(gaze_test
   DEPS fr::gaze)
 fr_add_test(client_test SOURCES client/window_controls_test.cc client/video_recorder_test.cc
   client/point_renderer_math_test.cc client/options_test.cc client/cpu_splatter_test.cc
+  client/gap_fill_test.cc
   client/decoder_pool_test.cc
   DEPS fr::user_client fr_test_support)
 fr_add_test(delta_map_test

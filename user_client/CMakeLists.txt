@@ -18,6 +18,7 @@ fr_add_library(user_client
     render/point_renderer.cc
     render/view_culler.cc
     render/cpu_splatter.cc
+    render/gap_fill.cc
     render/render_context.cc
   PUBLIC_DEPS fr::core fr::proto fr::codec fr::net fr::gaze Boost::headers nlohmann_json::nlohmann_json
               opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio

@@ -45,6 +45,7 @@ ClientBlockMap::Result ClientBlockMap::Apply(DecodedFrame* frame) {
         b.level = r.block_level;
         b.version = r.block_version;
         b.voxel_size_m = r.voxel_size_m;
+        b.capture_spacing = r.capture_spacing;
         b.cloud = std::move(r.cloud);
         points_ += b.cloud.size();
         break;
@@ -68,7 +69,7 @@ ClientBlockMap::Result ClientBlockMap::Apply(DecodedFrame* frame) {
 std::vector<gl::RenderRegion> ClientBlockMap::RenderRegions() const {
   std::vector<gl::RenderRegion> out;
   out.reserve(blocks_.size());
-  for (const auto& [key, b] : blocks_) out.push_back({&b.cloud, b.voxel_size_m});
+  for (const auto& [key, b] : blocks_) out.push_back({&b.cloud, b.voxel_size_m, b.capture_spacing});
   return out;
 }
 

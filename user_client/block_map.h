@@ -38,6 +38,7 @@ class ClientBlockMap {
     std::uint8_t level = 0;
     std::uint32_t version = 0;
     float voxel_size_m = 0.0f;
+    CaptureSpacing capture_spacing;
     PointCloud cloud;
   };
   const std::map<std::array<std::int32_t, 3>, Block>& map() const { return blocks_; }

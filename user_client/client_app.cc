@@ -259,7 +259,8 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       if (rec.map_frame) {
         regions = block_map.RenderRegions();
       } else {
-        for (const auto& r : frame.regions) regions.push_back({&r.cloud, r.voxel_size_m});
+        for (const auto& r : frame.regions)
+          regions.push_back({&r.cloud, r.voxel_size_m, r.capture_spacing});
       }
       renderer->Upload(regions, o.view, g.T_world_head);
       rec.drawn = true;

@@ -74,6 +74,7 @@ void DecoderPool::Decode(const AssembledFrame& frame, DecodedFrame* out) {
       DecodedRegion& r = out->regions[i];
       r.index = c.region_index;
       r.voxel_size_m = c.voxel_size_m;
+      r.capture_spacing = proto::CaptureSpacingOf(c);
       r.object = c.object;
       r.eccentricity_lo_deg = c.eccentricity_lo_deg;
       r.eccentricity_hi_deg = c.eccentricity_hi_deg;

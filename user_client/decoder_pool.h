@@ -17,6 +17,7 @@ namespace fr {
 struct DecodedRegion {
   int index = 0;
   float voxel_size_m = 0.0f;
+  CaptureSpacing capture_spacing;  // how far apart the points were captured (none: invalid)
   float eccentricity_lo_deg = 0.0f, eccentricity_hi_deg = 0.0f;
   std::uint32_t declared_points = 0;
   std::size_t payload_bytes = 0;

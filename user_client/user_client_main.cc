@@ -67,10 +67,18 @@ int main(int argc, char** argv) {
   app.add_option("--fov", o.view.vertical_fov_deg,
                  "vertical field of view in degrees (default 110)");
   app.add_flag("--stereo", o.view.stereo, "side-by-side stereo (width = both eyes)");
-  app.add_option("--min-point-px", o.view.min_point_px, "smallest splat in pixels");
   app.add_option("--splat-scale", o.view.splat_scale,
-                 "splat size over the voxel's projected size (default 1.75: no holes, "
-                 "docs/rendering.md)");
+                 "a raw sample's disc radius over its capture spacing (docs/rendering.md)")
+      ->capture_default_str();
+  app.add_option("--voxel-splat-scale", o.view.voxel_splat_scale,
+                 "a voxel sample's disc radius over its voxel")
+      ->capture_default_str();
+  app.add_flag("!--no-splat-blend", o.view.splat_blend,
+               "the nearest disc's colour instead of the overlapping discs' blend (CPU "
+               "rasteriser)");
+  app.add_option("--gap-fill-px", o.view.gap_fill_px,
+                 "fill gaps up to this many pixels between nearer surfaces (0 = off)")
+      ->capture_default_str();
   std::string rasteriser = "auto";
   app.add_option("--rasteriser", rasteriser,
                  "auto | gl | cpu: who turns points into pixels (auto: the CPU splatter when GL "

@@ -38,6 +38,16 @@ void BackProjector::Project(const RgbdFrame& frame, const BackProjectionOptions&
   }
 }
 
+CaptureSpacing BackProjector::Spacing(const RgbdFrame& frame,
+                                      const BackProjectionOptions& options) const {
+  const bool to_world = options.world_frame && frame.T_world_camera.has_value();
+  const Eigen::Isometry3f T =
+      to_world ? frame.T_world_camera->cast<float>() : Eigen::Isometry3f::Identity();
+  const CameraIntrinsics& k = intrinsics();
+  const float focal = static_cast<float>(0.5 * (k.fx + k.fy)) / std::max(1, options.stride);
+  return CaptureSpacing::Of(T, focal);
+}
+
 Status BackProjectionOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireNonNegative("projection.min_depth_m", min_depth_m));
   if (!(max_depth_m > min_depth_m)) {

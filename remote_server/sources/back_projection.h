@@ -4,6 +4,7 @@
 
 #include "core/camera_geometry.h"
 #include "core/point_cloud.h"
+#include "core/sample_spacing.h"
 #include "core/status.h"
 #include "remote_server/sources/rgbd_frame.h"
 
@@ -29,6 +30,9 @@ class BackProjector {
   // `pixels` (optional) receives each point's pixel index v·width + u.
   void Project(const RgbdFrame& frame, const BackProjectionOptions& options, PointCloud* out,
                std::vector<std::uint32_t>* pixels = nullptr) const;
+  // How far apart the points Project makes of `frame` are (in the frame they are made in): one
+  // every `stride` pixels of the mean focal length.
+  CaptureSpacing Spacing(const RgbdFrame& frame, const BackProjectionOptions& options) const;
 
  private:
   RayTable rays_;

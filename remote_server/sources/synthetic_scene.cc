@@ -254,8 +254,8 @@ Rgb8 SyntheticScene::Shade(const Hit& hit, double t_s) const {
 
 std::vector<SyntheticScene::Candidates> SyntheticScene::TileCandidates(double t_s,
                                                                        const Eigen::Isometry3d& T,
+                                                                       const CameraIntrinsics& k,
                                                                        int* tiles_x) const {
-  const CameraIntrinsics& k = options_.intrinsics;
   *tiles_x = (k.width + kTilePx - 1) / kTilePx;
   const int tiles_y = (k.height + kTilePx - 1) / kTilePx;
   const Eigen::Isometry3d T_camera_world = T.inverse();
@@ -306,9 +306,9 @@ std::vector<SyntheticScene::Candidates> SyntheticScene::TileCandidates(double t_
 }
 
 void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Eigen::Isometry3d& T,
-                                const std::vector<Candidates>& tiles, int tiles_x, cv::Mat* rgb,
-                                cv::Mat* depth_m, cv::Mat* labels) const {
-  const CameraIntrinsics& k = options_.intrinsics;
+                                const CameraIntrinsics& k, const std::vector<Candidates>& tiles,
+                                int tiles_x, cv::Mat* rgb, cv::Mat* depth_m,
+                                cv::Mat* labels) const {
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d o = T.translation();
   for (int v = row_begin; v < row_end; ++v) {
@@ -337,14 +337,19 @@ void SyntheticScene::RenderRows(int row_begin, int row_end, double t_s, const Ei
 
 void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera, cv::Mat* rgb,
                             cv::Mat* depth_m, cv::Mat* labels) const {
-  const CameraIntrinsics& k = options_.intrinsics;
+  Render(t_s, T_world_camera, options_.intrinsics, rgb, depth_m, labels);
+}
+
+void SyntheticScene::Render(double t_s, const Eigen::Isometry3d& T_world_camera,
+                            const CameraIntrinsics& k, cv::Mat* rgb, cv::Mat* depth_m,
+                            cv::Mat* labels) const {
   rgb->create(k.height, k.width, CV_8UC3);
   depth_m->create(k.height, k.width, CV_32FC1);
   if (labels) labels->create(k.height, k.width, CV_16UC1);
   int tiles_x = 0;
-  const std::vector<Candidates> tiles = TileCandidates(t_s, T_world_camera, &tiles_x);
+  const std::vector<Candidates> tiles = TileCandidates(t_s, T_world_camera, k, &tiles_x);
   RunHalvesOnTwoThreads(k.height, options_.render_nice, [&](int begin, int end) {
-    RenderRows(begin, end, t_s, T_world_camera, tiles, tiles_x, rgb, depth_m, labels);
+    RenderRows(begin, end, t_s, T_world_camera, k, tiles, tiles_x, rgb, depth_m, labels);
   });
 }
 

@@ -84,6 +84,10 @@ class SyntheticScene {
   // Uses up to two threads; the output does not depend on the thread count.
   void Render(double t_s, const Eigen::Isometry3d& T_world_camera, cv::Mat* rgb, cv::Mat* depth_m,
               cv::Mat* labels) const;
+  // The same through another camera `k` (any size and lens; a viewer's eye, the truth a
+  // renderer is measured against). Pixels that see nothing are black with depth 0.
+  void Render(double t_s, const Eigen::Isometry3d& T_world_camera, const CameraIntrinsics& k,
+              cv::Mat* rgb, cv::Mat* depth_m, cv::Mat* labels) const;
 
  private:
   // The boxes (and whether the ball) a ray may hit: per screen tile, those whose projected
@@ -95,13 +99,13 @@ class SyntheticScene {
   };
   static constexpr int kTilePx = 16;
   std::vector<Candidates> TileCandidates(double t_s, const Eigen::Isometry3d& T_world_camera,
-                                         int* tiles_x) const;
+                                         const CameraIntrinsics& k, int* tiles_x) const;
   std::optional<Hit> CastRayAmong(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir_unit,
                                   double t_s, const Candidates* candidates) const;
   Rgb8 Shade(const Hit& hit, double t_s) const;
   void RenderRows(int row_begin, int row_end, double t_s, const Eigen::Isometry3d& T_world_camera,
-                  const std::vector<Candidates>& tiles, int tiles_x, cv::Mat* rgb, cv::Mat* depth_m,
-                  cv::Mat* labels) const;
+                  const CameraIntrinsics& k, const std::vector<Candidates>& tiles, int tiles_x,
+                  cv::Mat* rgb, cv::Mat* depth_m, cv::Mat* labels) const;
 
   SyntheticSceneOptions options_;
   std::vector<Box> boxes_;

@@ -52,7 +52,7 @@ StatusOr<RgbdFrame> SyntheticSource::ReadFrameWithLabels(std::int64_t index, cv:
   f.timestamp_us = std::llround(t_s * 1e6);
   f.intrinsics = info_.intrinsics;
   // The scene's clock runs `speed` times faster than the frames' (a faster camera and ball).
-  const double scene_t = t_s * speed_;
+  const double scene_t = SceneTimeS(index);
   f.T_world_camera = scene_.CameraPose(scene_t);
   scene_.Render(scene_t, *f.T_world_camera, &f.rgb, &f.depth_m, labels);
   if (noisy_) {

@@ -22,6 +22,10 @@ class SyntheticSource final : public RgbdSource {
   const SourceInfo& info() const override { return info_; }
   StatusOr<RgbdFrame> ReadFrame(std::int64_t index) override;
   const SyntheticScene& scene() const { return scene_; }
+  // The scene's time at frame `index` (the ball's and the camera's position).
+  double SceneTimeS(std::int64_t index) const {
+    return static_cast<double>(index) / info_.nominal_rate_hz * speed_;
+  }
 
   // Also renders the per-pixel object label image (CV_16UC1, SyntheticScene::ObjectId).
   StatusOr<RgbdFrame> ReadFrameWithLabels(std::int64_t index, cv::Mat* labels);

@@ -135,6 +135,7 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     c.eccentricity_lo_deg = c.eccentricity_hi_deg = static_cast<float>(u.eccentricity_deg);
     c.codec = codec_id;
     c.point_count = encoded->points;
+    SetCaptureSpacing(u.block->capture_spacing, &c);
     c.payload = encoded->payload;
     out->points += encoded->points;
     out->payload_bytes += c.payload.size();

@@ -266,6 +266,7 @@ Status FrameEncoder::EncodeJobs(const SceneFrame& scene, const EncodeRequest& re
     c.eccentricity_hi_deg = j.ecc_hi;
     c.codec = static_cast<std::uint8_t>(options_.codec);
     c.point_count = static_cast<std::uint32_t>(j.cloud->size());
+    SetCaptureSpacing(scene.capture_spacing, &c);
     c.object = j.object;
     c.gaze_sequence = request.gaze_sequence;
     c.gaze_client_time_us = request.gaze_client_time_us;

@@ -339,6 +339,7 @@ std::shared_ptr<const BlockSnapshot> BlockTracker::Update(const PointCloud& map,
     b.key = bin.key;
     b.version = ref.version;
     b.centroid = mean.cast<float>();
+    b.capture_spacing = view != nullptr ? view->spacing : CaptureSpacing{};
     b.lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
     b.hi = -b.lo;  // the scatter pass below bounds the points
   }

@@ -23,6 +23,7 @@
 #include "core/camera_intrinsics.h"
 #include "core/parallel_executor.h"
 #include "core/point_cloud.h"
+#include "core/sample_spacing.h"
 #include "core/status.h"
 
 namespace fr {
@@ -44,6 +45,9 @@ struct MapBlock {
   std::shared_ptr<const PointCloud> points;                                    // as of `version`
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();                          // of `points`
   Eigen::Vector3f lo = Eigen::Vector3f::Zero(), hi = Eigen::Vector3f::Zero();  // their bounds
+  // Raw mode: the spacing of the capture `points` came from (the frame of `version`); map
+  // mode: none.
+  CaptureSpacing capture_spacing;
 };
 
 struct BlockSnapshot {
@@ -76,6 +80,7 @@ struct CaptureView {
   Eigen::Isometry3f T_camera_world = Eigen::Isometry3f::Identity();
   CameraIntrinsics intrinsics;
   float min_depth_m = 0.0f, max_depth_m = 1e9f;
+  CaptureSpacing spacing;  // how far apart its samples are (MapBlock::capture_spacing)
 };
 
 struct BlockTrackerOptions {

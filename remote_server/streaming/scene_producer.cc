@@ -137,6 +137,7 @@ void SceneProducer::Loop() {
       frame->T_world_camera = fused->T_world_camera.cast<double>();
     } else if (objects_ != nullptr) {
       projector_.Project(*frame, options_.projection, &scene->cloud, &pixels_);
+      scene->capture_spacing = projector_.Spacing(*frame, options_.projection);
       auto objects = objects_->Process(*frame);
       if (objects.ok()) {
         auto layer =
@@ -149,6 +150,7 @@ void SceneProducer::Loop() {
       }
     } else {
       projector_.Project(*frame, options_.projection, &scene->cloud);
+      scene->capture_spacing = projector_.Spacing(*frame, options_.projection);
       if (block_tracker_ != nullptr) {
         // The camera that saw the cloud, in the cloud's frame (world when posed).
         CaptureView view;
@@ -158,6 +160,7 @@ void SceneProducer::Loop() {
         view.intrinsics = frame->intrinsics;
         view.min_depth_m = options_.projection.min_depth_m;
         view.max_depth_m = options_.projection.max_depth_m;
+        view.spacing = scene->capture_spacing;
         scene->blocks = block_tracker_->Update(scene->cloud, &view);
       }
     }

@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "core/point_cloud.h"
+#include "core/sample_spacing.h"
 #include "core/status.h"
 #include "remote_server/objects/object_maps.h"
 #include "remote_server/objects/object_pipeline.h"
@@ -34,6 +35,9 @@ struct SceneFrame {
   std::int64_t source_index = 0;     // frame index in the source
   std::int64_t capture_time_us = 0;  // steady clock, when the frame became available
   PointCloud cloud;                  // world frame (camera frame without poses)
+  // Raw mode: how far apart the camera took the cloud's points (the client's splat sizes);
+  // map mode: none (each surfel carries its radius).
+  CaptureSpacing capture_spacing;
   std::optional<Eigen::Isometry3d> T_world_camera;
   float log_read_ms = 0.0f;    // reading / decoding / rendering the RGB-D frame
   float conversion_ms = 0.0f;  // back-projection (raw) or tracking + fusion + map (map)

@@ -257,6 +257,48 @@ TEST(MessagesTest, NewV3FieldsAreValidated) {
   EXPECT_NE(m.status().message().find("join_secret"), std::string::npos);
 }
 
+TEST(MessagesTest, TheCaptureSpacingRoundTripsAndIsValidated) {
+  auto payload_of = [](const Message& m) {
+    std::vector<std::uint8_t> b;
+    EncodeMessage(m, &b);
+    return std::vector<std::uint8_t>(b.begin() + kHeaderBytes, b.end());
+  };
+  RegionChunk none;
+  none.payload = {1, 2};
+  RegionChunk raw = none;
+  const CaptureSpacing camera =
+      CaptureSpacing::Of(Eigen::Isometry3f(Eigen::Translation3f(1.0f, 2.0f, 3.0f)), 525.0f);
+  SetCaptureSpacing(camera, &raw);
+  EXPECT_FALSE(HasCaptureSpacing(none));
+  ASSERT_TRUE(HasCaptureSpacing(raw));
+  // Given: 24 bytes more; not given: none.
+  EXPECT_EQ(RegionChunkFieldBytes(raw), RegionChunkFieldBytes(none) + 24);
+  EXPECT_EQ(payload_of(raw).size(), RegionChunkFieldBytes(raw) + raw.payload.size());
+  const auto back = std::get<RegionChunk>(RoundTrip(raw));
+  const CaptureSpacing s = CaptureSpacingOf(back);
+  ASSERT_TRUE(s.valid());
+  EXPECT_EQ(s.origin_m, camera.origin_m);
+  EXPECT_EQ(s.axis_per_px, camera.axis_per_px);
+  // A point 2 m in front of the camera stands for 2 / 525 m of surface.
+  EXPECT_NEAR(s.SpacingM(Eigen::Vector3f(1.0f, 2.0f, 5.0f)), 2.0f / 525.0f, 1e-7f);
+  EXPECT_FALSE(CaptureSpacingOf(std::get<RegionChunk>(RoundTrip(none))).valid());
+  // A bad flag, a non-finite origin, a focal length under a pixel: refused by name.
+  for (int bad = 0; bad < 3; ++bad) {
+    RegionChunk c = raw;
+    if (bad == 1) c.capture_origin_m[1] = std::nanf("");
+    if (bad == 2) c.capture_axis_per_px = {0.0f, 0.0f, 2.0f};
+    auto b = payload_of(c);
+    if (bad == 0) {
+      // The flag follows point_count: frame_id 8, region 2 + 2, layout 1, the frame's times and
+      // timings 36, voxel and eccentricities 12, codec 1, point_count 4.
+      b[8 + 4 + 1 + 36 + 12 + 1 + 4] = 2;
+    }
+    const auto m = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
+    ASSERT_FALSE(m.ok()) << bad;
+    EXPECT_NE(m.status().message().find("capture"), std::string::npos) << m.status();
+  }
+}
+
 TEST(MessagesTest, ChunkPrefixPlusPayloadEqualsWholeMessage) {
   RegionChunk chunk;
   chunk.frame_id = 3;
