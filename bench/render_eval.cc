@@ -298,6 +298,7 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
     // Covered masks of the hole measure's references, each rendered once per pose.
     std::map<std::string, cv::Mat> reference_covered = {
         {"FREF", CoveredMask(reference.rgb, o.view.background)}};
+    std::map<std::string, cv::Mat> selection_of;  // object selections' truth masks
     std::vector<std::string> conditions = o.conditions;
     if (o.reference == "truth" &&
         std::find(conditions.begin(), conditions.end(), "FREF") == conditions.end()) {
@@ -326,7 +327,29 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
       row.hole_fraction = row.reference_covered_px > 0
                               ? static_cast<double>(row.hole_px) / row.reference_covered_px
                               : 0.0;
-      row.quality = CompareWithTruth(truth, {r.rgb, r.depth_m}, eccentricity, bands, o.comparison);
+      // An object condition that selects objects is held to the truth where its selection lies:
+      // the pixels where its selection drawn untouched (without the gap fill, which would add
+      // what the selection's own points do not cover) shows the truth's surface. What it leaves
+      // out is no crack.
+      TruthImage selected;
+      if (ref_name != "FREF") {
+        if (selection_of.count(ref_name) == 0) {
+          gl::RenderViewOptions unfilled = o.view;
+          unfilled.gap_fill_px = 0;
+          FR_ASSIGN_OR_RETURN(Rendered ref, Render(context.get(), renderer.get(), &server, scene,
+                                                   gaze, ref_name, pose.T_world_head, unfilled, 1));
+          cv::Mat on_surface = ref.depth_m > 0.0f;
+          cv::Mat near = cv::abs(ref.depth_m - truth.depth_m) <=
+                         truth.depth_m * o.comparison.depth_relative_tolerance +
+                             o.comparison.depth_absolute_tolerance_m;
+          selection_of[ref_name] = on_surface & near;
+        }
+        selected.rgb = truth.rgb.clone();
+        selected.depth_m = truth.depth_m.clone();
+        selected.depth_m.setTo(0.0f, selection_of[ref_name] == 0);
+      }
+      row.quality = CompareWithTruth(ref_name != "FREF" ? selected : truth, {r.rgb, r.depth_m},
+                                     eccentricity, bands, o.comparison);
       row.draw_ms = r.draw_ms;
       result.rows.push_back(row);
       save(pose.name + "_" + c, r.rgb);

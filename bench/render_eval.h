@@ -6,6 +6,9 @@
 // object conditions' per-object path) decoded by the client's decoder; no network, and the raw
 // codec (Draco's quantisation moves points by under a millimetre).
 //
+// An object condition that selects objects (SEMA, GEOM, MERG and their _FOV forms) is measured
+// against the truth where its selection lies: the pixels the selection drawn untouched covers.
+//
 // The older measure is kept (`reference = "fref"`): holes, pixels the condition's reference
 // render covers and the condition's render leaves as background. The reference of a plain
 // condition is FREF; that of an object condition with foveation (X_FOV) is the same objects

@@ -123,7 +123,9 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.frame_id);
   w.Put(c.region_index);
   w.Put(c.region_count);
-  w.Put<std::uint8_t>(c.frame_fields ? 0 : 1);
+  // The layout byte: bit 0 the frame's fields left out, bit 1 the capture spacing given.
+  const bool spacing = HasCaptureSpacing(c);
+  w.Put<std::uint8_t>(static_cast<std::uint8_t>((c.frame_fields ? 0 : 1) | (spacing ? 2 : 0)));
   if (c.frame_fields) {
     w.Put(c.capture_time_us);
     w.Put(c.send_time_us);
@@ -138,8 +140,6 @@ void PutChunkFields(ByteWriter& w, const RegionChunk& c) {
   w.Put(c.eccentricity_hi_deg);
   w.Put(c.codec);
   w.Put(c.point_count);
-  const bool spacing = HasCaptureSpacing(c);
-  w.Put<std::uint8_t>(spacing ? 1 : 0);
   if (spacing) {
     PutArray(w, c.capture_origin_m);
     PutArray(w, c.capture_axis_per_px);
@@ -185,8 +185,8 @@ void SetCaptureSpacing(const CaptureSpacing& spacing, RegionChunk* c) {
 namespace {
 
 std::size_t ChunkFieldBytes(const RegionChunk& c) {
-  const std::size_t always = 8 + 2 + 2 + 1 + 3 * 4 + 1 + 4 + (1 + 3 * 4 + 1 + 4 + 4) + 1 +
-                             (HasCaptureSpacing(c) ? 6 * 4 : 0);
+  const std::size_t always =
+      8 + 2 + 2 + 1 + 3 * 4 + 1 + 4 + (1 + 3 * 4 + 1 + 4 + 4) + (HasCaptureSpacing(c) ? 6 * 4 : 0);
   if (!c.frame_fields) return always;
   return always + 8 + 8 + 5 * 4 + (4 + 1 + 2 + 4 + 4 * 2) + 2 +
          std::min(c.object.class_name.size(), kMaxClassName) + (4 + 8 + 4 + 1 + 4);
@@ -402,10 +402,11 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.region_count, "RegionChunk", "region_count");
   std::uint8_t layout = 0;
   FR_GET(r, &layout, "RegionChunk", "layout");
-  if (layout > 1) {
-    return MalformedError("RegionChunk: layout " + std::to_string(layout) + " is not 0 or 1");
+  if (layout > 3) {
+    return MalformedError("RegionChunk: layout " + std::to_string(layout) + " is not 0..3");
   }
-  m.frame_fields = layout == 0;
+  m.frame_fields = (layout & 1) == 0;
+  const bool spacing = (layout & 2) != 0;
   if (m.frame_fields) {
     FR_GET(r, &m.capture_time_us, "RegionChunk", "capture_time_us");
     FR_GET(r, &m.send_time_us, "RegionChunk", "send_time_us");
@@ -420,13 +421,7 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   FR_GET(r, &m.eccentricity_hi_deg, "RegionChunk", "eccentricity_hi_deg");
   FR_GET(r, &m.codec, "RegionChunk", "codec");
   FR_GET(r, &m.point_count, "RegionChunk", "point_count");
-  std::uint8_t spacing = 0;
-  FR_GET(r, &spacing, "RegionChunk", "capture spacing flag");
-  if (spacing > 1) {
-    return MalformedError("RegionChunk: capture spacing flag " + std::to_string(spacing) +
-                          " is not 0 or 1");
-  }
-  if (spacing == 1) {
+  if (spacing) {
     for (auto& v : m.capture_origin_m) FR_GET(r, &v, "RegionChunk", "capture_origin_m");
     for (auto& v : m.capture_axis_per_px) FR_GET(r, &v, "RegionChunk", "capture_axis_per_px");
     double axis2 = 0;
@@ -483,7 +478,7 @@ StatusOr<Message> DecodeRegionChunk(ByteReader& r) {
   if (!m.frame_fields && (m.kind == ChunkKind::kRegion || m.region_index == 0)) {
     return MalformedError(
         "RegionChunk: only a map chunk after the first of its frame may leave out the frame's "
-        "fields (layout 1)");
+        "fields (layout bit 0)");
   }
   if (!std::isfinite(m.quality_scale) || m.quality_scale < 0.0f || m.quality_scale > 1.0f) {
     return MalformedError("RegionChunk: quality_scale is not in [0, 1]");

@@ -18,6 +18,9 @@ sources=("synthetic 30" "synthetic?noise=kinect 90")
 [ -d "$data/7scenes_redkitchen" ] && sources+=("7scenes:$data/7scenes_redkitchen 100")
 conditions="${CONDITIONS:-F0,F1,F2,F3,continuous}"
 poses="camera,nearer:0.5,offaxis:30,first"
+detector=../shared/models/yolo-fastest-1.1-xl
+object_args=(--conditions FOV,SEMA_FOV,GEOM_FOV,MERG_FOV)
+[ -d "$detector" ] && object_args+=(--detector-model "$detector")
 for entry in "${sources[@]}"; do
   set -- $entry
   uri=$1 frame=$2
@@ -30,6 +33,10 @@ for entry in "${sources[@]}"; do
     "$eval_bin" --source "$uri" --frame "$frame" --poses "$poses" --conditions "$conditions" \
       --width "$w" --height "$h" $stereo --repeats "${REPEATS:-5}" --log-level warn \
       --json "$out/${name}_${tag}.json" > /dev/null
+    # The object conditions (geometric segments, and COCO detections where the model is there).
+    [ -n "${NO_OBJECTS:-}" ] || "$eval_bin" --source "$uri" --frame "$frame" --poses "$poses" \
+      "${object_args[@]}" --width "$w" --height "$h" $stereo --repeats 1 --log-level warn \
+      --json "$out/${name}_${tag}_objects.json" > /dev/null
   done
 done
 python3 - "$out" <<'PY'
@@ -40,16 +47,24 @@ for f in sorted(glob.glob(os.path.join(out, "*.json"))):
     j = json.load(open(f))
     res = f"{j['width']}x{j['height']}" + (" stereo" if j.get("stereo") else "")
     for r in j["rows"]:
+        if "_objects" in f and r["condition"] == "FREF":
+            continue  # the same FREF as the plain run's
         b = {x["band"]: x for x in r["bands"]}
         rows.setdefault((j["source"].split("/")[-1], res), []).append((r["pose"], r["condition"], b))
 print("Cracks, % of the truth's pixels (fovea / whole view), worst pose, and SSIM (fovea / view), "
       "worst pose:\n")
 print("| sequence | resolution | condition | cracks fovea | cracks view | SSIM fovea | SSIM view |")
+# (— : no pixel of that band shows the condition's selection from any pose)
 print("|---|---|---|---|---|---|---|")
 for (src, res), rs in rows.items():
     for cond in dict.fromkeys(c for _, c, _ in rs):
         bs = [b for _, c, b in rs if c == cond]
-        print(f"| {src} | {res} | {cond} | {100 * max(b['fovea']['crack_fraction'] for b in bs):.2f} "
-              f"| {100 * max(b['view']['crack_fraction'] for b in bs):.2f} "
-              f"| {min(b['fovea']['ssim'] for b in bs):.4f} | {min(b['view']['ssim'] for b in bs):.4f} |")
+        def worst(band, key, pick):
+            vals = [b[band][key] for b in bs if b[band]["truth_px"] > 0]
+            return pick(vals) if vals else None
+        def cell(v, fmt):
+            return "—" if v is None else fmt.format(v)
+        print(f"| {src} | {res} | {cond} | {cell(worst('fovea', 'crack_fraction', max), '{:.2%}')} "
+              f"| {cell(worst('view', 'crack_fraction', max), '{:.2%}')} "
+              f"| {cell(worst('fovea', 'ssim', min), '{:.4f}')} | {cell(worst('view', 'ssim', min), '{:.4f}')} |")
 PY

@@ -1,11 +1,31 @@
 #include "remote_server/streaming/delta_frame_builder.h"
 
+#include <algorithm>
 #include <string>
 
 #include "core/clock.h"
 #include "core/visual_field.h"
 
 namespace fr {
+namespace {
+
+// True when `block`'s capture spacing (if any) at the corner of its bounds farthest along the
+// capture's axis is larger than `voxel_m` (0: the block's own samples, always).
+bool SpacingMayExceedVoxel(const MapBlock& block, float voxel_m) {
+  const CaptureSpacing& s = block.capture_spacing;
+  if (!s.valid()) return false;
+  if (voxel_m <= 0.0f) return true;
+  float widest = 0.0f;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3f corner(i & 1 ? block.hi.x() : block.lo.x(),
+                                 i & 2 ? block.hi.y() : block.lo.y(),
+                                 i & 4 ? block.hi.z() : block.lo.z());
+    widest = std::max(widest, s.SpacingM(corner));
+  }
+  return widest > voxel_m;
+}
+
+}  // namespace
 
 DeltaFrameBuilder::DeltaFrameBuilder(const FrameEncoderOptions& encoder,
                                      const DeltaMapOptions& delta,
@@ -135,7 +155,11 @@ Status DeltaFrameBuilder::Build(const SceneFrame& scene, const EncodeRequest& re
     c.eccentricity_lo_deg = c.eccentricity_hi_deg = static_cast<float>(u.eccentricity_deg);
     c.codec = codec_id;
     c.point_count = encoded->points;
-    SetCaptureSpacing(u.block->capture_spacing, &c);
+    // The capture's spacing only where it may exceed the level's voxel somewhere in the block
+    // (the client sizes a sample by the larger of the two): 25 bytes a chunk otherwise spent.
+    if (SpacingMayExceedVoxel(*u.block, encoded->voxel_size_m)) {
+      SetCaptureSpacing(u.block->capture_spacing, &c);
+    }
     c.payload = encoded->payload;
     out->points += encoded->points;
     out->payload_bytes += c.payload.size();

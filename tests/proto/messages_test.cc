@@ -213,10 +213,10 @@ TEST(MessagesTest, DeltaMapChunksAndResyncRoundTripAndAreValidated) {
   bad.map_sequence = 0;
   refused(bad, "first of its frame");
   b = payload_of(compact);
-  b[12] = 2;  // the layout byte after frame_id, region_index and region_count
+  b[12] = 5;  // the layout byte after frame_id, region_index and region_count: an unknown bit
   const auto layout = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
   ASSERT_FALSE(layout.ok());
-  EXPECT_NE(layout.status().message().find("layout 2"), std::string::npos) << layout.status();
+  EXPECT_NE(layout.status().message().find("layout 5"), std::string::npos) << layout.status();
 }
 
 TEST(MessagesTest, NewV3FieldsAreValidated) {
@@ -271,7 +271,7 @@ TEST(MessagesTest, TheCaptureSpacingRoundTripsAndIsValidated) {
   SetCaptureSpacing(camera, &raw);
   EXPECT_FALSE(HasCaptureSpacing(none));
   ASSERT_TRUE(HasCaptureSpacing(raw));
-  // Given: 24 bytes more; not given: none.
+  // Given: 24 bytes more (flagged in the layout byte); not given: none.
   EXPECT_EQ(RegionChunkFieldBytes(raw), RegionChunkFieldBytes(none) + 24);
   EXPECT_EQ(payload_of(raw).size(), RegionChunkFieldBytes(raw) + raw.payload.size());
   const auto back = std::get<RegionChunk>(RoundTrip(raw));
@@ -282,20 +282,18 @@ TEST(MessagesTest, TheCaptureSpacingRoundTripsAndIsValidated) {
   // A point 2 m in front of the camera stands for 2 / 525 m of surface.
   EXPECT_NEAR(s.SpacingM(Eigen::Vector3f(1.0f, 2.0f, 5.0f)), 2.0f / 525.0f, 1e-7f);
   EXPECT_FALSE(CaptureSpacingOf(std::get<RegionChunk>(RoundTrip(none))).valid());
-  // A bad flag, a non-finite origin, a focal length under a pixel: refused by name.
+  // A layout byte with unknown bits, a non-finite origin, a focal length under a pixel: refused
+  // by name.
   for (int bad = 0; bad < 3; ++bad) {
     RegionChunk c = raw;
     if (bad == 1) c.capture_origin_m[1] = std::nanf("");
     if (bad == 2) c.capture_axis_per_px = {0.0f, 0.0f, 2.0f};
     auto b = payload_of(c);
-    if (bad == 0) {
-      // The flag follows point_count: frame_id 8, region 2 + 2, layout 1, the frame's times and
-      // timings 36, voxel and eccentricities 12, codec 1, point_count 4.
-      b[8 + 4 + 1 + 36 + 12 + 1 + 4] = 2;
-    }
+    if (bad == 0) b[8 + 2 + 2] = 4;  // the layout byte follows frame_id and the region numbers
     const auto m = DecodePayload(MessageType::kRegionChunk, b.data(), b.size());
     ASSERT_FALSE(m.ok()) << bad;
-    EXPECT_NE(m.status().message().find("capture"), std::string::npos) << m.status();
+    EXPECT_NE(m.status().message().find(bad == 0 ? "layout" : "capture"), std::string::npos)
+        << m.status();
   }
 }
 
