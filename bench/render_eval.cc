@@ -332,7 +332,8 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
       // what the selection's own points do not cover) shows the truth's surface. What it leaves
       // out is no crack.
       TruthImage selected;
-      if (ref_name != "FREF") {
+      const bool selects = ref_name != "FREF" && ref_name != "REF";
+      if (selects) {
         if (selection_of.count(ref_name) == 0) {
           gl::RenderViewOptions unfilled = o.view;
           unfilled.gap_fill_px = 0;
@@ -348,8 +349,8 @@ StatusOr<RenderEvalResult> EvaluateRendering(const RenderEvalOptions& o) {
         selected.depth_m = truth.depth_m.clone();
         selected.depth_m.setTo(0.0f, selection_of[ref_name] == 0);
       }
-      row.quality = CompareWithTruth(ref_name != "FREF" ? selected : truth, {r.rgb, r.depth_m},
-                                     eccentricity, bands, o.comparison);
+      row.quality = CompareWithTruth(selects ? selected : truth, {r.rgb, r.depth_m}, eccentricity,
+                                     bands, o.comparison);
       row.draw_ms = r.draw_ms;
       result.rows.push_back(row);
       save(pose.name + "_" + c, r.rgb);

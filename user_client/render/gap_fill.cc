@@ -96,7 +96,7 @@ std::size_t GapFiller::Fill(const GapFillOptions& o, int width, int height,
             right = std::min(right, padded[gs + x + (k + 1)]);
           }
           const float t = NearerThan(row[x], o);
-          gap[x] = (std::max(left, right) < t) | (std::max(up, down) < t);
+          gap[x] = (std::max(left, right) < t) || (std::max(up, down) < t);
         }
       }
     });
