@@ -58,6 +58,11 @@ struct CodecOptions {
 struct DecodeLimits {
   std::uint32_t max_points = 2'000'000;  // per chunk (the server splits larger regions)
   std::uint32_t declared_points = 0;
+  // The densest payload a real cloud makes: a compressed payload claiming more points than this
+  // per byte is a decompression bomb (identical points code to almost nothing: 82 bytes of Draco
+  // hold two million), refused before it is decoded. Real chunks hold under 1 point a byte
+  // (docs/security.md).
+  std::uint32_t max_points_per_byte = 64;
 };
 
 // Per-region quantisation chosen by ChoosePositionBits.

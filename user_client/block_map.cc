@@ -63,6 +63,10 @@ ClientBlockMap::Result ClientBlockMap::Apply(DecodedFrame* frame) {
     }
   }
   last_sequence_ = sequence;
+  if (points_ > max_points_) {
+    Clear();
+    return Result::kTooLarge;
+  }
   return result;
 }
 

@@ -22,7 +22,11 @@ class ClientBlockMap {
     kApplied,       // the frame's changes are in the map
     kNeedsResync,   // a frame was lost; the map is empty: request a resync
     kNotAMapFrame,  // a region frame (the map is emptied: the stream is not a delta map now)
+    kTooLarge,      // the map would hold more than its bound: emptied (the session must end)
   };
+  // `max_points`: the most points the map holds (its memory: about 20 bytes a point). Twice the
+  // largest map a server holds (SurfelMapOptions::max_surfels, 4 M).
+  explicit ClientBlockMap(std::size_t max_points = 8'000'000) : max_points_(max_points) {}
   // `frame` is consumed (its clouds move into the map).
   Result Apply(DecodedFrame* frame);
   void Clear();
@@ -31,6 +35,7 @@ class ClientBlockMap {
   std::vector<gl::RenderRegion> RenderRegions() const;
   std::size_t blocks() const { return blocks_.size(); }
   std::size_t points() const { return points_; }
+  std::size_t max_points() const { return max_points_; }
   std::uint32_t last_sequence() const { return last_sequence_; }
   std::uint64_t resyncs() const { return resyncs_; }
 
@@ -45,6 +50,7 @@ class ClientBlockMap {
 
  private:
   std::map<std::array<std::int32_t, 3>, Block> blocks_;
+  std::size_t max_points_;
   std::size_t points_ = 0;
   std::uint32_t last_sequence_ = 0;  // 0 = nothing applied since the start or a resync
   bool waiting_for_resync_ = false;

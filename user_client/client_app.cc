@@ -166,6 +166,11 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.decoding_ms = frame.decode_ms;
     // Delta map frames change the persistent block map, which is what is shown.
     const ClientBlockMap::Result map_result = block_map.Apply(&frame);
+    if (map_result == ClientBlockMap::Result::kTooLarge) {
+      return ResourceExhaustedError(
+          "frame " + std::to_string(frame.frame_id) + ": the block map would hold over " +
+          std::to_string(block_map.max_points()) + " points, more than the client keeps");
+    }
     rec.map_frame = map_result != ClientBlockMap::Result::kNotAMapFrame;
     if (map_result == ClientBlockMap::Result::kNeedsResync)
       session.RequestMapResync(block_map.last_sequence());

@@ -70,6 +70,12 @@ Status FrameAssembler::Add(proto::RegionChunk chunk, std::int64_t now_us) {
       ++stats_.late_chunks;
       return Status::Ok();
     }
+    if (f.declared_points + chunk.point_count > limits_.max_frame_points) {
+      return ResourceExhaustedError("frame " + std::to_string(chunk.frame_id) + " declares over " +
+                                    std::to_string(limits_.max_frame_points) +
+                                    " points, more than the client decodes for a frame");
+    }
+    f.declared_points += chunk.point_count;
     pending_bytes_ += bytes;
     f.map |= chunk.kind != proto::ChunkKind::kRegion;
     f.chunks.push_back(std::move(chunk));

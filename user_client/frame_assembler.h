@@ -31,6 +31,7 @@ namespace fr {
 struct AssembledFrame {
   std::uint64_t frame_id = 0;
   std::uint16_t region_count = 0;
+  std::uint64_t declared_points = 0;       // the chunks' point counts, summed
   std::vector<proto::RegionChunk> chunks;  // in region order; only those that arrived
   bool complete = false;
   // A delta map frame (its chunks change the client's block map): never superseded by a newer
@@ -54,6 +55,9 @@ struct AssemblerLimits {
   std::size_t max_pending_frames = 32;
   std::size_t max_pending_bytes = std::size_t{512} << 20;
   std::uint64_t max_frame_id_jump = 1'000'000;  // 9 hours of frames at 30 Hz
+  // The points one frame's chunks may declare together: what decoding it may allocate. Twice the
+  // largest map a server holds (SurfelMapOptions::max_surfels, 4 M), sent whole by a resync.
+  std::uint64_t max_frame_points = 8'000'000;
   // How long a delta map frame waits for its next chunk before it is handed on partial.
   double map_frame_idle_ms = 1000.0;
 };

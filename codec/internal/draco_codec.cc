@@ -74,6 +74,13 @@ Status CheckDracoHeader(const std::uint8_t* data, std::size_t size, const Decode
     return MalformedError("draco payload: " + std::to_string(n) + " points, the chunk declared " +
                           std::to_string(limits.declared_points));
   }
+  if (limits.max_points_per_byte > 0 &&
+      n / limits.max_points_per_byte > static_cast<std::uint64_t>(size)) {
+    return ResourceExhaustedError("draco payload: " + std::to_string(n) + " points in " +
+                                  std::to_string(size) + " bytes, denser than " +
+                                  std::to_string(limits.max_points_per_byte) +
+                                  " points a byte: no real cloud is (a decompression bomb)");
+  }
   if (data[15] != 1) {
     return MalformedError("draco payload: " + std::to_string(data[15]) +
                           " attribute decoders (1 expected)");

@@ -104,6 +104,35 @@ TEST(RegionCodecTest, RawRoundTripIsExactWithNormalsAndRadii) {
   EXPECT_EQ(out.radii_m, c.radii_m);
 }
 
+// Identical points code to almost nothing: a payload denser than any real cloud is a
+// decompression bomb, refused before Draco allocates for it.
+TEST(RegionCodecTest, ADracoDecompressionBombIsRefusedBeforeDecoding) {
+  auto codec = MakeCodec(CodecId::kDraco);
+  ASSERT_TRUE(codec.ok());
+  PointCloud bomb;
+  bomb.positions.assign(200'000, Eigen::Vector3f(0.5f, 0.5f, 1.0f));
+  bomb.colours_rgb.assign(200'000, Rgb8{9, 9, 9});
+  std::vector<std::uint8_t> payload;
+  ASSERT_TRUE((*codec)->Encode(bomb, 0.01, &payload).ok());
+  ASSERT_LT(payload.size(), 200'000u / 64);  // a few bytes for 200 000 points
+  PointCloud out;
+  DecodeLimits limits;
+  limits.declared_points = 200'000;
+  const Status s = (*codec)->Decode(payload.data(), payload.size(), limits, &out);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.code(), StatusCode::kResourceExhausted);
+  EXPECT_NE(s.message().find("decompression bomb"), std::string::npos) << s;
+  EXPECT_TRUE(out.empty());
+  // The payload itself is valid: without the bound it decodes.
+  limits.max_points_per_byte = 0;
+  EXPECT_TRUE((*codec)->Decode(payload.data(), payload.size(), limits, &out).ok());
+  EXPECT_EQ(out.size(), 200'000u);
+  // Distinct points are far below the bound: under one point a byte.
+  PointCloud spread = RandomCloud(50'000, 3);
+  ASSERT_TRUE((*codec)->Encode(spread, 0.002, &payload).ok());
+  EXPECT_LT(spread.size(), payload.size());
+}
+
 TEST(RegionCodecTest, DracoCarriesRadii) {
   PointCloud c = RandomCloud(2000, 5);
   c.radii_m.assign(c.size(), 0.01f);

@@ -471,7 +471,39 @@ TEST_F(HostileServerTest, ACraftedDracoPayloadEndsTheSessionWithAReason) {
       &s);
   ASSERT_TRUE(s.ok()) << s;
   EXPECT_FALSE(report.ok());
-  EXPECT_NE(report.close_reason.find("draco payload"), std::string::npos) << report.close_reason;
+  // Refused as the chunk arrives: more points than a frame may hold, before any decoding.
+  EXPECT_NE(report.close_reason.find("declares over"), std::string::npos) << report.close_reason;
+}
+
+// H1 of the second review: a frame of 40 chunks of a few bytes each, every one two hundred
+// thousand identical points, once took the client to 1.4 GB. It is refused before decoding.
+TEST_F(HostileServerTest, ADecompressionBombEndsTheSessionBeforeItIsDecoded) {
+  Status s;
+  auto report = RunAgainst(
+      [](RawServer& srv) {
+        WelcomeThen(srv, [](RawServer& srv2) {
+          auto codec = codec::MakeCodec(codec::CodecId::kDraco);
+          PointCloud bomb;
+          bomb.positions.assign(200'000, Eigen::Vector3f(0.0f, 0.0f, 1.0f));
+          bomb.colours_rgb.assign(200'000, Rgb8{1, 2, 3});
+          proto::RegionChunk c;
+          c.frame_id = 1;
+          c.region_count = 40;
+          c.codec = 2;
+          c.point_count = 200'000;
+          (void)(*codec)->Encode(bomb, 0.01, &c.payload);
+          for (std::uint16_t i = 0; i < 40; ++i) {
+            c.region_index = i;
+            if (!srv2.Send(c).ok()) break;
+          }
+          std::this_thread::sleep_for(std::chrono::seconds(1));
+        });
+      },
+      &s);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.close_reason.find("decompression bomb"), std::string::npos)
+      << report.close_reason;
 }
 
 TEST_F(HostileServerTest, AServerThatEndsTheSessionEarlyIsAnError) {

@@ -425,6 +425,40 @@ TEST(ClientBlockMapTest, AppliesChangesAndAsksForAResyncAfterAGap) {
   EXPECT_EQ(late.Apply(&f), ClientBlockMap::Result::kNeedsResync);
 }
 
+// A server cannot make the client hold more than its bound: the map empties and says so.
+TEST(ClientBlockMapTest, AMapOverItsBoundIsRefused) {
+  ClientBlockMap map(100);
+  DecodedFrame f = MapFrame(1, {Update({0, 0, 0}, 60), Update({1, 0, 0}, 40)});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kApplied);  // exactly at the bound
+  EXPECT_EQ(map.points(), 100u);
+  f = MapFrame(2, {Update({2, 0, 0}, 1)});
+  EXPECT_EQ(map.Apply(&f), ClientBlockMap::Result::kTooLarge);
+  EXPECT_EQ(map.points(), 0u);
+  EXPECT_EQ(map.blocks(), 0u);
+  EXPECT_EQ(ClientBlockMap().max_points(), 8'000'000u);
+}
+
+// The points a frame's chunks declare are bounded before anything is decoded.
+TEST(FrameAssemblerTest, AFrameDeclaringMorePointsThanTheBoundEndsTheStream) {
+  AssemblerLimits limits;
+  limits.max_frame_points = 5'000'000;
+  FrameAssembler assembler(100.0, limits);
+  for (std::uint16_t i = 0; i < 3; ++i) {
+    proto::RegionChunk c;
+    c.frame_id = 1, c.region_index = i, c.region_count = 3;
+    c.point_count = 2'000'000;  // the per-chunk bound, three times
+    c.payload = {1, 2, 3};
+    const Status s = assembler.Add(c, 0);
+    if (i < 2) {
+      EXPECT_TRUE(s.ok()) << s;
+    } else {
+      ASSERT_FALSE(s.ok());
+      EXPECT_EQ(s.code(), StatusCode::kResourceExhausted);
+      EXPECT_NE(s.message().find("declares over 5000000 points"), std::string::npos) << s;
+    }
+  }
+}
+
 // Map frames change what the client holds: a newer frame never supersedes one, and a newer
 // complete frame waits for an older partial map frame until that one's chunks stop coming.
 TEST(FrameAssemblerTest, DeltaMapFramesAreHandedOnInOrderAndNeverSuperseded) {
