@@ -20,6 +20,7 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
+#include <limits>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -46,10 +47,21 @@ std::vector<std::uint8_t> Encode(const proto::Message& m) {
   return b;
 }
 
-int ConnectLoopback(std::uint16_t port, int rcvbuf = 0) {
+// A connection to the server from `from` (a loopback address of this machine: 127.x.y.z is
+// another /24 when x.y differs, so attackers can come from several networks).
+int ConnectLoopback(std::uint16_t port, int rcvbuf = 0, const char* from = nullptr) {
   const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return -1;
   if (rcvbuf > 0) setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
+  if (from != nullptr) {
+    sockaddr_in local{};
+    local.sin_family = AF_INET;
+    if (inet_pton(AF_INET, from, &local.sin_addr) != 1 ||
+        bind(fd, reinterpret_cast<sockaddr*>(&local), sizeof(local)) != 0) {
+      close(fd);
+      return -1;
+    }
+  }
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(port);
@@ -175,10 +187,16 @@ std::string LastLine(const std::string& file) {
   return last;
 }
 
-proto::Hello SoakHello(const std::string& name) {
+// The soak's server requires this token (in $FR_AUTH_TOKEN for it and the real client): the
+// attackers that hold a session are insiders (a compromised client has the token); the guesser
+// does not.
+constexpr const char* kSoakToken = "soak-token-0123456789abcdef0123456789";
+
+proto::Hello SoakHello(const std::string& name, const std::string& token = kSoakToken) {
   proto::Hello h;
   h.client_name = name;
   h.condition = "F2";
+  h.auth_token = token;
   return h;
 }
 
@@ -186,8 +204,13 @@ proto::Hello SoakHello(const std::string& name) {
 
 Status SoakOptions::Validate() const {
   if (!(duration_s >= 5.0)) return InvalidArgumentError("--duration must be >= 5 s");
+  if (!(baseline_s >= 1.0 && baseline_s < duration_s - 3.0)) {
+    return InvalidArgumentError("--baseline must be in [1, duration - 3) s");
+  }
+  if (!(min_fps_ratio >= 0.0 && min_fps_ratio <= 1.0))
+    return InvalidArgumentError("--min-fps-ratio must be in [0, 1]");
   for (int n : {idle_connections, dribblers, ping_flooders, forged_joins, oversized_headers,
-                random_byte_peers, churn_connections}) {
+                random_byte_peers, churn_connections, holders_per_network, slow_sessions}) {
     if (n < 0 || n > 100000) return InvalidArgumentError("attack counts must be in 0..100000");
   }
   for (const auto& b : {server_binary, client_binary}) {
@@ -204,13 +227,14 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   char hello_timeout[32], write_timeout[32];
   std::snprintf(hello_timeout, sizeof(hello_timeout), "%g", o.hello_timeout_s);
   std::snprintf(write_timeout, sizeof(write_timeout), "%g", o.write_timeout_s);
+  setenv("FR_AUTH_TOKEN", kSoakToken, 1);  // the server and the real client inherit it
   const pid_t server =
       // The synthetic camera at the server's own priority: the soak measures what hostile peers
       // cost the client, and a camera rendered beneath them (the default, --synthetic-nice)
       // would slow with every busy neighbour on the machine, which a real camera does not.
       Spawn({o.server_binary, "--source", o.source, "--port", "0", "--port-file", port_file,
              "--hello-timeout", hello_timeout, "--write-timeout", write_timeout, "--synthetic-nice",
-             "0"},
+             "0", "--read-rate-window", write_timeout},
             (dir / "server.out").string(), (dir / "server.err").string());
   if (server < 0) return UnavailableError(o.server_binary + ": cannot start");
   std::uint16_t port = 0;
@@ -237,17 +261,22 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
              "--connect-timeout", "30"},
             (dir / "client.out").string(), (dir / "client.err").string());
   if (client < 0) return UnavailableError(o.client_binary + ": cannot start");
-  // The attacks start once the real client has its session (the server logs it): its
-  // connections come from the same address as the attackers', whose per-address quota it must
-  // not have to compete for. At most 30 s (a slow, sanitized build), then the attacks start
-  // anyway and the client's result says what happened.
+  const auto client_started = Clock::now();
+  // The attacks start once the real client has its session (the server logs it). Each attack
+  // comes from its own /24 (127.0.N.1), as attackers on other networks would: the per-prefix
+  // limits (pending handshakes, accept rate) then meet each attack, not the sum of them. At most
+  // 30 s (a slow, sanitized build), then the attacks start anyway and the client's result says
+  // what happened.
   for (int i = 0; i < 300; ++i) {
     std::ifstream log(dir / "server.err");
     const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
-    if (text.find("session 1 from") != std::string::npos) break;
+    if (text.find(" from 127.0.0.1:") != std::string::npos) break;  // "session <id> from ..."
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the client streams first
+  // The client streams unattacked first: its frame rate then is the one the attacks may cost
+  // at most (1 - min_fps_ratio) of.
+  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(o.baseline_s * 1000)));
+  const double attacks_start_s = Since(client_started);
 
   std::atomic<bool> done{false};
   double rss_max = result.server_rss_start_mb;
@@ -258,7 +287,7 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     }
   });
   const auto end =
-      Clock::now() + std::chrono::milliseconds(static_cast<int>((o.duration_s - 2.0) * 1000));
+      client_started + std::chrono::milliseconds(static_cast<int>((o.duration_s - 1.0) * 1000));
   std::mutex results_mutex;
   auto add = [&](AttackResult r) {
     std::lock_guard<std::mutex> lock(results_mutex);
@@ -271,7 +300,7 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     const auto hello = Encode(SoakHello("dribbler"));
     std::vector<int> fds;
     const auto opened = Clock::now();
-    for (int i = 0; i < o.dribblers; ++i) fds.push_back(ConnectLoopback(port));
+    for (int i = 0; i < o.dribblers; ++i) fds.push_back(ConnectLoopback(port, 0, "127.0.21.1"));
     std::vector<double> life(fds.size(), -1.0);
     for (std::size_t byte = 0; byte + 1 < hello.size() && Clock::now() < end; ++byte) {
       for (std::size_t i = 0; i < fds.size(); ++i) {
@@ -299,7 +328,7 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
       pings.insert(pings.end(), b.begin(), b.end());
     }
     for (int i = 0; i < o.ping_flooders; ++i) {
-      const int fd = ConnectLoopback(port, 4096);
+      const int fd = ConnectLoopback(port, 4096, "127.0.22.1");
       if (fd >= 0) SendAll(fd, Encode(SoakHello("ping flood")));
       if (fd >= 0) fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
       fds.push_back(fd);
@@ -326,13 +355,13 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   // One-shot misbehaviour: forged joins, oversized headers, random bytes.
   attackers.emplace_back([&] {
     std::mt19937 rng(7);
-    auto one_shot = [&](const std::string& name, int count, auto make_bytes) {
+    auto one_shot = [&](const std::string& name, const char* from, int count, auto make_bytes) {
       std::vector<int> fds;
       std::vector<Clock::time_point> opened;
       std::vector<double> life;
       for (int i = 0; i < count && Clock::now() < end; ++i) {
         const auto t = Clock::now();
-        const int fd = ConnectLoopback(port);
+        const int fd = ConnectLoopback(port, 0, from);
         if (fd < 0) continue;
         SendAll(fd, make_bytes());
         const auto l = WatchUntilClosed({fd}, t, std::min(end, t + std::chrono::seconds(10)));
@@ -341,20 +370,33 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
       }
       add(Summarise(name, life, immediate));
     };
-    one_shot("forged StreamJoin", o.forged_joins, [&] {
+    one_shot("forged StreamJoin", "127.0.23.1", o.forged_joins, [&] {
       proto::StreamJoin j;
       j.session_id = 1 + rng() % 4;
       j.stream_index = 1;
       for (auto& b : j.join_secret) b = static_cast<std::uint8_t>(rng());
       return Encode(j);
     });
-    one_shot("oversized header (64 MiB Hello)", o.oversized_headers, [&] {
+    one_shot("oversized header (64 MiB Hello)", "127.0.24.1", o.oversized_headers, [&] {
       auto b = Encode(SoakHello("big"));
       const std::uint32_t huge = proto::kMaxPayloadBytes;
       std::memcpy(b.data() + 8, &huge, 4);
       return b;
     });
-    one_shot("random bytes (1 KiB)", o.random_byte_peers, [&] {
+    one_shot("Hello with 818 auto: levels", "127.0.25.1", o.oversized_headers, [&] {
+      proto::Hello h = SoakHello("auto");
+      h.condition.clear();
+      for (int i = 0; i < 818; ++i) h.condition += "auto:";
+      h.condition += "F2";
+      return Encode(h);
+    });
+    one_shot("wrong token", "127.0.29.1", o.random_byte_peers, [&] {
+      char guess[40];
+      std::snprintf(guess, sizeof(guess), "guess-%08x-0123456789abcdef",
+                    static_cast<unsigned>(rng()));
+      return Encode(SoakHello("guesser", guess));
+    });
+    one_shot("random bytes (1 KiB)", "127.0.26.1", o.random_byte_peers, [&] {
       std::vector<std::uint8_t> b(1024);
       for (auto& x : b) x = static_cast<std::uint8_t>(rng());
       return b;
@@ -365,17 +407,184 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     std::vector<int> fds;
     const auto opened = Clock::now();
-    for (int i = 0; i < o.idle_connections; ++i) fds.push_back(ConnectLoopback(port));
+    for (int i = 0; i < o.idle_connections; ++i)
+      fds.push_back(ConnectLoopback(port, 0, "127.0.27.1"));
     const auto life = WatchUntilClosed(fds, opened, end);
     for (int fd : fds)
       if (fd >= 0) close(fd);
     add(Summarise("idle connection (never speaks)", life, o.hello_timeout_s + o.slack_s));
   });
+  // Handshake holders on four other networks (issue 37 M2): as many idle connections each as
+  // the per-prefix cap lets wait; the global cap's eviction and the Hello deadline close them.
+  attackers.emplace_back([&] {
+    std::vector<int> fds;
+    const auto opened = Clock::now();
+    for (const char* from : {"127.0.11.1", "127.0.12.1", "127.0.13.1", "127.0.14.1"}) {
+      for (int i = 0; i < o.holders_per_network; ++i) {
+        const int fd = ConnectLoopback(port, 0, from);
+        if (fd >= 0) fds.push_back(fd);
+      }
+    }
+    const auto life = WatchUntilClosed(fds, opened, end);
+    for (int fd : fds) close(fd);
+    add(Summarise("handshake holders, 4 networks", life, o.hello_timeout_s + o.slack_s));
+  });
+  // Slow sessions from one host (M3): each reads ~2 kB/s and pings every 10 s; the per-host
+  // session cap refuses the surplus and the minimum read rate drops the rest.
+  attackers.emplace_back([&] {
+    std::vector<int> fds;
+    const auto opened = Clock::now();
+    for (int i = 0; i < o.slow_sessions; ++i) {
+      const int fd = ConnectLoopback(port, 4096, "127.0.30.1");
+      if (fd < 0) continue;
+      SendAll(fd, Encode(SoakHello("slow session")));
+      fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+      fds.push_back(fd);
+    }
+    std::vector<double> life(fds.size(), -1.0);
+    auto last_ping = Clock::now();
+    while (Clock::now() < end &&
+           std::any_of(life.begin(), life.end(), [](double l) { return l < 0; })) {
+      const bool ping = Since(last_ping) > 10.0;
+      if (ping) last_ping = Clock::now();
+      for (std::size_t i = 0; i < fds.size(); ++i) {
+        if (life[i] >= 0) continue;
+        char buf[1024];
+        const ssize_t n = recv(fds[i], buf, sizeof(buf), 0);
+        if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) ||
+            (ping && !SendAll(fds[i], Encode(proto::Ping{1, 1})))) {
+          life[i] = Since(opened);
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    for (int fd : fds) close(fd);
+    // The read-rate window (the soak passes the write timeout) is judged at the next write
+    // or progress check: two windows, and the progress check's period.
+    add(Summarise("slow sessions from one host (2 kB/s)", life,
+                  2 * o.write_timeout_s + o.write_timeout_s / 4 + o.slack_s));
+  });
+  // A gaze flood (L2): a session that reads everything and sends Gaze at ~100 k/s; the server
+  // acts on at most 1 k/s and goes on. It is not closed: what it may cost is the real client's.
+  attackers.emplace_back([&] {
+    AttackResult r;
+    r.name = "gaze flood (~100 k/s, reading)";
+    r.must_close = false;
+    const int fd = ConnectLoopback(port, 0, "127.0.31.1");
+    if (fd >= 0) {
+      r.connections = 1;
+      SendAll(fd, Encode(SoakHello("gaze flood")));
+      fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+      proto::Gaze g;
+      g.direction = {0.0f, 0.0f, 1.0f};
+      g.head_pose = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+      std::vector<std::uint8_t> burst;
+      for (int i = 0; i < 1000; ++i) {
+        g.sequence = static_cast<std::uint32_t>(i + 1);
+        const auto b = Encode(g);
+        burst.insert(burst.end(), b.begin(), b.end());
+      }
+      const auto opened = Clock::now();
+      while (Clock::now() < end) {
+        char buf[65536];
+        while (recv(fd, buf, sizeof(buf), 0) > 0) {
+        }
+        std::size_t sent = 0;
+        while (sent < burst.size()) {
+          const ssize_t n = send(fd, burst.data() + sent, burst.size() - sent, MSG_NOSIGNAL);
+          if (n <= 0) break;
+          sent += static_cast<std::size_t>(n);
+        }
+        if (sent < burst.size() && errno != EAGAIN && errno != EWOULDBLOCK) {
+          r.closed_by_server = 1;
+          break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+      r.max_lifetime_s = Since(opened);
+      close(fd);
+    }
+    add(r);
+  });
+  // Receipts and Pings with extreme times (L4) from an `auto` session, whose rate controller
+  // reads them: served, nothing overflows (the sanitizer builds would abort on it).
+  attackers.emplace_back([&] {
+    AttackResult r;
+    r.name = "receipts with extreme times (auto)";
+    r.must_close = false;
+    const int fd = ConnectLoopback(port, 0, "127.0.32.1");
+    if (fd >= 0) {
+      r.connections = 1;
+      proto::Hello h = SoakHello("extreme times");
+      h.condition = "auto:F2";
+      SendAll(fd, Encode(h));
+      fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+      constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+      constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+      const auto opened = Clock::now();
+      std::uint64_t id = 1;
+      while (Clock::now() < end) {
+        char buf[65536];
+        while (recv(fd, buf, sizeof(buf), 0) > 0) {
+        }
+        std::vector<std::uint8_t> b;
+        for (const auto& t :
+             {std::pair{kMin, kMax}, std::pair{kMin, kMin}, std::pair{std::int64_t{0}, kMax}}) {
+          const auto m = Encode(proto::FrameReceipt{id++, 50'000, 1, 1, t.first, t.second, 5.0f});
+          b.insert(b.end(), m.begin(), m.end());
+        }
+        const auto ping = Encode(proto::Ping{kMin, 1});
+        b.insert(b.end(), ping.begin(), ping.end());
+        if (send(fd, b.data(), b.size(), MSG_NOSIGNAL) < 0 && errno != EAGAIN &&
+            errno != EWOULDBLOCK) {
+          r.closed_by_server = 1;
+          break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+      r.max_lifetime_s = Since(opened);
+      close(fd);
+    }
+    add(r);
+  });
+  // Legitimate logins from another network throughout: each must get its Welcome.
+  std::atomic<int> logins{0}, admitted{0};
+  attackers.emplace_back([&] {
+    while (Clock::now() < end - std::chrono::seconds(1)) {
+      const int fd = ConnectLoopback(port, 0, "127.0.200.1");
+      ++logins;
+      if (fd >= 0) {
+        SendAll(fd, Encode(SoakHello("legitimate login")));
+        proto::MessageParser parser;
+        const auto t = Clock::now();
+        bool welcomed = false, answered = false;
+        while (!answered && Since(t) < 3.0) {
+          pollfd p{fd, POLLIN, 0};
+          if (poll(&p, 1, 100) <= 0) continue;
+          const auto space = parser.FreeSpace();
+          const ssize_t n = recv(fd, space.data, space.size, 0);
+          if (n <= 0) break;
+          parser.Commit(static_cast<std::size_t>(n));
+          auto m = parser.Next();
+          if (m.ok()) {
+            answered = true;
+            welcomed = std::holds_alternative<proto::Welcome>(*m);
+          }
+        }
+        if (welcomed) {
+          ++admitted;
+          SendAll(fd, Encode(proto::Bye{proto::ByeCode::kClientFinished, "login probe"}));
+        }
+        close(fd);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+  });
   // Churn: connect and close at once.
   attackers.emplace_back([&] {
     int n = 0;
     for (int i = 0; i < o.churn_connections && Clock::now() < end; ++i) {
-      const int fd = ConnectLoopback(port);
+      const int fd = ConnectLoopback(port, 0, "127.0.28.1");
       if (fd >= 0) close(fd), ++n;
     }
     AttackResult r;
@@ -396,12 +605,20 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   if (in) {
     const auto j = nlohmann::json::parse(in, nullptr, false);
     if (!j.is_discarded()) {
+      // Frames per second before the attacks (from the first second on: connecting and the
+      // first frame are not streaming) and while they ran, a quarter second off each edge.
       const auto& frames = j.value("frames", nlohmann::json::array());
-      if (frames.size() > 2) {
-        const double t0 = frames.front().value("rendered_at_s", 0.0);
-        const double t1 = frames.back().value("rendered_at_s", 0.0);
-        result.client_fps = (frames.size() - 1) / std::max(t1 - t0, 1e-9);
-      }
+      std::vector<double> at;
+      for (const auto& f : frames) at.push_back(f.value("rendered_at_s", 0.0));
+      auto rate = [&at](double t0, double t1) {
+        if (!(t1 > t0)) return 0.0;
+        const auto n =
+            std::count_if(at.begin(), at.end(), [&](double t) { return t >= t0 && t < t1; });
+        return static_cast<double>(n) / (t1 - t0);
+      };
+      const double last = at.empty() ? 0.0 : at.back();
+      result.client_fps_unattacked = rate(1.0, attacks_start_s - 0.25);
+      result.client_fps = rate(attacks_start_s + 0.25, last);
       result.client_e2e_median_ms = j["e2e_ms"].value("median", 0.0);
       result.client_e2e_p95_ms = j["e2e_ms"].value("p95", 0.0);
     }
@@ -413,6 +630,21 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     result.failures.push_back("the real client exited " + std::to_string(result.client_exit) +
                               ": " + client_message);
   }
+  result.logins = logins;
+  result.logins_admitted = admitted;
+  if (result.logins_admitted < 0.9 * result.logins) {
+    result.failures.push_back(std::to_string(result.logins_admitted) + " of " +
+                              std::to_string(result.logins) +
+                              " legitimate logins were admitted during the attacks");
+  }
+  if (result.client_fps < o.min_fps_ratio * result.client_fps_unattacked) {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "the real client rendered %.1f frames/s under attack, %.1f unattacked (below "
+                  "%.0f %%)",
+                  result.client_fps, result.client_fps_unattacked, 100 * o.min_fps_ratio);
+    result.failures.push_back(text);
+  }
   if (result.client_fps < o.min_client_fps) {
     result.failures.push_back("the real client rendered " + std::to_string(result.client_fps) +
                               " frames/s");
@@ -422,6 +654,9 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
                               " MB");
   }
   for (const auto& a : result.attacks) {
+    if (!a.must_close && a.closed_by_server > 0) {
+      result.failures.push_back(a.name + ": the server closed a connection it should serve");
+    }
     if (a.deadline_s > 0 && !a.within_deadline()) {
       result.failures.push_back(a.name + ": a connection lived " +
                                 std::to_string(a.max_lifetime_s) + " s");
@@ -486,6 +721,23 @@ StatusOr<std::vector<HostileServerCase>> RunHostileServers(const SoakOptions& o)
          SendAll(fd, Encode(c));
          std::this_thread::sleep_for(std::chrono::seconds(2));
        }},
+      {"decompression bomb (40 x 200 k identical points)",
+       [&](int fd) {
+         read_hello(fd);
+         SendAll(fd, Encode(welcome));
+         auto codec = codec::MakeCodec(codec::CodecId::kDraco);
+         PointCloud bomb;
+         bomb.positions.assign(200'000, Eigen::Vector3f(0.0f, 0.0f, 1.0f));
+         bomb.colours_rgb.assign(200'000, Rgb8{1, 2, 3});
+         proto::RegionChunk c;
+         c.frame_id = 1, c.region_count = 40, c.codec = 2, c.point_count = 200'000;
+         if (codec.ok()) (void)(*codec)->Encode(bomb, 0.01, &c.payload);
+         for (std::uint16_t i = 0; i < 40; ++i) {
+           c.region_index = i;
+           if (!SendAll(fd, Encode(c))) break;
+         }
+         std::this_thread::sleep_for(std::chrono::seconds(2));
+       }},
       {"crafted Draco (400 M points)",
        [&](int fd) {
          read_hello(fd);
@@ -543,7 +795,9 @@ StatusOr<std::vector<HostileServerCase>> RunHostileServers(const SoakOptions& o)
 
 nlohmann::json SoakToJson(const SoakResult& s, const std::vector<HostileServerCase>& mirror) {
   nlohmann::json j;
+  j["legitimate_logins"] = {{"attempts", s.logins}, {"admitted", s.logins_admitted}};
   j["client"] = {{"frames_per_s", s.client_fps},
+                 {"frames_per_s_unattacked", s.client_fps_unattacked},
                  {"e2e_median_ms", s.client_e2e_median_ms},
                  {"e2e_p95_ms", s.client_e2e_p95_ms},
                  {"exit", s.client_exit}};
@@ -573,16 +827,21 @@ std::string SoakTable(const SoakResult& s, const std::vector<HostileServerCase>&
   std::ostringstream os;
   char line[512];
   std::snprintf(line, sizeof(line),
-                "real F2 client: %.1f frames/s, e2e median %.1f ms, p95 %.1f ms, exit %d\n"
+                "real F2 client: %.1f frames/s under attack (%.1f unattacked, %.0f %%), e2e "
+                "median %.1f ms, p95 %.1f ms, exit %d\n"
+                "legitimate logins from another network during the attacks: %d of %d admitted\n"
                 "server RSS: %.0f MB at the start, %.0f MB at most\n\n",
-                s.client_fps, s.client_e2e_median_ms, s.client_e2e_p95_ms, s.client_exit,
-                s.server_rss_start_mb, s.server_rss_max_mb);
+                s.client_fps, s.client_fps_unattacked,
+                s.client_fps_unattacked > 0 ? 100 * s.client_fps / s.client_fps_unattacked : 0.0,
+                s.client_e2e_median_ms, s.client_e2e_p95_ms, s.client_exit, s.logins_admitted,
+                s.logins, s.server_rss_start_mb, s.server_rss_max_mb);
   os << line << "| attack | connections | closed by the server | longest lived s | deadline s |\n"
      << "|---|---|---|---|---|\n";
   for (const auto& a : s.attacks) {
     std::snprintf(line, sizeof(line), "| %s | %d | %d | %.2f | %s |\n", a.name.c_str(),
                   a.connections, a.closed_by_server, a.max_lifetime_s,
-                  a.deadline_s > 0 ? std::to_string(a.deadline_s).substr(0, 4).c_str() : "-");
+                  a.deadline_s > 0 ? std::to_string(a.deadline_s).substr(0, 4).c_str()
+                                   : (a.must_close ? "-" : "served"));
     os << line;
   }
   if (!mirror.empty()) {

@@ -1,9 +1,12 @@
 // The hostile-peer soak (docs/security.md): a real remote_server and a real user_client
 // (separate processes) stream F2 while this process attacks the server with misbehaving peers
 // in parallel — idle connections, dribblers, ping floods that never read, forged joins,
-// oversized headers, random bytes, connect/disconnect churn — bounded in count and time, on
-// loopback only. Measured: the real client's frame rate and latency, the server's resident
-// memory, and how long each misbehaving connection lived against its deadline.
+// oversized headers, random bytes, connect/disconnect churn, handshake holders on four other
+// networks, slow sessions from one host, a gaze flood, Hellos with hundreds of `auto:` levels —
+// bounded in count and time, on loopback only (127.x.y.z addresses stand for other networks),
+// while legitimate logins from yet another network must keep being admitted. Measured: the real
+// client's frame rate and latency, the server's resident memory, and how long each misbehaving
+// connection lived against its deadline.
 //
 // The mirror image: user_client against hostile servers (no Welcome, 255 streams, a 64 MiB
 // header, a frame-id jump, a crafted Draco payload): its exit status, message and peak memory.
@@ -32,6 +35,12 @@ struct SoakOptions {
   int oversized_headers = 100;
   int random_byte_peers = 100;
   int churn_connections = 1000;
+  int holders_per_network = 32;  // idle connections from each of 4 other /24s
+  int slow_sessions = 16;        // from one host, reading ~2 kB/s
+  // The client streams unattacked this long first; under attack it must keep min_fps_ratio of
+  // that frame rate.
+  double baseline_s = 5.0;
+  double min_fps_ratio = 0.9;
   // Bounds the soak checks (and reports).
   double min_client_fps = 25.0;
   double server_rss_bound_mb = 512.0;
@@ -49,12 +58,15 @@ struct AttackResult {
   int closed_by_server = 0;   // the server closed them (EOF or reset)
   double max_lifetime_s = 0;  // connect to close, the longest
   double deadline_s = 0;      // what the server's policy allows
+  bool must_close = true;     // false: a peer the server serves (its cost is the client's)
   bool within_deadline() const { return max_lifetime_s <= deadline_s; }
 };
 
 struct SoakResult {
   std::vector<AttackResult> attacks;
-  double client_fps = 0, client_e2e_median_ms = 0, client_e2e_p95_ms = 0;
+  double client_fps = 0, client_e2e_median_ms = 0, client_e2e_p95_ms = 0;  // under attack
+  double client_fps_unattacked = 0;
+  int logins = 0, logins_admitted = 0;  // legitimate Hellos from another network meanwhile
   int client_exit = -1;
   double server_rss_start_mb = 0, server_rss_max_mb = 0;
   bool passed = false;

@@ -26,6 +26,12 @@ int main(int argc, char** argv) {
   app.add_option("--oversized", o.oversized_headers, "oversized headers");
   app.add_option("--random", o.random_byte_peers, "peers sending random bytes");
   app.add_option("--churn", o.churn_connections, "connect/disconnect churn");
+  app.add_option("--holders", o.holders_per_network,
+                 "idle connections from each of four other networks");
+  app.add_option("--slow-sessions", o.slow_sessions, "slow sessions from one host");
+  app.add_option("--baseline", o.baseline_s, "seconds the real client streams unattacked first");
+  app.add_option("--min-fps-ratio", o.min_fps_ratio,
+                 "the share of its unattacked frame rate the client must keep under attack");
   app.add_option("--min-fps", o.min_client_fps, "the real client's frame rate bound");
   app.add_option("--server-rss-mb", o.server_rss_bound_mb, "the server's memory bound");
   app.add_option("--client-rss-mb", o.client_rss_bound_mb, "the client's memory bound (mirror)");

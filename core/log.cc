@@ -1,5 +1,7 @@
 #include "core/log.h"
 
+#include "core/clock.h"
+
 #include <memory>
 
 #include <spdlog/sinks/stdout_sinks.h>
@@ -73,5 +75,23 @@ void SetLevel(Level level) { Logger().set_level(ToSpdlog(level)); }
 bool Enabled(Level level) { return Logger().should_log(ToSpdlog(level)); }
 
 void Write(Level level, const std::string& message) { Logger().log(ToSpdlog(level), message); }
+
+bool LimitedLog::Admit(std::uint64_t* suppressed) {
+  const std::int64_t now = SteadyNowMicros();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!window_.Allow(now)) {
+    ++suppressed_;
+    ++suppressed_total_;
+    return false;
+  }
+  *suppressed = suppressed_;
+  suppressed_ = 0;
+  return true;
+}
+
+std::uint64_t LimitedLog::suppressed_total() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return suppressed_total_;
+}
 
 }  // namespace fr::log

@@ -5,11 +5,14 @@
 //   fr::log::Warn("session {} closed: {}", id, reason);
 #pragma once
 
+#include <cstdint>
+#include <mutex>
 #include <string>
 #include <utility>
 
 #include <fmt/format.h>
 
+#include "core/rate_window.h"
 #include "core/status.h"
 
 namespace fr::log {
@@ -47,5 +50,31 @@ template <typename... Args>
 void Error(fmt::format_string<Args...> format, Args&&... args) {
   Log(Level::kError, format, std::forward<Args>(args)...);
 }
+
+// A log for lines a peer can cause at will (refused joins, failed authentication): at most
+// `per_second` lines in each one-second window; the next line written says how many were
+// suppressed. Thread-safe.
+class LimitedLog {
+ public:
+  explicit LimitedLog(int per_second) : window_(per_second) {}
+  // Whether a line may be written now; `*suppressed` is set to the lines dropped since the last
+  // one written (and reset).
+  bool Admit(std::uint64_t* suppressed);
+  std::uint64_t suppressed_total() const;
+
+  template <typename... Args>
+  void Warn(fmt::format_string<Args...> format, Args&&... args) {
+    std::uint64_t suppressed = 0;
+    if (!Enabled(Level::kWarn) || !Admit(&suppressed)) return;
+    std::string line = fmt::format(format, std::forward<Args>(args)...);
+    if (suppressed > 0) line += fmt::format(" ({} similar lines suppressed)", suppressed);
+    Write(Level::kWarn, line);
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  RateWindow window_;
+  std::uint64_t suppressed_ = 0, suppressed_total_ = 0;
+};
 
 }  // namespace fr::log

@@ -62,4 +62,36 @@ WelchTTestResult WelchTTest(const std::vector<double>& a, const std::vector<doub
   return r;
 }
 
+void RunningSummary::Add(double value) {
+  ++n_;
+  if (n_ == 1) {
+    min_ = max_ = value;
+  } else {
+    min_ = std::min(min_, value);
+    max_ = std::max(max_, value);
+  }
+  const double delta = value - mean_;
+  mean_ += delta / static_cast<double>(n_);
+  m2_ += delta * (value - mean_);
+  if (sample_.size() < capacity_) {
+    sample_.push_back(value);
+    return;
+  }
+  // Algorithm R: the n-th value replaces a random one of the sample with probability capacity/n.
+  const std::uint64_t slot = random_() % n_;
+  if (slot < capacity_) sample_[slot] = value;
+}
+
+Summary RunningSummary::summary() const {
+  if (n_ == 0) return Summary{};
+  Summary s = Summarise(sample_);
+  if (exact()) return s;  // every value: the same figures as Summarise over them
+  s.n = n_;
+  s.mean = mean_;
+  s.sd = n_ > 1 ? std::sqrt(m2_ / static_cast<double>(n_ - 1)) : 0.0;
+  s.min = min_;
+  s.max = max_;
+  return s;
+}
+
 }  // namespace fr

@@ -8,7 +8,10 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
+
+#include "core/splitmix64.h"
 
 namespace fr {
 
@@ -24,6 +27,26 @@ struct Summary {
 };
 // All zero when `values` is empty.
 Summary Summarise(std::vector<double> values);
+
+// A Summary kept as the values arrive, in bounded memory: n, mean, sd, min and max exactly
+// (Welford's update); median and p95 exactly while at most `capacity` values came, then from a
+// uniform sample of `capacity` of them (Vitter's Algorithm R, a fixed seed: deterministic).
+// A client streaming for hours at 90 Hz keeps its summaries in `capacity` doubles each.
+class RunningSummary {
+ public:
+  explicit RunningSummary(std::size_t capacity = 65536) : capacity_(capacity), random_(capacity) {}
+  void Add(double value);
+  std::size_t count() const { return n_; }
+  bool exact() const { return n_ <= capacity_; }  // the quantiles are of every value
+  Summary summary() const;
+
+ private:
+  std::size_t capacity_;
+  std::size_t n_ = 0;
+  double mean_ = 0, m2_ = 0, min_ = 0, max_ = 0;
+  std::vector<double> sample_;
+  SplitMix64 random_;
+};
 
 struct WelchTTestResult {
   double t = 0;        // (mean_a - mean_b) / standard error

@@ -61,16 +61,28 @@ Status Condition::Validate() const {
   return Status::Ok();
 }
 
+namespace {
+
+// Every condition but `auto`: `upper` is `text` in upper case.
+StatusOr<Condition> ParseBaseCondition(const std::string& text, const std::string& upper);
+
+}  // namespace
+
 StatusOr<Condition> ParseCondition(const std::string& text) {
   std::string upper;
+  upper.reserve(text.size());
   for (char c : text) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  Condition c;
-  c.name = upper;
   if (upper == "AUTO" || upper.rfind("AUTO:", 0) == 0) {
+    // One level only: `auto:auto:...` is refused, not parsed recursively (a peer could send
+    // hundreds of levels before it is authenticated).
     const std::string base_text = upper == "AUTO" ? std::string("F3") : text.substr(5);
-    FR_ASSIGN_OR_RETURN(Condition base, ParseCondition(base_text));
-    if (base.kind != ConditionKind::kBanded || base.objects != ObjectSelection::kNone ||
-        base.adaptive) {
+    const std::string base_upper = upper == "AUTO" ? base_text : upper.substr(5);
+    if (base_upper == "AUTO" || base_upper.rfind("AUTO:", 0) == 0) {
+      return InvalidArgumentError("condition '" + text.substr(0, 64) +
+                                  "': auto takes a banded base condition, not another auto");
+    }
+    FR_ASSIGN_OR_RETURN(Condition base, ParseBaseCondition(base_text, base_upper));
+    if (base.kind != ConditionKind::kBanded || base.objects != ObjectSelection::kNone) {
       return InvalidArgumentError("condition '" + text +
                                   "': auto needs a banded base condition (F1, F2, F3 or bounds)");
     }
@@ -78,6 +90,14 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
     base.name = "auto:" + base.name;
     return base;
   }
+  return ParseBaseCondition(text, upper);
+}
+
+namespace {
+
+StatusOr<Condition> ParseBaseCondition(const std::string& text, const std::string& upper) {
+  Condition c;
+  c.name = upper;
   if (upper == "F0") {
     c.kind = ConditionKind::kUniform;
   } else if (upper == "F1") {
@@ -131,6 +151,8 @@ StatusOr<Condition> ParseCondition(const std::string& text) {
   FR_RETURN_IF_ERROR(c.Validate());
   return c;
 }
+
+}  // namespace
 
 std::vector<Condition> ThesisConditions() {
   std::vector<Condition> out;

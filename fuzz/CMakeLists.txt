@@ -11,7 +11,8 @@ target_link_libraries(fr_make_fuzz_corpus PRIVATE fr_build_flags fr::proto fr::c
 if(FR_BUILD_FUZZERS)
   set(targets message_parser:MessageParser raw_decode:RawDecode draco_decode:DracoDecode
               octree_framing:OctreeFraming assembler:Assembler handshake:Handshake
-              ply_reader:PlyReader klg_reader:KlgReader open3d_metadata:Open3dMetadata)
+              ply_reader:PlyReader klg_reader:KlgReader open3d_metadata:Open3dMetadata
+              client_decode:ClientDecode)
   add_custom_target(fuzzers)
   foreach(pair IN LISTS targets)
     string(REPLACE ":" ";" parts "${pair}")

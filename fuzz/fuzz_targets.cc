@@ -16,6 +16,8 @@
 #include "remote_server/sources/open3d_source.h"
 #include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/stream_server.h"
+#include "user_client/block_map.h"
+#include "user_client/decoder_pool.h"
 #include "user_client/frame_assembler.h"
 
 // A broken invariant: abort, so that libFuzzer (and the corpus test) report it.
@@ -257,13 +259,74 @@ bool Open3dMetadata(const std::uint8_t* data, std::size_t size) {
   return any;
 }
 
+bool ClientDecode(const std::uint8_t* data, std::size_t size) {
+  // The bytes a server sends on a connection, through what the client does with them: the
+  // parser (a client's message bound), the assembler, the decoders, the block map. Smaller
+  // bounds than the client's so that an input can reach them; what they promise is checked:
+  // no frame decodes to more points than its chunks declared (at most the frame bound), the
+  // map never holds more than its bound. A decompression bomb the bounds miss shows as an
+  // out-of-memory finding under -rss_limit_mb.
+  constexpr std::uint64_t kMaxFramePoints = 200'000;
+  AssemblerLimits limits;
+  limits.max_pending_frames = 4;
+  limits.max_pending_bytes = 4u << 20;
+  limits.max_frame_points = kMaxFramePoints;
+  FrameAssembler assembler(20.0, limits);
+  static DecoderPool decoder(1);
+  ClientBlockMap map(400'000);
+  proto::MessageParser parser(1u << 20, 4096);
+  std::int64_t now = 1'000'000;
+  bool any = false;
+  auto drain = [&] {
+    while (auto frame = assembler.Pop(now)) {
+      std::uint64_t declared = 0;
+      for (const auto& c : frame->chunks) declared += c.point_count;
+      FR_FUZZ_CHECK(declared <= kMaxFramePoints);
+      DecodedFrame decoded;
+      decoder.Decode(*frame, &decoded);
+      FR_FUZZ_CHECK(decoded.points() <= declared);
+      any = true;
+      if (map.Apply(&decoded) == ClientBlockMap::Result::kTooLarge) return false;  // session ends
+      FR_FUZZ_CHECK(map.points() <= map.max_points());
+    }
+    return true;
+  };
+  std::size_t at = 0;
+  while (at < size) {
+    const proto::MessageParser::Space space = parser.FreeSpace();
+    const std::size_t n = std::min(space.size, size - at);
+    std::memcpy(space.data, data + at, n);
+    parser.Commit(n);
+    at += n;
+    while (true) {
+      auto message = parser.Next();
+      if (!message.ok()) {
+        if (message.status().code() == StatusCode::kOutOfRange) break;  // needs more bytes
+        return any;  // a protocol error ends the session
+      }
+      auto* chunk = std::get_if<proto::RegionChunk>(&*message);
+      if (chunk == nullptr) continue;
+      now += 1000;
+      if (!assembler.Add(std::move(*chunk), now).ok()) return any;  // the session ends
+      if (!drain()) return any;
+    }
+  }
+  now += 10'000'000;  // what is left is handed on partial
+  (void)drain();
+  return any;
+}
+
 const std::vector<NamedTarget>& Targets() {
-  static const std::vector<NamedTarget> kTargets = {
-      {"message_parser", MessageParser},  {"raw_decode", RawDecode},
-      {"draco_decode", DracoDecode},      {"octree_framing", OctreeFraming},
-      {"assembler", Assembler},           {"handshake", Handshake},
-      {"ply_reader", PlyReader},          {"klg_reader", KlgReader},
-      {"open3d_metadata", Open3dMetadata}};
+  static const std::vector<NamedTarget> kTargets = {{"message_parser", MessageParser},
+                                                    {"raw_decode", RawDecode},
+                                                    {"draco_decode", DracoDecode},
+                                                    {"octree_framing", OctreeFraming},
+                                                    {"assembler", Assembler},
+                                                    {"handshake", Handshake},
+                                                    {"ply_reader", PlyReader},
+                                                    {"klg_reader", KlgReader},
+                                                    {"open3d_metadata", Open3dMetadata},
+                                                    {"client_decode", ClientDecode}};
   return kTargets;
 }
 

@@ -29,6 +29,10 @@ bool OctreeFraming(const std::uint8_t* data, std::size_t size);
 // The client's FrameAssembler fed a chunk sequence decoded from the input; its bounds and
 // ordering guarantees are checked after every step.
 bool Assembler(const std::uint8_t* data, std::size_t size);
+// The client's decode path end to end: the input is a server's byte stream, parsed into
+// messages whose chunks go through the assembler, the decoders and the block map, within bounds
+// (a decompression bomb is a finding under libFuzzer's -rss_limit_mb).
+bool ClientDecode(const std::uint8_t* data, std::size_t size);
 // The server's handshake and control rules (Admit, ValidateJoin, InterpretControl) on the
 // messages the input parses into, without sockets.
 bool Handshake(const std::uint8_t* data, std::size_t size);

@@ -198,6 +198,48 @@ int main(int argc, char** argv) {
                rec(1, 0, 0, 0, 0, 1)}));
   }
 
+  // client_decode: server byte streams of real frames (raw and Draco regions, a delta map
+  // frame of two blocks and a removal), and a decompression bomb.
+  {
+    const auto dir = root / "client_decode";
+    auto chunk_of = [](fr::codec::CodecId id, const fr::PointCloud& cloud, std::uint64_t frame,
+                       std::uint16_t index, std::uint16_t count) {
+      proto::RegionChunk c;
+      c.frame_id = frame, c.region_index = index, c.region_count = count;
+      c.codec = static_cast<std::uint8_t>(id);
+      c.point_count = static_cast<std::uint32_t>(cloud.size());
+      auto codec = fr::codec::MakeCodec(id);
+      if (codec.ok()) (void)(*codec)->Encode(cloud, 0.01, &c.payload);
+      return c;
+    };
+    const auto raw = fr::codec::CodecId::kRaw;
+    const auto draco = fr::codec::CodecId::kDraco;
+    proto::RegionChunk spaced = chunk_of(raw, Cloud(20, false, false), 2, 1, 2);
+    spaced.capture_origin_m = {0.0f, 0.0f, 0.0f};
+    spaced.capture_axis_per_px = {0.0f, 0.0f, 1.0f / 525.0f};
+    Write(dir, "region_frames",
+          Cat({Encode(chunk_of(raw, Cloud(30, false, false), 1, 0, 1)),
+               Encode(chunk_of(draco, Cloud(50, false, false), 2, 0, 2)), Encode(spaced),
+               Encode(proto::Pong{1, 2, 3, 4}),
+               Encode(chunk_of(draco, Cloud(40, true, true), 3, 0, 1))}));
+    proto::RegionChunk a = chunk_of(draco, Cloud(30, false, false), 5, 0, 3);
+    a.kind = proto::ChunkKind::kBlockUpdate, a.block_key = {0, 0, 1}, a.map_sequence = 1;
+    proto::RegionChunk b = chunk_of(raw, Cloud(10, false, false), 5, 1, 3);
+    b.kind = proto::ChunkKind::kBlockUpdate, b.block_key = {1, 0, 1}, b.map_sequence = 1;
+    b.frame_fields = false;
+    proto::RegionChunk gone;
+    gone.frame_id = 5, gone.region_index = 2, gone.region_count = 3, gone.frame_fields = false;
+    gone.kind = proto::ChunkKind::kBlockRemove, gone.block_key = {2, 0, 1}, gone.map_sequence = 1;
+    proto::RegionChunk next = a;
+    next.frame_id = 6, next.region_count = 1, next.map_sequence = 2, next.block_version = 1;
+    Write(dir, "map_frames", Cat({Encode(a), Encode(b), Encode(gone), Encode(next)}));
+    // 200,000 identical points in a few hundred bytes: refused before decoding.
+    fr::PointCloud same;
+    same.positions.assign(200'000, Eigen::Vector3f(0.0f, 0.0f, 1.0f));
+    same.colours_rgb.assign(200'000, fr::Rgb8{1, 2, 3});
+    Write(dir, "bomb", Encode(chunk_of(draco, same, 9, 0, 1)));
+  }
+
   // handshake: 3 context bytes, then messages.
   {
     const auto dir = root / "handshake";

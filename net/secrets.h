@@ -23,6 +23,8 @@ bool ConstantTimeEqual(const std::uint8_t* a, const std::uint8_t* b, std::size_t
 // A file that is given but unusable is an error naming it.
 StatusOr<std::string> LoadAuthToken(const std::string& file, const char* env_var);
 inline constexpr const char* kAuthTokenEnv = "FR_AUTH_TOKEN";
+// A server refuses shorter tokens (16 random bytes: 128 bits, beyond guessing online).
+inline constexpr std::size_t kMinAuthTokenBytes = 16;
 
 // `s` made safe for a one-line log: printable ASCII kept, everything else as \xNN, cut at
 // `max_bytes` with "..." (wire strings are attacker-controlled).

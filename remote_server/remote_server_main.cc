@@ -124,6 +124,15 @@ int main(int argc, char** argv) {
   app.add_option("--stats-json", app_options.stats_json,
                  "write the server's statistics as JSON at exit");
   app.add_option("--max-clients", options.max_clients, "simultaneous clients");
+  app.add_option("--max-sessions-per-host", options.max_sessions_per_host,
+                 "simultaneous sessions from one IPv4 address or IPv6 /64 (default 8)");
+  app.add_option("--max-session-time", options.max_session_s,
+                 "seconds after which a session ends whatever it does (0 = never; default 43200)");
+  app.add_option("--min-read-rate", options.min_read_bytes_per_s,
+                 "bytes/s a client must read while frames wait, over 10 s (0 = no minimum; "
+                 "default 8192)");
+  app.add_option("--read-rate-window", options.read_rate_window_s,
+                 "seconds over which --min-read-rate is judged (default 10)");
   app.add_option("--pipeline-threads", options.pipeline_threads,
                  "foveation/encoding threads per client");
   app.add_option("--write-timeout", options.write_timeout_s,

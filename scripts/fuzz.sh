@@ -28,7 +28,7 @@ if ! command -v clang++ > /dev/null; then
   exit 0
 fi
 [ ${#targets[@]} -gt 0 ] || targets=(message_parser raw_decode draco_decode octree_framing assembler
-                                     handshake ply_reader klg_reader open3d_metadata)
+                                     handshake ply_reader klg_reader open3d_metadata client_decode)
 export CCACHE_BASEDIR="$root"
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DFR_BUILD_FUZZERS=ON -DFR_BUILD_TESTS=OFF -DFR_BUILD_BENCH=OFF > /dev/null

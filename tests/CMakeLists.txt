@@ -30,7 +30,7 @@ fr_add_test(core_test
   SOURCES core/status_test.cc core/camera_intrinsics_test.cc core/ply_io_test.cc
           core/progress_line_test.cc core/statistics_test.cc core/parallel_executor_test.cc
           core/thread_priority_test.cc core/frame_memory_test.cc core/splitmix64_test.cc
-          core/hot_path_math_test.cc
+          core/hot_path_math_test.cc core/limited_log_test.cc
   DEPS fr::core)
 # OpenNI2's drivers are dlopen'ed plugins that leak at shutdown and are unloaded before
 # LeakSanitizer reports, so their frames cannot be suppressed by name: no leak check here.
@@ -61,7 +61,8 @@ fr_add_test(streaming_test
   SOURCES integration/streaming_test.cc
   DEPS fr::streaming fr::user_client)
 fr_add_test(hardening_test
-  SOURCES integration/hardening_test.cc streaming/connection_test.cc
+  SOURCES integration/hardening_test.cc streaming/connection_test.cc net/address_test.cc
+          streaming/connection_ledger_test.cc
   DEPS fr::streaming fr::user_client fr_net_test_support)
 # Mesa's GLX driver is dlopen'ed and unloaded before LeakSanitizer reports, so its allocations
 # show from an unknown module and cannot be suppressed by name: no leak check here (the other

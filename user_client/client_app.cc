@@ -117,6 +117,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   DecoderPool decoder(static_cast<std::size_t>(o.decode_threads), {}, o.trust_octree);
   ClientBlockMap block_map;  // delta map streaming
   ClientReport report;
+  ClientStatsAccumulator stats;  // every rendered frame, in bounded memory
   if (context) {
     report.renderer = context->description();
     report.rasteriser = renderer->Resolve(o.view.rasteriser);
@@ -312,17 +313,22 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.quality_stage = frame.quality_stage;
     rec.rate_estimate_bytes_per_s = frame.rate_estimate_bytes_per_s;
     rec.rendered_at_s = (done - start_us) * 1e-6;
-    report.frames.push_back(rec);
+    stats.Add(rec);
+    if (report.frames.size() < o.max_frame_records) {
+      report.frames.push_back(rec);
+    } else {
+      ++report.frame_records_dropped;
+    }
     // The window's title line, twice a second: condition, frame rate, latency, bandwidth.
     if (context && !o.offscreen && done - title_us > 500'000) {
       const double dt = (done - title_us) * 1e-6;
       const std::uint64_t rx = session.rx_bytes();
       if (title_us > 0) {
         context->SetTitle(WindowTitle(controls.condition(), controls.object_filter(),
-                                      (report.frames.size() - title_frames) / dt, rec.e2e_ms,
+                                      (stats.frames() - title_frames) / dt, rec.e2e_ms,
                                       (rx - title_rx) / dt / 1e6));
       }
-      title_us = done, title_frames = report.frames.size(), title_rx = rx;
+      title_us = done, title_frames = stats.frames(), title_rx = rx;
     }
     ++rendered;
     last_progress_us = done;
@@ -361,7 +367,7 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
   report.end = session.end();
   session.Close();
   ClientSummary& s = report.summary;
-  s = Summarise(report.frames);
+  s = stats.Summary();
   s.condition = session.welcome().condition;
   s.stream_mode = proto::StreamModeToString(o.session.hello.stream_mode);
   s.source = o.source_label;

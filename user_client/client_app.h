@@ -44,6 +44,9 @@ struct ClientAppOptions {
   double video_fps = 30.0;
   std::string stats_json;  // summary (+ per-frame list) as JSON
   bool stats_per_frame = true;
+  // The per-frame list (ClientReport::frames, the JSON's "frames") keeps the first this many
+  // frames (18 min at 90 Hz); the summary covers every frame in bounded memory.
+  std::size_t max_frame_records = 100'000;
   std::string source_label;  // for the summary only
   // Hooks (tests, bench): after each decoded frame, and after each rendered frame.
   std::function<void(const DecodedFrame&)> on_decoded;
@@ -53,7 +56,8 @@ struct ClientAppOptions {
 
 struct ClientReport {
   ClientSummary summary;
-  std::vector<FrameRecord> frames;
+  std::vector<FrameRecord> frames;        // the first ClientAppOptions::max_frame_records
+  std::size_t frame_records_dropped = 0;  // frames summarised beyond those
   std::string close_reason;
   std::string renderer;                             // GL renderer description
   gl::Rasteriser rasteriser = gl::Rasteriser::kGl;  // who drew the points (kGl or kCpu)

@@ -8,6 +8,8 @@
 #include <boost/asio/ssl/host_name_verification.hpp>
 
 #include "core/clock.h"
+#include "core/saturating.h"
+#include "net/address.h"
 #include "net/byte_stream.h"
 #include "net/tls.h"
 
@@ -152,20 +154,24 @@ Status ClientSession::ReadHandshakeMessage(const std::shared_ptr<Stream>& stream
                                            std::chrono::steady_clock::time_point deadline,
                                            proto::Message* out) {
   std::optional<boost::system::error_code> result;
+  std::size_t header_bytes = 0;
   asio::async_read(stream->stream, asio::buffer(stream->header),
                    [&](boost::system::error_code ec, std::size_t n) {
                      rx_bytes_ += n;
+                     header_bytes = n;
                      result = ec;
                    });
   FR_RETURN_IF_ERROR(RunUntil([&] { return result.has_value(); }, deadline, "the server's answer"));
+  // A TLS server answers a plain Hello with an alert record (7 bytes, shorter than a header)
+  // and closes: what arrived says which.
+  if (!stream->stream.is_tls() && header_bytes >= 2 && LooksLikeTls(stream->header.data())) {
+    return UnavailableError("the server answered with TLS: connect with --tls");
+  }
   if (*result) {
     return UnavailableError("reading the server's answer: " + result->message() +
                             (stream->stream.is_tls()
                                  ? std::string()
                                  : std::string(" (if the server uses TLS, connect with --tls)")));
-  }
-  if (!stream->stream.is_tls() && LooksLikeTls(stream->header.data())) {
-    return UnavailableError("the server answered with TLS: connect with --tls");
   }
   FR_ASSIGN_OR_RETURN(
       const proto::Header h,
@@ -210,6 +216,18 @@ Status ClientSession::Connect() {
   };
   auto control = make_stream();
   FR_RETURN_IF_ERROR(ConnectStream(control, endpoints, deadline));
+  if (!options_.tls && !options_.hello.auth_token.empty()) {
+    // A token sent in clear is the token of whoever is on the path (a proxy in front of a TLS
+    // server read it): it leaves in clear only to this machine.
+    boost::system::error_code ec;
+    const auto peer = control->stream.lowest_layer().remote_endpoint(ec);
+    const std::string address = ec ? std::string("unknown") : peer.address().to_string();
+    if (ec || !net::IsLoopbackAddress(address)) {
+      return InvalidArgumentError("refusing to send the auth token in clear to " + address +
+                                  ": connect with --tls (and --tls-ca) to send a token over a "
+                                  "network");
+    }
+  }
   FR_RETURN_IF_ERROR(WriteHandshakeMessage(control, options_.hello, deadline));
   proto::Message answer;
   FR_RETURN_IF_ERROR(ReadHandshakeMessage(control, deadline, &answer));
@@ -298,13 +316,18 @@ void ClientSession::OnMessage(proto::Message message, std::int64_t header_rx_us,
     return;
   }
   if (auto* pong = std::get_if<proto::Pong>(&message)) {
+    // Every time in a Pong is the server's word (client_time_us is only echoed): a sample
+    // counts when it is consistent with this clock — sent by this client at most a minute ago,
+    // served in no negative time — and is computed with saturating arithmetic.
     const std::int64_t now = SteadyNowMicros();
-    const std::int64_t rtt =
-        (now - pong->client_time_us) - (pong->server_send_us - pong->server_receive_us);
-    if (rtt >= 0 && rtt < best_rtt_us_) {
+    const std::int64_t age = SaturatingSub(now, pong->client_time_us);
+    const std::int64_t served = SaturatingSub(pong->server_send_us, pong->server_receive_us);
+    const std::int64_t rtt = SaturatingSub(age, served);
+    if (age >= 0 && age <= 60'000'000 && served >= 0 && rtt >= 0 && rtt < best_rtt_us_) {
       best_rtt_us_ = rtt;
-      clock_offset_us_ =
-          ((pong->server_receive_us - pong->client_time_us) + (pong->server_send_us - now)) / 2;
+      clock_offset_us_ = SaturatingAdd(SaturatingSub(pong->server_receive_us, pong->client_time_us),
+                                       SaturatingSub(pong->server_send_us, now)) /
+                         2;
     }
     return;
   }

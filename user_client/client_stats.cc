@@ -13,86 +13,97 @@ const std::vector<std::string>& StageNames() {
   return kNames;
 }
 
-ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
-  ClientSummary s;
-  s.frames_rendered = frames.size();
-  std::vector<double> e2e, capture_to_photon, points, bytes, g2p, rate, quality, gaze_error,
-      uncertainty;
-  std::vector<double> map_points, map_blocks, drawn;
-  std::size_t hits = 0, hits_unwidened = 0;
-  int last_stage = -1;
-  std::map<std::string, std::vector<double>> stages;
-  std::vector<std::vector<double>> per_region;
-  for (const auto& f : frames) {
-    s.frames_partial += !f.complete;
-    s.failed_regions += f.failed_regions;
-    if (f.timed) {
-      e2e.push_back(f.e2e_ms);
-      capture_to_photon.push_back(f.CaptureToPhotonMs());
-    }
-    if (f.gaze_to_photon_ms >= 0) g2p.push_back(f.gaze_to_photon_ms);
-    if (f.gaze_error_deg >= 0) {
-      gaze_error.push_back(f.gaze_error_deg);
-      uncertainty.push_back(f.gaze_uncertainty_deg);
-      hits += f.gaze_error_deg <= kFoveaBoundDeg + f.gaze_uncertainty_deg;
-      hits_unwidened += f.gaze_error_deg <= kFoveaBoundDeg;
-    }
-    if (f.rate_estimate_bytes_per_s > 0) {
-      s.adaptive = true;
-      rate.push_back(f.rate_estimate_bytes_per_s * 8.0);
-      quality.push_back(f.quality_scale);
-      if (last_stage >= 0 && f.quality_stage != last_stage) ++s.condition_switches;
-      last_stage = f.quality_stage;
-    }
-    points.push_back(static_cast<double>(f.points));
-    if (f.drawn) drawn.push_back(static_cast<double>(f.points_drawn));
-    bytes.push_back(static_cast<double>(f.payload_bytes));
-    if (f.map_frame) {
-      s.map_delta = true;
-      map_points.push_back(static_cast<double>(f.map_points));
-      map_blocks.push_back(static_cast<double>(f.map_blocks));
-    }
-    const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
-                             f.sampling_ms, f.encoding_ms,          f.transfer_ms,
-                             f.decoding_ms, f.conversion_client_ms, f.rendering_ms};
-    for (std::size_t i = 0; i < StageNames().size(); ++i)
-      stages[StageNames()[i]].push_back(values[i]);
-    for (const auto& o : f.objects) {
-      auto& seen = s.objects[o.id];
-      seen.kind = o.kind;
-      if (!o.class_name.empty()) seen.class_name = o.class_name;
-      ++seen.frames;
-      seen.points += o.points;
-    }
-    if (per_region.size() < f.points_per_region.size())
-      per_region.resize(f.points_per_region.size());
-    for (std::size_t r = 0; r < f.points_per_region.size(); ++r) {
-      per_region[r].push_back(static_cast<double>(f.points_per_region[r]));
-    }
+ClientStatsAccumulator::ClientStatsAccumulator() : stages_(StageNames().size()) {}
+
+void ClientStatsAccumulator::Add(const FrameRecord& f) {
+  ClientSummary& s = counts_;
+  ++frames_;
+  s.frames_partial += !f.complete;
+  s.failed_regions += f.failed_regions;
+  if (f.timed) {
+    e2e_.Add(f.e2e_ms);
+    capture_to_photon_.Add(f.CaptureToPhotonMs());
   }
-  s.e2e_ms = fr::Summarise(e2e);
-  s.capture_to_photon_ms = fr::Summarise(capture_to_photon);
-  s.gaze_to_photon_ms = fr::Summarise(g2p);
-  s.gaze_error_frames = gaze_error.size();
-  if (!gaze_error.empty()) {
-    s.gaze_error_deg = fr::Summarise(gaze_error);
-    s.gaze_uncertainty_deg = fr::Summarise(uncertainty);
-    s.foveal_hit_rate = static_cast<double>(hits) / gaze_error.size();
-    s.foveal_hit_rate_unwidened = static_cast<double>(hits_unwidened) / gaze_error.size();
+  if (f.gaze_to_photon_ms >= 0) g2p_.Add(f.gaze_to_photon_ms);
+  if (f.gaze_error_deg >= 0) {
+    gaze_error_.Add(f.gaze_error_deg);
+    uncertainty_.Add(f.gaze_uncertainty_deg);
+    hits_ += f.gaze_error_deg <= kFoveaBoundDeg + f.gaze_uncertainty_deg;
+    hits_unwidened_ += f.gaze_error_deg <= kFoveaBoundDeg;
   }
-  s.rate_estimate_bps = fr::Summarise(rate);
-  if (!quality.empty()) {
-    s.quality_scale_median = fr::Summarise(quality).median;
-    s.quality_scale_min = *std::min_element(quality.begin(), quality.end());
+  if (f.rate_estimate_bytes_per_s > 0) {
+    s.adaptive = true;
+    rate_.Add(f.rate_estimate_bytes_per_s * 8.0);
+    quality_min_ =
+        quality_.count() == 0 ? f.quality_scale : std::min(quality_min_, f.quality_scale);
+    quality_.Add(f.quality_scale);
+    if (last_stage_ >= 0 && f.quality_stage != last_stage_) ++s.condition_switches;
+    last_stage_ = f.quality_stage;
   }
-  s.map_points = fr::Summarise(map_points);
-  s.map_blocks = fr::Summarise(map_blocks);
-  s.points_per_frame = fr::Summarise(points);
-  s.points_drawn = fr::Summarise(drawn);
-  s.bytes_per_frame = fr::Summarise(bytes);
-  for (auto& [name, v] : stages) s.stage_ms[name] = fr::Summarise(v);
-  for (auto& v : per_region) s.points_per_region_median.push_back(fr::Summarise(v).median);
+  points_.Add(static_cast<double>(f.points));
+  if (f.drawn) drawn_.Add(static_cast<double>(f.points_drawn));
+  bytes_.Add(static_cast<double>(f.payload_bytes));
+  if (f.map_frame) {
+    s.map_delta = true;
+    map_points_.Add(static_cast<double>(f.map_points));
+    map_blocks_.Add(static_cast<double>(f.map_blocks));
+  }
+  const double values[] = {f.log_read_ms, f.conversion_server_ms, f.partition_ms,
+                           f.sampling_ms, f.encoding_ms,          f.transfer_ms,
+                           f.decoding_ms, f.conversion_client_ms, f.rendering_ms};
+  for (std::size_t i = 0; i < stages_.size(); ++i) stages_[i].Add(values[i]);
+  for (const auto& o : f.objects) {
+    auto it = s.objects.find(o.id);
+    if (it == s.objects.end()) {
+      if (s.objects.size() >= kMaxObjects) continue;
+      it = s.objects.emplace(o.id, ClientSummary::ObjectSeen{}).first;
+    }
+    auto& seen = it->second;
+    seen.kind = o.kind;
+    if (!o.class_name.empty()) seen.class_name = o.class_name;
+    ++seen.frames;
+    seen.points += o.points;
+  }
+  const std::size_t regions = std::min(f.points_per_region.size(), kMaxRegions);
+  if (per_region_.size() < regions) per_region_.resize(regions, RunningSummary(8192));
+  for (std::size_t r = 0; r < regions; ++r) {
+    per_region_[r].Add(static_cast<double>(f.points_per_region[r]));
+  }
+}
+
+ClientSummary ClientStatsAccumulator::Summary() const {
+  ClientSummary s = counts_;
+  s.frames_rendered = frames_;
+  s.e2e_ms = e2e_.summary();
+  s.capture_to_photon_ms = capture_to_photon_.summary();
+  s.gaze_to_photon_ms = g2p_.summary();
+  s.gaze_error_frames = gaze_error_.count();
+  if (gaze_error_.count() > 0) {
+    s.gaze_error_deg = gaze_error_.summary();
+    s.gaze_uncertainty_deg = uncertainty_.summary();
+    s.foveal_hit_rate = static_cast<double>(hits_) / gaze_error_.count();
+    s.foveal_hit_rate_unwidened = static_cast<double>(hits_unwidened_) / gaze_error_.count();
+  }
+  s.rate_estimate_bps = rate_.summary();
+  if (quality_.count() > 0) {
+    s.quality_scale_median = quality_.summary().median;
+    s.quality_scale_min = quality_min_;
+  }
+  s.map_points = map_points_.summary();
+  s.map_blocks = map_blocks_.summary();
+  s.points_per_frame = points_.summary();
+  s.points_drawn = drawn_.summary();
+  s.bytes_per_frame = bytes_.summary();
+  for (std::size_t i = 0; i < stages_.size(); ++i)
+    s.stage_ms[StageNames()[i]] = stages_[i].summary();
+  for (const auto& r : per_region_) s.points_per_region_median.push_back(r.summary().median);
   return s;
+}
+
+ClientSummary Summarise(const std::vector<FrameRecord>& frames) {
+  ClientStatsAccumulator accumulator;
+  for (const auto& f : frames) accumulator.Add(f);
+  return accumulator.Summary();
 }
 
 nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameRecord>* frames) {

@@ -108,6 +108,30 @@ struct ClientSummary {
   std::uint64_t map_frames_caught_up = 0;
 };
 
+// The summary of frames as they are rendered, in bounded memory (core/statistics.h
+// RunningSummary: exact for the first 65,536 frames, a uniform sample's quantiles beyond; at most
+// kMaxRegions regions and kMaxObjects object ids are tracked).
+class ClientStatsAccumulator {
+ public:
+  static constexpr std::size_t kMaxRegions = 64;
+  static constexpr std::size_t kMaxObjects = 4096;
+  ClientStatsAccumulator();
+  void Add(const FrameRecord& frame);
+  // The summary so far (the wall time, bytes and counters of the session are the caller's).
+  ClientSummary Summary() const;
+  std::size_t frames() const { return frames_; }
+
+ private:
+  ClientSummary counts_;  // counters and objects
+  std::size_t frames_ = 0, hits_ = 0, hits_unwidened_ = 0;
+  int last_stage_ = -1;
+  double quality_min_ = 0;
+  RunningSummary e2e_, capture_to_photon_, points_, bytes_, g2p_, rate_, quality_, gaze_error_,
+      uncertainty_, map_points_, map_blocks_, drawn_;
+  std::vector<RunningSummary> stages_;      // by StageNames() index
+  std::vector<RunningSummary> per_region_;  // by region index, < kMaxRegions
+};
+
 ClientSummary Summarise(const std::vector<FrameRecord>& frames);
 // The JSON scripts read: frames_rendered, frames_partial, frames_dropped, e2e_ms{median,p95,
 // mean}, stage_ms{<stage>: median}, stage_ms_p95, rx_bytes_per_s, tx_bytes_per_s,

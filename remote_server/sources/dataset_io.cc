@@ -1,6 +1,7 @@
 #include "remote_server/sources/dataset_io.h"
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -51,9 +52,65 @@ StatusOr<std::string> ReadTextFile(const std::string& path) {
   return ss.str();
 }
 
+std::optional<cv::Size> PngDimensions(const unsigned char* data, std::size_t size) {
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (size < 24 || std::memcmp(data, kSignature, 8) != 0 || std::memcmp(data + 12, "IHDR", 4) != 0)
+    return std::nullopt;
+  auto be32 = [](const unsigned char* b) {
+    return (std::uint32_t{b[0]} << 24) | (std::uint32_t{b[1]} << 16) | (std::uint32_t{b[2]} << 8) |
+           std::uint32_t{b[3]};
+  };
+  const std::uint32_t width = be32(data + 16), height = be32(data + 20);
+  if (width > 0x7FFFFFFFu || height > 0x7FFFFFFFu) return cv::Size(-1, -1);
+  return cv::Size(static_cast<int>(width), static_cast<int>(height));
+}
+
+Status CheckDeclaredImageSize(const std::string& path, int expected_width, int expected_height) {
+  // A JPEG's frame header follows its APPn segments (EXIF thumbnails may be tens of kB).
+  constexpr std::size_t kHeadBytes = 256 * 1024;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return IoError(path + ": cannot open for reading");
+  std::vector<unsigned char> head(kHeadBytes);
+  in.read(reinterpret_cast<char*>(head.data()), static_cast<std::streamsize>(head.size()));
+  const std::size_t n = static_cast<std::size_t>(in.gcount());
+  std::optional<cv::Size> declared = PngDimensions(head.data(), n);
+  if (!declared) declared = JpegDimensions(head.data(), n);
+  if (!declared) return Status::Ok();
+  const cv::Size d = *declared;
+  if (expected_width > 0 && expected_height > 0) {
+    if (d.width != expected_width || d.height != expected_height) {
+      return MalformedError(path + ": image header declares " + SizeString(d.width, d.height) +
+                            ", expected " + SizeString(expected_width, expected_height));
+    }
+    return Status::Ok();
+  }
+  if (d.width <= 0 || d.height <= 0 || d.width > kMaxImageSide || d.height > kMaxImageSide ||
+      std::int64_t{d.width} * d.height > kMaxImagePixels) {
+    return MalformedError(path + ": image header declares " + SizeString(d.width, d.height) +
+                          ", beyond the " + std::to_string(kMaxImageSide) +
+                          "-pixel side this reader decodes");
+  }
+  return Status::Ok();
+}
+
+StatusOr<std::string> PathInsideDataset(const std::string& dir, const std::string& relative,
+                                        const std::string& where) {
+  const std::filesystem::path p(relative);
+  if (relative.empty() || p.is_absolute()) {
+    return MalformedError(where + ": '" + relative +
+                          "' is not a path relative to the dataset folder");
+  }
+  const std::filesystem::path normal = p.lexically_normal();
+  if (!normal.empty() && *normal.begin() == "..") {
+    return MalformedError(where + ": '" + relative + "' leads out of the dataset folder " + dir);
+  }
+  return (std::filesystem::path(dir) / normal).string();
+}
+
 StatusOr<cv::Mat> LoadDepthMetres(const std::string& path, double scale, int expected_width,
                                   int expected_height, int invalid_raw) {
   if (!FileExists(path)) return NotFoundError(path + ": depth image missing");
+  FR_RETURN_IF_ERROR(CheckDeclaredImageSize(path, expected_width, expected_height));
   const cv::Mat raw = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
   if (raw.empty()) return MalformedError(path + ": depth image cannot be decoded (corrupt?)");
   if (raw.type() != CV_16UC1) {
@@ -84,6 +141,7 @@ cv::Mat DepthRawToMetres(const cv::Mat& raw, double scale, int invalid_raw) {
 
 StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width, int expected_height) {
   if (!FileExists(path)) return NotFoundError(path + ": colour image missing");
+  FR_RETURN_IF_ERROR(CheckDeclaredImageSize(path, expected_width, expected_height));
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
   if (bgr.empty()) return MalformedError(path + ": colour image cannot be decoded (corrupt?)");
   if (expected_width > 0 && (bgr.cols != expected_width || bgr.rows != expected_height)) {

@@ -29,6 +29,24 @@ cv::Mat DepthRawToMetres(const cv::Mat& raw16, double scale, int invalid_raw = -
 // size before OpenCV allocates what the header asks for (up to 2^30 pixels).
 std::optional<cv::Size> JpegDimensions(const unsigned char* data, std::size_t size);
 
+// The width x height a PNG's IHDR declares, read without decoding; nothing when the bytes are
+// not a PNG.
+std::optional<cv::Size> PngDimensions(const unsigned char* data, std::size_t size);
+// The largest image a reader decodes when it expects no particular size: 8192 on a side and 64 M
+// pixels (four times a 4K sensor) — a 778 kB PNG may declare 20000 x 20000 16-bit pixels.
+inline constexpr int kMaxImageSide = 8192;
+inline constexpr std::int64_t kMaxImagePixels = std::int64_t{8192} * 8192;
+// Checks an image file's declared size (PNG or JPEG header) before it is decoded: equal to
+// expected_width x expected_height when they are > 0, else within the bounds above. Files of
+// other formats pass (OpenCV's own limit applies to them).
+Status CheckDeclaredImageSize(const std::string& path, int expected_width, int expected_height);
+
+// `relative`, a path a dataset's list file names, joined to the dataset folder `dir`; refused
+// when it is absolute or climbs out of `dir` ('..'), naming `where` (file:line). Symbolic links
+// inside the folder are the dataset owner's and are followed.
+StatusOr<std::string> PathInsideDataset(const std::string& dir, const std::string& relative,
+                                        const std::string& where);
+
 // Loads a colour image as CV_8UC3 in RGB order, checking its size when expected_* > 0.
 StatusOr<cv::Mat> LoadColourRgb(const std::string& path, int expected_width, int expected_height);
 

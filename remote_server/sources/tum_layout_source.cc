@@ -76,11 +76,14 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
         return MalformedError(assoc_path + ":" + std::to_string(line_no) +
                               ": timestamps are not numbers in '" + line + "'");
       }
+      const std::string where = assoc_path + ":" + std::to_string(line_no);
+      FR_ASSIGN_OR_RETURN(const std::string full_a, dataset_io::PathInsideDataset(dir, pa, where));
+      FR_ASSIGN_OR_RETURN(const std::string full_b, dataset_io::PathInsideDataset(dir, pb, where));
       Entry e;
       if (LooksLikeDepthPath(pa) && !LooksLikeDepthPath(pb)) {
-        e = {t_a, pa, pb};
+        e = {t_a, full_a, full_b};
       } else {
-        e = {t_b, pb, pa};
+        e = {t_b, full_b, full_a};
       }
       src->entries_.push_back(e);
       stamps.push_back(e.t_depth);
@@ -99,7 +102,11 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
     std::sort(rgb.begin(), rgb.end(), by_time);
     std::sort(depth.begin(), depth.end(), by_time);
     for (const auto& [d, r] : AssociateNearest(depth, rgb, options.max_gap_s)) {
-      src->entries_.push_back({depth[d].t, depth[d].path, rgb[r].path});
+      FR_ASSIGN_OR_RETURN(const std::string depth_path,
+                          dataset_io::PathInsideDataset(dir, depth[d].path, depth_list));
+      FR_ASSIGN_OR_RETURN(const std::string rgb_path,
+                          dataset_io::PathInsideDataset(dir, rgb[r].path, rgb_list));
+      src->entries_.push_back({depth[d].t, depth_path, rgb_path});
       stamps.push_back(depth[d].t);
     }
   }
@@ -128,7 +135,7 @@ StatusOr<std::unique_ptr<TumLayoutSource>> TumLayoutSource::Open(const std::stri
   // Image size from the first readable depth image.
   int width = 640, height = 480;
   {
-    const std::string first = (fs::path(dir) / src->entries_.front().depth_path).string();
+    const std::string& first = src->entries_.front().depth_path;
     auto d = dataset_io::LoadDepthMetres(first, src->depth_scale_, 0, 0);
     if (d.ok()) width = d->cols, height = d->rows;
   }
@@ -165,11 +172,9 @@ StatusOr<RgbdFrame> TumLayoutSource::ReadFrame(std::int64_t index) {
   f.index = index;
   f.timestamp_us = std::llround(e.t_depth * stamp_to_seconds_ * 1e6);
   f.intrinsics = k;
-  FR_ASSIGN_OR_RETURN(
-      f.depth_m, dataset_io::LoadDepthMetres((fs::path(dir_) / e.depth_path).string(), depth_scale_,
-                                             k.width, k.height));
-  FR_ASSIGN_OR_RETURN(
-      f.rgb, dataset_io::LoadColourRgb((fs::path(dir_) / e.rgb_path).string(), k.width, k.height));
+  FR_ASSIGN_OR_RETURN(f.depth_m,
+                      dataset_io::LoadDepthMetres(e.depth_path, depth_scale_, k.width, k.height));
+  FR_ASSIGN_OR_RETURN(f.rgb, dataset_io::LoadColourRgb(e.rgb_path, k.width, k.height));
   if (!trajectory_.empty()) {
     // Trajectory stamps are in the same unit as the frame list's.
     f.T_world_camera = dataset_io::PoseAt(trajectory_, e.t_depth, max_gap_s_ / stamp_to_seconds_);

@@ -34,7 +34,7 @@ class TumLayoutSource final : public RgbdSource {
  private:
   struct Entry {
     double t_depth = 0.0;
-    std::string depth_path;  // relative to dir_
+    std::string depth_path;  // inside dir_ (dataset_io::PathInsideDataset)
     std::string rgb_path;
   };
   TumLayoutSource() = default;

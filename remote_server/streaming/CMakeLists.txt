@@ -4,6 +4,7 @@ fr_add_library(streaming
   SOURCES
     admission.cc
     connection.cc
+    connection_ledger.cc
     delta_frame_builder.cc
     delta_map.cc
     frame_encoder.cc

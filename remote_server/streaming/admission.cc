@@ -24,7 +24,7 @@ Admission Admit(const AdmissionContext& context, const proto::Message& first) {
   }
   if (!options.auth_token.empty() &&
       !net::ConstantTimeEqual(hello->auth_token, options.auth_token)) {
-    return Refusal{proto::ByeCode::kRefused, "Hello: authentication failed"};
+    return Refusal{proto::ByeCode::kRefused, "Hello: authentication failed", true};
   }
   if (context.active_sessions >= static_cast<std::size_t>(options.max_clients)) {
     return Refusal{proto::ByeCode::kRefused,

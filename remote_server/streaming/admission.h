@@ -13,6 +13,7 @@
 #include <variant>
 #include <vector>
 
+#include "core/rate_window.h"
 #include "foveation/condition.h"
 #include "proto/messages.h"
 
@@ -39,10 +40,16 @@ struct JoinRequest {
 struct Refusal {
   proto::ByeCode code = proto::ByeCode::kRefused;
   std::string reason;
+  bool authentication_failed = false;  // a wrong token: counted and throttled per prefix
 };
 using Admission = std::variant<NewSession, JoinRequest, Refusal>;
 
 Admission Admit(const AdmissionContext& context, const proto::Message& first);
+
+// The one reason a refused StreamJoin is given, whatever was wrong (no such session, a wrong
+// secret, index or duplicate): the joiner learns nothing about which sessions exist. The
+// server's log has the detail.
+inline constexpr const char* kJoinRefusedReason = "StreamJoin refused";
 
 // `joined[i]`: data stream i + 1 is already attached.
 Status ValidateJoin(const proto::JoinSecret& secret, std::uint8_t data_streams,
@@ -61,6 +68,9 @@ struct FilterChange {
 // A client pings a few times a second (4 by default: the clock offset); a peer that pings
 // faster than this floods — each Ping commands a Pong — and its session ends.
 inline constexpr int kMaxPingsPerSecond = 100;
+// Eye trackers sample at up to 1 kHz (the Vive Pro Eye at 120 Hz); Gaze beyond this rate is
+// dropped (and counted), not acted on: only the latest gaze matters, and each costs a lock.
+inline constexpr int kMaxGazePerSecond = 1000;
 
 struct PingRequest {
   proto::Ping ping;

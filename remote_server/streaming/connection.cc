@@ -1,5 +1,10 @@
 #include "remote_server/streaming/connection.h"
 
+#include <sys/socket.h>
+
+#include <cstdio>
+#include <cstring>
+
 #include "core/clock.h"
 #include "net/tls.h"
 
@@ -41,14 +46,39 @@ void Connection::Start(MessageHandler on_message, CloseHandler on_close) {
   if (started_) return;  // handing over: the read chain already runs
   started_ = true;
   ArmReadDeadline(limits_.first_message_timeout_s, "no complete first message");
+  if (!stream_.is_tls()) return ReadSome();
+  // A plain client on a TLS port would only see the connection close: its first bytes are
+  // looked at (without reading them) and a plain Hello is answered with a plain Bye that says
+  // what to do.
   auto self = shared_from_this();
-  stream_.async_handshake(asio::ssl::stream_base::server,
-                          [this, self](boost::system::error_code ec) {
-                            if (!open_) return;
-                            if (ec)
-                              return Fail("TLS handshake failed: " + net::DescribeTlsError(ec));
-                            ReadSome();
-                          });
+  stream_.lowest_layer().async_wait(
+      asio::socket_base::wait_read, [this, self](boost::system::error_code ec) {
+        if (!open_) return;
+        if (ec) return Fail(ec.message());
+        std::array<std::uint8_t, 4> first{};
+        const ssize_t n =
+            ::recv(stream_.native_handle(), first.data(), first.size(), MSG_PEEK | MSG_DONTWAIT);
+        std::uint32_t magic = 0;
+        if (n == 4) std::memcpy(&magic, first.data(), 4);
+        if (magic == proto::kMagic) return RefusePlainClient();
+        stream_.async_handshake(
+            asio::ssl::stream_base::server, [this, self](boost::system::error_code e) {
+              if (!open_) return;
+              if (e) return Fail("TLS handshake failed: " + net::DescribeTlsError(e));
+              ReadSome();
+            });
+      });
+}
+
+void Connection::RefusePlainClient() {
+  auto bye = std::make_shared<std::vector<std::uint8_t>>();
+  proto::EncodeMessage(
+      proto::Bye{proto::ByeCode::kRefused, "this server uses TLS: connect with --tls"}, bye.get());
+  auto self = shared_from_this();
+  asio::async_write(stream_.lowest_layer(), asio::buffer(*bye),
+                    [this, self, bye](boost::system::error_code, std::size_t) {
+                      Fail("a plain client on the TLS port");
+                    });
 }
 
 void Connection::ArmReadDeadline(double seconds, const char* what) {
@@ -87,12 +117,26 @@ void Connection::ReadSome() {
           if (closing_) continue;
           if (!delivered) {
             got_message_ = delivered = true;
-            ArmReadDeadline(limits_.idle_timeout_s, "no message from the peer");
+            if (limits_.idle_timeout_s > 0) {
+              ArmReadDeadline(limits_.idle_timeout_s, "no message from the peer");
+            } else {
+              read_timer_.cancel();
+            }
           }
           on_message_(std::move(message).value());
         }
         if (open_) ReadSome();
       });
+}
+
+void Connection::set_idle_timeout_s(double seconds) {
+  limits_.idle_timeout_s = seconds;
+  if (!got_message_ || !open_) return;
+  if (seconds > 0) {
+    ArmReadDeadline(seconds, "no message from the peer");
+  } else {
+    read_timer_.cancel();
+  }
 }
 
 bool Connection::SendMessage(const proto::Message& message, SendClass send_class) {
@@ -219,7 +263,7 @@ void Connection::WriteSome() {
         asio::buffer(p.data != nullptr ? p.data : staging_.data() + p.offset, p.size));
   }
   auto self = shared_from_this();
-  ArmWriteDeadline();
+  if (!ArmWriteDeadline()) return;  // the peer reads too slowly: the connection failed
   ++writes_;
   stream_.async_write_some(write_buffers_,
                            [this, self](boost::system::error_code ec, std::size_t n) {
@@ -245,6 +289,7 @@ void Connection::WriteSome() {
                              }
                              writing_ = false;
                              in_write_ = 0;
+                             if (queue_.empty()) rate_window_start_us_ = 0;  // the peer kept up
                              for (auto& on_sent : sent)
                                on_sent();  // may queue (and start) the next write, or close
                              if (!open_ || writing_) return;
@@ -254,13 +299,39 @@ void Connection::WriteSome() {
                            });
 }
 
-void Connection::ArmWriteDeadline() {
+bool Connection::ArmWriteDeadline() {
   // Progress is the kernel's: a write can wait long for room in a deep send buffer while the
   // peer reads steadily, so the acknowledged bytes decide whether the peer still reads. They
   // are checked four times per timeout, and the connection ends a timeout after the last.
   last_progress_us_ = SteadyNowMicros();
   if (auto info = tcp_info()) acked_at_progress_ = info->bytes_acked;
+  if (rate_window_start_us_ == 0) {
+    rate_window_start_us_ = last_progress_us_;
+    acked_at_rate_window_ = acked_at_progress_;
+  } else if (!ReadRateHolds(last_progress_us_)) {
+    return false;
+  }
   CheckWriteProgress();
+  return true;
+}
+
+bool Connection::ReadRateHolds(std::int64_t now_us) {
+  // Checked at every write and every progress check: a peer that reads a little at a time
+  // completes writes often, so the progress timer alone would never look.
+  const double window_s = (now_us - rate_window_start_us_) * 1e-6;
+  if (!(limits_.min_read_bytes_per_s > 0) || window_s < limits_.read_rate_window_s) return true;
+  const double rate = static_cast<double>(acked_at_progress_ - acked_at_rate_window_) / window_s;
+  if (rate < limits_.min_read_bytes_per_s) {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "the peer read %.0f bytes/s over %.0f s, under the minimum of %.0f", rate,
+                  window_s, limits_.min_read_bytes_per_s);
+    ResetAndFail(text);
+    return false;
+  }
+  rate_window_start_us_ = now_us;
+  acked_at_rate_window_ = acked_at_progress_;
+  return true;
 }
 
 void Connection::CheckWriteProgress() {
@@ -273,10 +344,11 @@ void Connection::CheckWriteProgress() {
       acked_at_progress_ = info->bytes_acked;
       last_progress_us_ = now;
     }
+    if (!ReadRateHolds(now)) return;
     if ((now - last_progress_us_) * 1e-6 < limits_.write_stall_timeout_s)
       return CheckWriteProgress();
-    Fail("a write made no progress for " + Seconds(limits_.write_stall_timeout_s) +
-         " (the peer stopped reading)");
+    ResetAndFail("a write made no progress for " + Seconds(limits_.write_stall_timeout_s) +
+                 " (the peer stopped reading)");
   });
 }
 
@@ -303,6 +375,14 @@ void Connection::Close(proto::ByeCode code, const std::string& reason) {
 
 void Connection::Abort(const std::string& reason) {
   if (close_reason_.empty()) close_reason_ = reason;
+  Fail(reason);
+}
+
+void Connection::ResetAndFail(const std::string& reason) {
+  // A peer that does not read would otherwise keep the kernel sending what it holds (megabytes
+  // of frames, at the peer's pace) after the close: a reset frees it now.
+  boost::system::error_code ec;
+  stream_.lowest_layer().set_option(asio::socket_base::linger(true, 0), ec);
   Fail(reason);
 }
 

@@ -4,12 +4,16 @@
 // (proto::MessageParser); a header over `max_incoming_bytes` ends the connection before its
 // payload is read. Deadlines: the first complete message must arrive
 // within `first_message_timeout_s` of Start() (this covers the TLS handshake and a peer that
-// dribbles a byte at a time), every later one within `idle_timeout_s` of the previous one.
+// dribbles a byte at a time), every later one within `idle_timeout_s` of the previous one
+// (0 = no idle deadline: a parallel data stream, on which the client sends nothing; its session's
+// control connection keeps the deadline, and the write-progress deadline still applies).
 //
 // Writing: one write in flight, covering as many queued messages as fit in one system call
 // (up to 64 messages / 256 KiB); progress, not the whole message, is timed — when the peer has
 // acknowledged no byte for `write_stall_timeout_s` while a write waits, the connection ends (a
-// slow link is fine, a peer that stopped reading is not). Every queued message has a class with its
+// slow link is fine, a peer that stopped reading is not), and while writes wait back to back the
+// acknowledged bytes must average `min_read_bytes_per_s` over every `read_rate_window_s`.
+// Every queued message has a class with its
 // own bound:
 //   kControl  Welcome, Bye: always kept; more than `max_control_queued` ends the connection.
 //   kLatest   Pong: at most `max_latest_queued` wait; a newer one replaces the oldest waiting.
@@ -45,6 +49,11 @@ struct ConnectionLimits {
   double first_message_timeout_s = 5.0;
   double idle_timeout_s = 30.0;
   double write_stall_timeout_s = 10.0;
+  // While frames wait, the peer must acknowledge at least this many bytes a second over each
+  // `read_rate_window_s` (0 = no minimum): a peer that reads just enough to count as progress
+  // would otherwise hold its session slot forever.
+  double min_read_bytes_per_s = 0.0;
+  double read_rate_window_s = 10.0;
   double close_linger_s = 1.0;
   std::size_t max_queued_bytes = std::size_t{256} << 20;
   std::size_t max_latest_queued = 4;
@@ -82,6 +91,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
     limits_.max_incoming_bytes = bytes;
     parser_.set_max_payload_bytes(bytes);
   }
+  // Replaces the idle deadline (0 = none); re-armed from now when a message has arrived.
+  void set_idle_timeout_s(double seconds);
   // Queues `message` under its class's policy; false when it was not queued (closing, or
   // replaced/refused by the policy).
   bool Send(OutgoingMessage message);
@@ -110,15 +121,22 @@ class Connection : public std::enable_shared_from_this<Connection> {
 
  private:
   void ArmReadDeadline(double seconds, const char* what);
+  // Answers a plain Hello on a TLS connection with a plain Bye, then closes.
+  void RefusePlainClient();
   void ReadSome();
   void WriteNext();
   void WriteSome();
   // Queued messages that no policy may drop or replace: those the write in flight covers, or
   // between writes one the kernel has taken part of.
   std::size_t MessagesInWrite() const;
-  void ArmWriteDeadline();
+  bool ArmWriteDeadline();  // false: the connection failed (read rate)
   void CheckWriteProgress();
+  // False (and the connection failed) when the peer read under the minimum rate over the
+  // window that just ended.
+  bool ReadRateHolds(std::int64_t now_us);
   void Fail(const std::string& reason);
+  // Fail with a reset (SO_LINGER 0): what the kernel still holds for the peer is dropped.
+  void ResetAndFail(const std::string& reason);
 
   net::ByteStream stream_;
   ConnectionLimits limits_;
@@ -142,6 +160,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::uint64_t tx_bytes_ = 0, rx_bytes_ = 0, latest_replaced_ = 0, writes_ = 0;
   std::uint64_t acked_at_progress_ = 0;  // TCP bytes acknowledged at the last progress seen
   std::int64_t last_progress_us_ = 0;
+  std::int64_t rate_window_start_us_ = 0;  // 0: no write has waited since the queue emptied
+  std::uint64_t acked_at_rate_window_ = 0;
   std::string peer_, peer_address_;
 };
 

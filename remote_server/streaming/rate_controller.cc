@@ -1,5 +1,7 @@
 #include "remote_server/streaming/rate_controller.h"
 
+#include "core/saturating.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -45,19 +47,22 @@ void RateController::OnReceipt(const proto::FrameReceipt& receipt) {
   if (receipt.complete_server_us == 0 || receipt.bytes == 0) return;  // no clock offset yet
   // Goodput of the last second: whatever the link delivered, it can carry.
   delivered_.emplace_back(receipt.complete_server_us, receipt.bytes);
-  while (!delivered_.empty() && delivered_.front().first < receipt.complete_server_us - 1'000'000) {
+  while (!delivered_.empty() &&
+         delivered_.front().first < SaturatingSub(receipt.complete_server_us, 1'000'000)) {
     delivered_.pop_front();
   }
   // Dispersion: both ends on the client's clock, so the offset's error cancels.
   const double dispersion_s =
-      static_cast<double>(receipt.complete_server_us - receipt.first_rx_server_us) * 1e-6;
+      static_cast<double>(SaturatingSub(receipt.complete_server_us, receipt.first_rx_server_us)) *
+      1e-6;
   // A link-paced frame brackets the capacity. Its B bytes took d: at most B / d (a token
   // bucket may have carried part of them). If its predecessor was paced too, the bucket was
   // empty when that one ended, so only the gap g between them refilled it: at least
   // B / (d + g). A serializing link meets the upper bound, a token bucket the lower one.
   const bool paced = dispersion_s >= options_.link_paced_fraction * frame_interval_s_;
-  const double gap_s =
-      std::max(0.0, static_cast<double>(receipt.first_rx_server_us - last_complete_us_) * 1e-6);
+  const double gap_s = std::max(
+      0.0,
+      static_cast<double>(SaturatingSub(receipt.first_rx_server_us, last_complete_us_)) * 1e-6);
   const bool lower_bound_valid = last_paced_ && last_complete_us_ > 0;
   last_complete_us_ = receipt.complete_server_us;
   last_paced_ = paced;

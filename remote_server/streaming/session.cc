@@ -63,6 +63,7 @@ Session::Session(StreamServer* server, std::uint64_t id, std::shared_ptr<Connect
       client_label_(net::SanitizeForLog(hello.client_name)),
       join_timer_(server->io()),
       link_timer_(server->io()),
+      lifetime_timer_(server->io()),
       inputs_(std::make_shared<Inputs>()) {
   inputs_->condition = plan_.condition;
   inputs_->filter = plan_.filter;
@@ -121,6 +122,18 @@ void Session::Start() {
         static_cast<float>(kMidPeripheralBoundDeg)}});
   welcome.join_secret = secret_;
   control.SendMessage(welcome);
+  if (const double lifetime_s = server_->options().max_session_s; lifetime_s > 0) {
+    lifetime_timer_.expires_after(
+        std::chrono::microseconds(static_cast<std::int64_t>(lifetime_s * 1e6)));
+    lifetime_timer_.async_wait([weak, lifetime_s](boost::system::error_code ec) {
+      auto s = weak.lock();
+      if (ec || !s) return;
+      char text[96];
+      std::snprintf(text, sizeof(text), "the session reached its %.0f s lifetime: reconnect",
+                    lifetime_s);
+      s->Close(proto::ByeCode::kTimeout, text);
+    });
+  }
   if (plan_.data_streams > 0) {
     join_timer_.expires_after(std::chrono::microseconds(
         static_cast<std::int64_t>(server_->options().hello_timeout_s * 1e6)));
@@ -287,17 +300,21 @@ void Session::SetReady() {
 }
 
 void Session::AttachStream(const proto::StreamJoin& join, std::shared_ptr<Connection> connection) {
-  if (closed_) return connection->Close(proto::ByeCode::kRefused, "session is closed");
+  if (closed_) return connection->Close(proto::ByeCode::kRefused, kJoinRefusedReason);
   std::vector<bool> joined(plan_.data_streams);
   for (std::size_t i = 0; i < joined.size(); ++i) joined[i] = connections_[i + 1] != nullptr;
   const Status valid = ValidateJoin(secret_, plan_.data_streams, joined, join);
   if (!valid.ok()) {
     server_->NoteJoinRefused();
-    log::Warn("remote_server: refused a join from {}: {}", connection->peer(), valid.message());
-    return connection->Close(proto::ByeCode::kRefused, valid.message());
+    server_->security_log().Warn("remote_server: refused a join from {}: {}", connection->peer(),
+                                 valid.message());
+    return connection->Close(proto::ByeCode::kRefused, kJoinRefusedReason);
   }
   connections_[join.stream_index] = connection;
   connection->set_max_incoming_bytes(server_->options().max_incoming_bytes);
+  // The client sends nothing on a data stream: the control connection's idle deadline and this
+  // connection's write-progress deadline say whether the client is still there.
+  connection->set_idle_timeout_s(0);
   std::weak_ptr<Session> weak = weak_from_this();
   connection->Start(
       [weak](proto::Message m) {
@@ -325,6 +342,11 @@ void Session::OnControlMessage(proto::Message message) {
   if (closed_) return;
   ControlAction action = InterpretControl(message, server_->producer()->has_objects());
   if (auto* gaze = std::get_if<GazeUpdate>(&action)) {
+    ++gaze_received_;
+    if (!gaze_rate_.Allow(SteadyNowMicros())) {
+      ++gaze_dropped_;
+      return;
+    }
     std::lock_guard<std::mutex> lock(inputs_->mutex);
     inputs_->gaze = gaze->gaze;
   } else if (auto* change = std::get_if<ConditionChange>(&action)) {
@@ -335,9 +357,7 @@ void Session::OnControlMessage(proto::Message message) {
     std::lock_guard<std::mutex> lock(inputs_->mutex);
     inputs_->filter = filter->filter;
   } else if (auto* ping = std::get_if<PingRequest>(&action)) {
-    const std::int64_t now = SteadyNowMicros();
-    if (now - ping_window_start_us_ > 1'000'000) ping_window_start_us_ = now, pings_in_window_ = 0;
-    if (++pings_in_window_ > kMaxPingsPerSecond) {
+    if (!ping_rate_.Allow(SteadyNowMicros())) {
       return Close(
           proto::ByeCode::kProtocolError,
           "ping flood: more than " + std::to_string(kMaxPingsPerSecond) + " Pings in a second");
@@ -481,6 +501,7 @@ void Session::Close(proto::ByeCode code, const std::string& reason) {
   inputs_->dispatched_cv.notify_all();
   join_timer_.cancel();
   link_timer_.cancel();
+  lifetime_timer_.cancel();
   server_->producer()->WakeAll();
   log::Info("remote_server: session {} ({}) closed after {:.1f} s: {}", id_, client_label_,
             static_cast<double>(SteadyNowMicros() - started_us_) * 1e-6,
@@ -502,6 +523,8 @@ StreamServerStats Session::stats() const {
   StreamServerStats s;
   s.frames_sent = frames_sent_;
   s.frames_dropped = frames_dropped_;
+  s.gaze_received = gaze_received_;
+  s.gaze_dropped = gaze_dropped_;
   if (closed_) {
     s.tx_bytes = tx_closed_;
     s.rx_bytes = rx_closed_;

@@ -97,7 +97,7 @@ class Session : public std::enable_shared_from_this<Session> {
   const proto::JoinSecret secret_;
   const std::string client_label_;                        // sanitised client name for logs
   std::vector<std::shared_ptr<Connection>> connections_;  // [0] control, [1..N] data streams
-  boost::asio::steady_timer join_timer_, link_timer_;
+  boost::asio::steady_timer join_timer_, link_timer_, lifetime_timer_;
   std::shared_ptr<Inputs> inputs_;
   std::thread pipeline_;
 
@@ -106,8 +106,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t inflight_remaining_ = 0;
   std::int64_t inflight_dispatch_us_ = 0;
   bool closed_ = false;
-  std::int64_t ping_window_start_us_ = 0;  // io thread: the Ping rate limit
-  int pings_in_window_ = 0;
+  RateWindow ping_rate_{kMaxPingsPerSecond}, gaze_rate_{kMaxGazePerSecond};
+  std::atomic<std::uint64_t> gaze_received_{0}, gaze_dropped_{0};
   bool end_of_stream_ = false;
   std::int64_t started_us_ = 0;
   bool link_polling_ = false;

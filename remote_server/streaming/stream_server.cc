@@ -1,10 +1,14 @@
 #include "remote_server/streaming/stream_server.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <future>
 
+#include "core/clock.h"
 #include "core/log.h"
+#include "net/address.h"
 #include "net/secrets.h"
 #include "remote_server/streaming/admission.h"
 #include "remote_server/streaming/connection.h"
@@ -18,12 +22,6 @@ namespace {
 constexpr std::size_t kMaxClosedSamples = 1'000'000;
 
 }  // namespace
-
-bool IsLoopbackAddress(const std::string& address) {
-  boost::system::error_code ec;
-  const auto a = asio::ip::make_address(address, ec);
-  return !ec && a.is_loopback();
-}
 
 Status StreamServerOptions::Validate() const {
   FR_RETURN_IF_ERROR(encoder.Validate());
@@ -39,9 +37,21 @@ Status StreamServerOptions::Validate() const {
                                 std::to_string(pipeline_threads));
   }
   if (max_parallel_streams < 1) return InvalidArgumentError("max_parallel_streams must be >= 1");
-  if (max_pending_handshakes < 1 || max_pending_per_address < 1 ||
-      max_connections_per_address < 1) {
+  if (max_pending_handshakes < 1 || max_pending_per_prefix < 1 || max_connections_per_host < 1 ||
+      max_sessions_per_host < 1 || max_accepts_per_prefix_per_s < 1 ||
+      max_auth_failures_per_prefix < 1) {
     return InvalidArgumentError("connection limits must be >= 1");
+  }
+  if (!(auth_failure_window_s > 0) || !(max_session_s >= 0) || !(min_read_bytes_per_s >= 0) ||
+      !(read_rate_window_s > 0)) {
+    return InvalidArgumentError(
+        "auth_failure_window_s and read_rate_window_s must be > 0, max_session_s and "
+        "min_read_bytes_per_s >= 0");
+  }
+  if (!auth_token.empty() && auth_token.size() < net::kMinAuthTokenBytes) {
+    return InvalidArgumentError("the auth token has " + std::to_string(auth_token.size()) +
+                                " bytes; at least " + std::to_string(net::kMinAuthTokenBytes) +
+                                " are needed (scripts/make-auth-token.sh makes a good one)");
   }
   if (max_pending_bytes < 1024 || max_incoming_bytes < max_pending_bytes) {
     return InvalidArgumentError("max_pending_bytes must be >= 1024 and at most max_incoming_bytes");
@@ -49,7 +59,7 @@ Status StreamServerOptions::Validate() const {
   if (!(default_target_latency_ms >= 10.0 && default_target_latency_ms <= 10000.0)) {
     return InvalidArgumentError("default_target_latency_ms must be in [10, 10000]");
   }
-  if (!IsLoopbackAddress(bind_address) && !insecure && (!tls || auth_token.empty())) {
+  if (!net::IsLoopbackAddress(bind_address) && !insecure && (!tls || auth_token.empty())) {
     return InvalidArgumentError(
         "refusing to serve " + bind_address +
         " without TLS (--tls-cert, --tls-key) and an auth "
@@ -66,7 +76,18 @@ StreamServer::StreamServer(SceneProducer* producer, const StreamServerOptions& o
       block_cache_(std::make_shared<BlockEncodeCache>(options.delta_map.cache_bytes)),
       options_(options),
       acceptor_(io_),
-      accept_backoff_timer_(io_) {}
+      accept_backoff_timer_(io_),
+      ledger_([&options] {
+        LedgerLimits l;
+        l.max_pending = options.max_pending_handshakes;
+        l.max_pending_per_prefix = options.max_pending_per_prefix;
+        l.max_accepts_per_prefix_per_s = options.max_accepts_per_prefix_per_s;
+        l.max_connections_per_host = options.max_connections_per_host;
+        l.max_sessions_per_host = options.max_sessions_per_host;
+        l.max_auth_failures_per_prefix = options.max_auth_failures_per_prefix;
+        l.auth_failure_window_s = options.auth_failure_window_s;
+        return l;
+      }()) {}
 
 StreamServer::~StreamServer() { Stop(); }
 
@@ -149,20 +170,20 @@ void StreamServer::ReaperLoop() {
   }
 }
 
-ConnectionLimits StreamServer::PendingLimits() const {
+ConnectionLimits StreamServer::PendingLimits(bool under_pressure) const {
   ConnectionLimits l;
   l.max_incoming_bytes = options_.max_pending_bytes;
-  l.first_message_timeout_s = options_.hello_timeout_s;
+  // Under pressure a handshake has a quarter of the time (at least half a second: a TLS
+  // handshake over a long path takes a few round trips).
+  l.first_message_timeout_s = under_pressure ? std::min(options_.hello_timeout_s,
+                                                        std::max(0.5, options_.hello_timeout_s / 4))
+                                             : options_.hello_timeout_s;
   l.idle_timeout_s = options_.idle_timeout_s;
   l.write_stall_timeout_s = options_.write_timeout_s;
+  l.min_read_bytes_per_s = options_.min_read_bytes_per_s;
+  l.read_rate_window_s = options_.read_rate_window_s;
   l.close_linger_s = std::min(1.0, options_.write_timeout_s);
   return l;
-}
-
-void StreamServer::TrackConnection(const std::string& address, int delta) {
-  int& n = connections_by_address_[address];
-  n += delta;
-  if (n <= 0) connections_by_address_.erase(address);
 }
 
 void StreamServer::Accept() {
@@ -197,20 +218,28 @@ void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
   const auto remote = socket.remote_endpoint(ec);
   if (ec) return;  // already gone
   const std::string address = remote.address().to_string();
-  const bool over = pending_ >= static_cast<std::size_t>(options_.max_pending_handshakes) ||
-                    pending_by_address_[address] >= options_.max_pending_per_address ||
-                    connections_by_address_[address] >= options_.max_connections_per_address;
-  if (over) {
+  const ConnectionLedger::AcceptDecision decision = ledger_.OnAccept(address, SteadyNowMicros());
+  if (!decision.accept) {
     // Closed at once, before anything is read or allocated for it.
     ++refused_;
-    if (pending_by_address_[address] == 0) pending_by_address_.erase(address);
-    if (connections_by_address_[address] == 0) connections_by_address_.erase(address);
+    security_log_.Warn("remote_server: refused a connection from {}: {}", address, decision.reason);
     socket.close(ec);
     return;
   }
+  if (decision.evict) {
+    auto it = pending_connections_.find(*decision.evict);
+    if (it != pending_connections_.end()) {
+      ++evicted_;
+      if (auto oldest = it->second.lock()) {
+        oldest->Close(proto::ByeCode::kTimeout,
+                      "evicted: the server's pending handshakes are full");
+      }
+    }
+  }
   net::ByteStream stream = options_.tls ? net::ByteStream(std::move(socket), options_.tls)
                                         : net::ByteStream(std::move(socket));
-  auto connection = std::make_shared<Connection>(std::move(stream), PendingLimits());
+  auto connection =
+      std::make_shared<Connection>(std::move(stream), PendingLimits(decision.under_pressure));
   if (options_.notsent_lowat_bytes > 0)
     (void)connection->SetNotSentLowat(options_.notsent_lowat_bytes);
   if (!options_.tcp_congestion.empty()) {
@@ -218,19 +247,14 @@ void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
       log::Warn("remote_server: {}", s.message());
     }
   }
-  ++pending_;
-  ++pending_by_address_[address];
-  TrackConnection(address, +1);
-  auto pending = std::make_shared<bool>(true);  // until its first message decided it
-  auto done_pending = [this, address, pending] {
-    if (!*pending) return;
-    *pending = false;
-    --pending_;
-    if (--pending_by_address_[address] <= 0) pending_by_address_.erase(address);
+  const std::uint64_t ticket = decision.ticket;
+  pending_connections_[ticket] = connection;
+  auto done_pending = [this, ticket] {
+    if (pending_connections_.erase(ticket) > 0) ledger_.PendingDone(ticket);
   };
   connection->AddCloseObserver([this, address, done_pending] {
     done_pending();
-    TrackConnection(address, -1);
+    ledger_.ConnectionClosed(address);
   });
   std::weak_ptr<Connection> weak = connection;
   // The first message decides what the connection is; a session then takes it over.
@@ -243,20 +267,45 @@ void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
 }
 
 void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto::Message message) {
+  const std::string& address = connection->peer_address();
+  const std::int64_t now = SteadyNowMicros();
+  if (std::holds_alternative<proto::Hello>(message) && !options_.auth_token.empty()) {
+    if (const std::optional<double> wait = ledger_.AuthThrottled(address, now)) {
+      ++sessions_refused_;
+      char text[160];
+      std::snprintf(text, sizeof(text),
+                    "too many failed authentications from this network: try again in %.0f s",
+                    std::ceil(*wait));
+      return connection->Close(proto::ByeCode::kRefused, text);
+    }
+  }
   AdmissionContext context;
   context.options = &options_;
   context.active_sessions = active_sessions();
   context.has_objects = producer_->has_objects();
   Admission admission = Admit(context, message);
   if (auto* refusal = std::get_if<Refusal>(&admission)) {
+    if (refusal->authentication_failed) {
+      ++auth_failures_;
+      ledger_.AuthFailed(address, now);
+      security_log_.Warn("remote_server: failed authentication from {}", connection->peer());
+    }
     return connection->Close(refusal->code, refusal->reason);
+  }
+  if (std::holds_alternative<NewSession>(admission)) {
+    if (const std::optional<std::string> why = ledger_.RefuseSession(address)) {
+      ++sessions_refused_;
+      security_log_.Warn("remote_server: refused a session from {}: {}", connection->peer(), *why);
+      return connection->Close(proto::ByeCode::kRefused, "refused: " + *why);
+    }
   }
   if (auto* join = std::get_if<JoinRequest>(&admission)) {
     auto session = FindSession(join->join.session_id);
     if (!session) {
       ++joins_refused_;
-      return connection->Close(proto::ByeCode::kRefused,
-                               "StreamJoin: no session " + std::to_string(join->join.session_id));
+      security_log_.Warn("remote_server: refused a join from {}: no session {}", connection->peer(),
+                         join->join.session_id);
+      return connection->Close(proto::ByeCode::kRefused, kJoinRefusedReason);
     }
     return session->AttachStream(join->join, connection);
   }
@@ -267,7 +316,8 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
   proto::JoinSecret join_secret;
   std::copy(secret->begin(), secret->end(), join_secret.begin());
   const auto& hello = std::get<proto::Hello>(message);
-  const std::uint64_t id = next_session_id_++;
+  const std::uint64_t id = NewSessionId();
+  if (id == 0) return connection->Close(proto::ByeCode::kInternalError, "no random session id");
   const std::uint8_t streams = plan.data_streams;
   const std::string condition = plan.condition.name;
   auto session =
@@ -277,6 +327,8 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
     sessions_[id] = session;
     ++closed_totals_.sessions_opened;
   }
+  ledger_.SessionOpened(address);
+  session_addresses_[id] = address;
   log::Info("remote_server: session {} from {} ({}, {}, {}{}, {} data streams)", id,
             connection->peer(), net::SanitizeForLog(hello.client_name), condition,
             proto::StreamModeToString(hello.stream_mode), connection->is_tls() ? ", TLS" : "",
@@ -286,16 +338,34 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
 
 void StreamServer::OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats,
                                    std::vector<double> send_queue_ms) {
+  if (auto it = session_addresses_.find(id); it != session_addresses_.end()) {
+    ledger_.SessionClosed(it->second);
+    session_addresses_.erase(it);
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (sessions_.erase(id) == 0) return;
   ++closed_totals_.sessions_closed;
   closed_totals_.frames_sent += final_stats.frames_sent;
   closed_totals_.frames_dropped += final_stats.frames_dropped;
+  closed_totals_.gaze_received += final_stats.gaze_received;
+  closed_totals_.gaze_dropped += final_stats.gaze_dropped;
   closed_totals_.tx_bytes += final_stats.tx_bytes;
   closed_totals_.rx_bytes += final_stats.rx_bytes;
   const std::size_t room = kMaxClosedSamples - std::min(kMaxClosedSamples, send_queue_ms_.size());
   send_queue_ms_.insert(send_queue_ms_.end(), send_queue_ms.begin(),
                         send_queue_ms.begin() + std::min(room, send_queue_ms.size()));
+}
+
+std::uint64_t StreamServer::NewSessionId() {
+  // Random, not sequential: an id says nothing about other sessions (their number, their age).
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    auto bytes = net::RandomBytes(sizeof(std::uint64_t));
+    if (!bytes.ok()) return 0;
+    std::uint64_t id = 0;
+    std::memcpy(&id, bytes->data(), sizeof(id));
+    if (id != 0 && !FindSession(id)) return id;
+  }
+  return 0;
 }
 
 std::shared_ptr<Session> StreamServer::FindSession(std::uint64_t id) {
@@ -320,6 +390,8 @@ StreamServerStats StreamServer::stats() const {
       const StreamServerStats live = session->stats();
       s.frames_sent += live.frames_sent;
       s.frames_dropped += live.frames_dropped;
+      s.gaze_received += live.gaze_received;
+      s.gaze_dropped += live.gaze_dropped;
       s.tx_bytes += live.tx_bytes;
       s.rx_bytes += live.rx_bytes;
       const auto& more = session->send_queue_samples_ms();
@@ -329,7 +401,10 @@ StreamServerStats StreamServer::stats() const {
     s.connections_refused = refused_;
     s.accept_backoffs = backoffs_;
     s.joins_refused = joins_refused_;
-    s.pending_handshakes = pending_;
+    s.pending_handshakes = ledger_.pending();
+    s.pending_evicted = evicted_;
+    s.auth_failures = auth_failures_;
+    s.sessions_refused = sessions_refused_;
     return s;
   };
   if (!started_ || io_.stopped()) return gather();

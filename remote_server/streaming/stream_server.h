@@ -9,9 +9,12 @@
 // flight, so frames wait where they can still be replaced (docs/streaming.md).
 //
 // Before a connection is authenticated it is bounded: `max_pending_handshakes` at once (and
-// `max_pending_per_address` from one address), `max_pending_bytes` per message, and its first
-// message within `hello_timeout_s` of connecting; every connection is closed after
-// `idle_timeout_s` without a message or `write_timeout_s` without write progress. A client that
+// `max_pending_per_prefix` from one /24 or /64, the oldest evicted at the cap), a connection
+// rate per prefix, `max_pending_bytes` per message, and its first message within
+// `hello_timeout_s` of connecting (less under pressure); failed authentications are throttled per
+// prefix; sessions are capped per host and in lifetime; every connection is closed after
+// `idle_timeout_s` without a message (control connections), `write_timeout_s` without write
+// progress or a read rate under `min_read_bytes_per_s`. A client that
 // misbehaves is sent a Bye with a code and the reason and dropped; the server and the other
 // clients go on. Binding a non-loopback address needs TLS and a token, or `insecure`.
 //
@@ -33,8 +36,10 @@
 #include <boost/asio.hpp>
 #include <boost/asio/ssl/context.hpp>
 
+#include "core/log.h"
 #include "core/statistics.h"
 #include "remote_server/streaming/connection.h"
+#include "remote_server/streaming/connection_ledger.h"
 #include "remote_server/streaming/delta_map.h"
 #include "remote_server/streaming/frame_encoder.h"
 #include "remote_server/streaming/rate_controller.h"
@@ -58,10 +63,21 @@ struct StreamServerOptions {
   double write_timeout_s = 10.0;  // a write that makes no progress this long drops the client
   std::uint32_t max_incoming_bytes = 1u << 16;  // per message of an authenticated client
   std::uint32_t max_pending_bytes = 20u << 10;  // per message before authentication
+  // Pre-authentication and per-peer limits (connection_ledger.h has the policy): a prefix is an
+  // IPv4 /24 or IPv6 /64, a host an IPv4 address or IPv6 /64.
   int max_pending_handshakes = 128;
-  int max_pending_per_address = 32;
-  int max_connections_per_address = 64;  // pending and established
-  int pipeline_threads = 2;              // per client: foveation and encoding workers
+  int max_pending_per_prefix = 32;
+  int max_accepts_per_prefix_per_s = 64;
+  int max_connections_per_host = 64;  // pending and established
+  int max_sessions_per_host = 8;
+  int max_auth_failures_per_prefix = 5;  // within auth_failure_window_s, then Hellos refused
+  double auth_failure_window_s = 30.0;
+  // A session ends after this long whatever it does (0 = never); a connection whose peer reads
+  // slower than `min_read_bytes_per_s` over `read_rate_window_s` while frames wait is dropped.
+  double max_session_s = 12 * 3600.0;
+  double min_read_bytes_per_s = 8192.0;
+  double read_rate_window_s = 10.0;
+  int pipeline_threads = 2;  // per client: foveation and encoding workers
   std::uint8_t max_parallel_streams = 16;
   // Latency-bounded sending: TCP_NOTSENT_LOWAT on every connection, bytes (0 = off).
   std::uint32_t notsent_lowat_bytes = 16u << 10;
@@ -80,10 +96,15 @@ struct StreamServerStats {
   std::uint64_t sessions_closed = 0;
   std::uint64_t frames_sent = 0;
   std::uint64_t frames_dropped = 0;  // replaced before they were sent
+  std::uint64_t gaze_received = 0;
+  std::uint64_t gaze_dropped = 0;  // over kMaxGazePerSecond (admission.h), not acted on
   std::uint64_t tx_bytes = 0;
   std::uint64_t rx_bytes = 0;
   std::uint64_t connections_refused = 0;  // over the pre-authentication limits
-  std::uint64_t accept_backoffs = 0;      // accept paused (descriptors exhausted)
+  std::uint64_t pending_evicted = 0;      // oldest pending closed for a new connection
+  std::uint64_t auth_failures = 0;
+  std::uint64_t sessions_refused = 0;  // per-host cap or authentication throttle
+  std::uint64_t accept_backoffs = 0;   // accept paused (descriptors exhausted)
   std::uint64_t joins_refused = 0;
   // Encoded -> last byte taken by the kernel, per frame sent, ms (every session).
   Summary send_queue_ms;  // median, p95, n (core/statistics.h)
@@ -125,15 +146,17 @@ class StreamServer {
   void Reap(std::thread thread);
   void NoteFramesHeld(std::size_t frames);
   void NoteJoinRefused() { ++joins_refused_; }
-  // Connections of `address` now open (pending or in sessions), maintained by Track/Untrack.
-  void TrackConnection(const std::string& address, int delta);
+  // Lines a peer can cause at will (refused joins, failed authentication) go here.
+  log::LimitedLog& security_log() { return security_log_; }
 
  private:
   void Accept();
   void OnAccepted(boost::asio::ip::tcp::socket socket);
   void OnFirstMessage(std::shared_ptr<Connection> connection, proto::Message message);
   void ReaperLoop();
-  ConnectionLimits PendingLimits() const;
+  // A random nonzero id no open session has (0: no randomness).
+  std::uint64_t NewSessionId();
+  ConnectionLimits PendingLimits(bool under_pressure) const;
 
   SceneProducer* producer_;
   std::shared_ptr<BlockEncodeCache> block_cache_;
@@ -144,15 +167,17 @@ class StreamServer {
   double accept_backoff_s_ = 0.0;
   std::thread io_thread_;
   std::uint16_t port_ = 0;
-  std::atomic<std::uint64_t> next_session_id_{1};
+  log::LimitedLog security_log_{20};
   mutable std::mutex mutex_;
   std::map<std::uint64_t, std::shared_ptr<Session>> sessions_;
   StreamServerStats closed_totals_;
   std::vector<double> send_queue_ms_;  // closed sessions' samples (bounded)
   // io thread only: pre-authentication bookkeeping.
-  std::size_t pending_ = 0;
-  std::map<std::string, int> pending_by_address_, connections_by_address_;
-  std::atomic<std::uint64_t> refused_{0}, backoffs_{0}, joins_refused_{0};
+  ConnectionLedger ledger_;
+  std::map<std::uint64_t, std::weak_ptr<Connection>> pending_connections_;  // by ledger ticket
+  std::map<std::uint64_t, std::string> session_addresses_;                  // by session id
+  std::atomic<std::uint64_t> refused_{0}, backoffs_{0}, joins_refused_{0}, evicted_{0},
+      auth_failures_{0}, sessions_refused_{0};
   std::atomic<std::size_t> max_frames_held_{0};
   // Reaper: pipeline threads of ended sessions, joined here.
   std::mutex reaper_mutex_;
@@ -162,8 +187,5 @@ class StreamServer {
   std::thread reaper_;
   bool started_ = false;
 };
-
-// Whether `address` is a loopback address (127.0.0.0/8, ::1).
-bool IsLoopbackAddress(const std::string& address);
 
 }  // namespace fr

@@ -1,6 +1,7 @@
 #include "core/statistics.h"
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -51,6 +52,39 @@ TEST(StatisticsTest, SummariseComputesMeanSdMedianAndP95) {
   EXPECT_DOUBLE_EQ(d.min, 1);
   EXPECT_DOUBLE_EQ(d.max, 5);
   EXPECT_EQ(d.n, 5u);
+}
+
+// Issue 37 L8: the client kept every frame's record for the whole run. A RunningSummary holds
+// at most its capacity: exact up to it, exact counts and moments beyond, sampled quantiles.
+TEST(StatisticsTest, ARunningSummaryIsExactUpToItsCapacityAndBoundedBeyond) {
+  RunningSummary small(1000);
+  std::vector<double> values;
+  for (int i = 0; i < 1000; ++i) {
+    values.push_back(std::fmod(i * 37.0, 101.0));
+    small.Add(values.back());
+  }
+  const Summary exact = Summarise(values);
+  const Summary running = small.summary();
+  EXPECT_TRUE(small.exact());
+  EXPECT_EQ(running.n, exact.n);
+  EXPECT_EQ(running.median, exact.median);
+  EXPECT_EQ(running.p95, exact.p95);
+  EXPECT_EQ(running.mean, exact.mean);
+
+  // 200 times the capacity of a uniform ramp 0..1: n, mean, min, max exact, the quantiles
+  // within 2 % of the range.
+  RunningSummary big(1000);
+  constexpr int kN = 200'000;
+  for (int i = 0; i < kN; ++i) big.Add(static_cast<double>((i * 7919) % kN) / (kN - 1));
+  const Summary b = big.summary();
+  EXPECT_FALSE(big.exact());
+  EXPECT_EQ(b.n, static_cast<std::size_t>(kN));
+  EXPECT_NEAR(b.mean, 0.5, 1e-9);
+  EXPECT_EQ(b.min, 0.0);
+  EXPECT_EQ(b.max, 1.0);
+  EXPECT_NEAR(b.median, 0.5, 0.02);
+  EXPECT_NEAR(b.p95, 0.95, 0.02);
+  EXPECT_NEAR(b.sd, std::sqrt(1.0 / 12.0), 1e-3);
 }
 
 }  // namespace

@@ -94,6 +94,24 @@ TEST(ConditionTest, CustomBoundsAndErrors) {
   EXPECT_NE(bad.status().message().find("F9"), std::string::npos);
 }
 
+// Issue 37 L1: `auto:` was parsed recursively, a level per prefix, before authentication.
+TEST(ConditionTest, AutoTakesOneLevelOnly) {
+  const auto one = ParseCondition("auto:F2");
+  ASSERT_TRUE(one.ok()) << one.status();
+  EXPECT_TRUE(one->adaptive);
+  EXPECT_EQ(one->name, "auto:F2");
+  std::string deep;
+  for (int i = 0; i < 818; ++i) deep += "auto:";
+  deep += "F2";
+  for (const std::string& text : {std::string("auto:auto:F2"), std::string("AUTO:auto"), deep}) {
+    const auto refused = ParseCondition(text);
+    ASSERT_FALSE(refused.ok()) << text;
+    EXPECT_NE(refused.status().message().find("not another auto"), std::string::npos)
+        << refused.status();
+    EXPECT_LT(refused.status().message().size(), 200u) << "the error echoes the whole text";
+  }
+}
+
 TEST(ConditionTest, RestRegionUsesTheFarPeripheralMar) {
   // F1's rest (> 18°) is sampled with the far-peripheral voxel: its range is [60, 110].
   const Condition f1 = *ParseCondition("F1");

@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -57,11 +58,12 @@ TEST(HardeningTest, AForgedStreamJoinClosesOnlyTheJoiningConnection) {
   };
   proto::JoinSecret wrong = welcome.join_secret;
   wrong[0] ^= 1;
+  // Each is given the same reason (issue 37 L3: the reason was an oracle for session ids).
   const Attempt attempts[] = {
-      {{welcome.session_id, 1, wrong}, "wrong join secret"},
-      {{welcome.session_id, 200, welcome.join_secret}, "not in 1.."},
-      {{welcome.session_id + 99, 1, welcome.join_secret}, "no session"},
-      {{welcome.session_id, 1, welcome.join_secret}, "already joined"},
+      {{welcome.session_id, 1, wrong}, kJoinRefusedReason},
+      {{welcome.session_id, 200, welcome.join_secret}, kJoinRefusedReason},
+      {{welcome.session_id + 99, 1, welcome.join_secret}, kJoinRefusedReason},
+      {{welcome.session_id, 1, welcome.join_secret}, kJoinRefusedReason},
   };
   for (const auto& a : attempts) {
     RawPeer attacker;
@@ -70,8 +72,7 @@ TEST(HardeningTest, AForgedStreamJoinClosesOnlyTheJoiningConnection) {
     auto bye = attacker.Receive();
     ASSERT_TRUE(bye.ok()) << bye.status();
     ASSERT_TRUE(std::holds_alternative<proto::Bye>(*bye));
-    EXPECT_NE(std::get<proto::Bye>(*bye).reason.find(a.expect), std::string::npos)
-        << std::get<proto::Bye>(*bye).reason;
+    EXPECT_EQ(std::get<proto::Bye>(*bye).reason, a.expect);
     EXPECT_TRUE(attacker.WaitClosed(5.0));
   }
   // The victim's frames keep arriving complete.
@@ -160,11 +161,11 @@ TEST(HardeningTest, CraftedDracoHeadersAreRefusedBeforeDecoding) {
 
 // --- Medium ---------------------------------------------------------------------------------
 
-// Connections that never say Hello used to be unlimited; now at most `max_pending_per_address`
-// wait per address, the rest are closed at once, and all of them at the Hello deadline.
+// Connections that never say Hello used to be unlimited; now at most `max_pending_per_prefix`
+// wait per /24, the rest are closed at once, and all of them at the Hello deadline.
 TEST(HardeningTest, PendingConnectionsAreCappedAndClosedAtTheHelloDeadline) {
   StreamServerOptions options;
-  options.max_pending_per_address = 8;
+  options.max_pending_per_prefix = 8;
   options.hello_timeout_s = 1.0;
   TestServer server(kSmallScene, 30.0, options);
   std::vector<std::unique_ptr<RawPeer>> idle;
@@ -258,7 +259,7 @@ TEST(HardeningTest, NonLoopbackBindNeedsTlsAndATokenOrInsecure) {
   Status s = o.Validate();
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("--insecure"), std::string::npos) << s;
-  o.auth_token = "t";
+  o.auth_token = "0123456789abcdef";
   EXPECT_FALSE(o.Validate().ok()) << "a token without TLS goes over the network in clear";
   o.insecure = true;
   EXPECT_TRUE(o.Validate().ok());
@@ -635,6 +636,284 @@ TEST(HardeningTest, ClientNamesAreSanitisedForLogs) {
   EXPECT_EQ(net::SanitizeForLog("viewer"), "viewer");
   EXPECT_EQ(net::SanitizeForLog("a\nb\x1b[31m"), "a\\x0ab\\x1b[31m");
   EXPECT_EQ(net::SanitizeForLog(std::string(100, 'x'), 8), "xxxxxxxx...");
+}
+
+// --- Second review (issue 37) ---------------------------------------------------------------
+
+// M4: data streams carry no client messages but got the control connection's idle deadline, so
+// every parallel session died at 30 s. Now only the control connection is held to it: a
+// parallel session outlives three idle deadlines while its client only gazes and pings.
+TEST(HardeningTest, AParallelSessionOutlivesTheIdleDeadlineOnItsDataStreams) {
+  StreamServerOptions options;
+  options.idle_timeout_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.port = server.port();
+  o.hello = PlainHello("F1");
+  o.hello.stream_mode = proto::StreamMode::kParallel;
+  o.hello.parallel_streams = 2;
+  ClientSession client(o, &assembler);
+  ASSERT_TRUE(client.Connect().ok());
+  ASSERT_EQ(client.welcome().stream_count, 2);
+  const std::int64_t start = SteadyNowMicros();
+  int complete = 0;
+  while (SteadyNowMicros() - start < 3'500'000 && !client.closed()) {
+    auto f = assembler.WaitPop(200);
+    if (f && f->complete) ++complete;
+  }
+  EXPECT_FALSE(client.closed()) << client.close_reason();
+  EXPECT_GT(complete, 10);
+  EXPECT_EQ(server.server().active_sessions(), 1u);
+}
+
+// M1: without --tls the token went into the plain Hello, whoever the peer was. Now the client
+// refuses before it says anything to a peer that is not this machine's loopback.
+TEST(HardeningTest, TheTokenNeverLeavesInClearForANonLoopbackPeer) {
+  const std::optional<std::string> address = testing::NonLoopbackLocalAddress();
+  if (!address) GTEST_SKIP() << "this machine has no non-loopback IPv4 address";
+  StreamServerOptions options;
+  options.bind_address = *address;
+  options.insecure = true;
+  options.auth_token = "0123456789abcdef0123456789abcdef";
+  TestServer server(kSmallScene, 30.0, options);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.host = *address;
+  o.port = server.port();
+  o.hello = PlainHello("F2");
+  o.hello.auth_token = options.auth_token;
+  ClientSession client(o, &assembler);
+  const Status s = client.Connect();
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("in clear"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("--tls"), std::string::npos) << s;
+  EXPECT_EQ(client.tx_bytes(), 0u) << "the Hello was written";
+  EXPECT_EQ(server.server().stats().sessions_opened, 0u);
+}
+
+// L2: every Gaze was acted on (1.9 M/s from one peer). Now at most kMaxGazePerSecond are, the
+// rest dropped and counted; the session goes on.
+TEST(HardeningTest, GazeBeyondATrackersRateIsDroppedAndCounted) {
+  TestServer server(kSmallScene);
+  RawPeer peer;
+  ASSERT_TRUE(peer.Connect(server.port()).ok());
+  ASSERT_TRUE(peer.Send(PlainHello("F2")).ok());
+  auto w = peer.Receive();
+  ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w));
+  constexpr int kSent = 6000;
+  std::vector<std::uint8_t> burst;
+  for (int i = 0; i < kSent; ++i) {
+    proto::Gaze g;
+    g.sequence = static_cast<std::uint32_t>(i);
+    g.direction = {0.0f, 0.0f, 1.0f};
+    g.head_pose = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    std::vector<std::uint8_t> one;
+    proto::EncodeMessage(g, &one);
+    burst.insert(burst.end(), one.begin(), one.end());
+  }
+  const std::int64_t start = SteadyNowMicros();
+  ASSERT_TRUE(peer.SendBytes(burst).ok());
+  StreamServerStats stats;
+  for (int i = 0; i < 500; ++i) {
+    stats = server.server().stats();
+    if (stats.gaze_received == kSent) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const double seconds = (SteadyNowMicros() - start) * 1e-6;
+  ASSERT_EQ(stats.gaze_received, static_cast<std::uint64_t>(kSent));
+  // At most one window's allowance per second that passed, plus the first window's.
+  const auto acted_on = stats.gaze_received - stats.gaze_dropped;
+  EXPECT_LE(acted_on, static_cast<std::uint64_t>(kMaxGazePerSecond * (1.0 + std::ceil(seconds))));
+  EXPECT_GE(acted_on, static_cast<std::uint64_t>(kMaxGazePerSecond));
+  EXPECT_EQ(server.server().active_sessions(), 1u);
+}
+
+// L3: session ids were sequential (the next one guessable, the count of sessions visible).
+TEST(HardeningTest, SessionIdsAreRandom) {
+  TestServer server(kSmallScene);
+  std::vector<std::uint64_t> ids;
+  for (int i = 0; i < 3; ++i) {
+    RawPeer peer;
+    ASSERT_TRUE(peer.Connect(server.port()).ok());
+    ASSERT_TRUE(peer.Send(PlainHello("F2")).ok());
+    auto w = peer.Receive();
+    ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w));
+    ids.push_back(std::get<proto::Welcome>(*w).session_id);
+  }
+  for (std::size_t i = 1; i < ids.size(); ++i) {
+    EXPECT_GT(ids[i] > ids[i - 1] ? ids[i] - ids[i - 1] : ids[i - 1] - ids[i], 1000u)
+        << ids[i - 1] << " then " << ids[i];
+  }
+}
+
+// Says Hello from `from` and returns the server's answer (Welcome or Bye).
+StatusOr<proto::Message> HelloFrom(RawPeer& peer, std::uint16_t port, const std::string& from,
+                                   const proto::Hello& hello = PlainHello("F2")) {
+  FR_RETURN_IF_ERROR(peer.Connect(port, "127.0.0.1", from));
+  FR_RETURN_IF_ERROR(peer.Send(hello));
+  return peer.Receive(5.0);
+}
+
+std::string ByeReason(const StatusOr<proto::Message>& m) {
+  if (!m.ok()) return "(" + m.status().ToString() + ")";
+  if (auto* bye = std::get_if<proto::Bye>(&*m)) return bye->reason;
+  return "(not a Bye)";
+}
+
+// M2: 128 pending handshakes in all were a lockout for 4 addresses x 32 idle connections. Now
+// the pending are counted per /24, and at the global cap a new connection evicts the oldest of
+// the prefix holding the most; those accepted under pressure have a shorter deadline.
+TEST(HardeningTest, HandshakeHoldersOnOtherPrefixesDoNotLockOutALegitimateClient) {
+  StreamServerOptions options;
+  options.max_pending_handshakes = 16;
+  options.max_pending_per_prefix = 8;
+  options.hello_timeout_s = 8.0;
+  TestServer server(kSmallScene, 30.0, options);
+  std::vector<std::unique_ptr<RawPeer>> holders;
+  for (const char* from : {"127.0.1.1", "127.0.2.1", "127.0.3.1"}) {
+    for (int i = 0; i < 8; ++i) {
+      holders.push_back(std::make_unique<RawPeer>());
+      ASSERT_TRUE(holders.back()->Connect(server.port(), "127.0.0.1", from).ok());
+    }
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_LE(server.server().stats().pending_handshakes, 16u);
+  int admitted = 0;
+  for (int i = 0; i < 9; ++i) {
+    RawPeer user;
+    auto answer = HelloFrom(user, server.port(), "127.0.0.1");
+    admitted += answer.ok() && std::holds_alternative<proto::Welcome>(*answer) ? 1 : 0;
+    // Holders come back as fast as they are evicted.
+    holders.push_back(std::make_unique<RawPeer>());
+    (void)holders.back()->Connect(server.port(), "127.0.0.1", "127.0.4.1");
+  }
+  EXPECT_EQ(admitted, 9);
+  EXPECT_GE(server.server().stats().pending_evicted, 8u);
+  // Accepted under pressure: closed well before the 8 s Hello deadline.
+  const std::int64_t start = SteadyNowMicros();
+  EXPECT_TRUE(holders.back()->WaitClosed(6.0));
+  EXPECT_LT((SteadyNowMicros() - start) * 1e-6, 6.0);
+}
+
+// L7: each accepted connection may cost a TLS handshake on the io thread; one prefix may open
+// at most `max_accepts_per_prefix_per_s` a second.
+TEST(HardeningTest, ConnectionsArePacedPerPrefix) {
+  StreamServerOptions options;
+  options.max_accepts_per_prefix_per_s = 10;
+  TestServer server(kSmallScene, 30.0, options);
+  std::vector<std::unique_ptr<RawPeer>> peers;
+  for (int i = 0; i < 40; ++i) {
+    peers.push_back(std::make_unique<RawPeer>());
+    (void)peers.back()->Connect(server.port(), "127.0.0.1", "127.0.5.1");
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_GE(server.server().stats().connections_refused, 10u);
+  RawPeer other;  // another prefix is not affected
+  auto answer = HelloFrom(other, server.port(), "127.0.6.1");
+  ASSERT_TRUE(answer.ok()) << answer.status();
+  EXPECT_TRUE(std::holds_alternative<proto::Welcome>(*answer)) << ByeReason(answer);
+}
+
+// M3: one address took every session slot with slow sessions. Now sessions are capped per host,
+// a peer that reads slower than the minimum rate while frames wait is dropped, and a session
+// ends at its maximum lifetime.
+TEST(HardeningTest, OneHostCannotTakeEverySessionSlot) {
+  StreamServerOptions options;
+  options.max_clients = 6;
+  options.max_sessions_per_host = 2;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer a, b, c, user;
+  for (RawPeer* p : {&a, &b}) {
+    auto w = HelloFrom(*p, server.port(), "127.0.0.2");
+    ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w)) << ByeReason(w);
+  }
+  auto refused = HelloFrom(c, server.port(), "127.0.0.2");
+  EXPECT_NE(ByeReason(refused).find("too many sessions from 127.0.0.2"), std::string::npos)
+      << ByeReason(refused);
+  auto welcome = HelloFrom(user, server.port(), "127.0.0.1");
+  ASSERT_TRUE(welcome.ok()) << welcome.status();
+  EXPECT_TRUE(std::holds_alternative<proto::Welcome>(*welcome)) << ByeReason(welcome);
+  EXPECT_GE(server.server().stats().sessions_refused, 1u);
+}
+
+TEST(HardeningTest, APeerReadingBelowTheMinimumRateIsDropped) {
+  StreamServerOptions options;
+  options.encoder.codec = codec::CodecId::kRaw;  // 1.15 MB chunks: frames always wait
+  options.notsent_lowat_bytes = 0;
+  options.min_read_bytes_per_s = 200'000;
+  options.read_rate_window_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  RawPeer slow;
+  slow.SetReceiveBuffer(4096);
+  auto w = HelloFrom(slow, server.port(), "127.0.0.1", PlainHello("FREF"));
+  ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w)) << ByeReason(w);
+  // About 20 kB/s (a Ping now and then keeps the idle deadline away): a tenth of the minimum.
+  std::array<std::uint8_t, 2048> buf;
+  boost::system::error_code ec;
+  const std::int64_t start = SteadyNowMicros();
+  while (!ec && server.server().active_sessions() > 0 && SteadyNowMicros() - start < 10'000'000) {
+    slow.socket().read_some(boost::asio::buffer(buf), ec);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_EQ(server.server().active_sessions(), 0u) << "still served after 10 s";
+  // Dropped with a reset: the kernel does not go on sending the megabytes it held (a frame of
+  // 1.15 MB was waiting); what the receive queue holds is read first.
+  std::size_t after = 0;
+  while (!ec && after < (8u << 20)) after += slow.socket().read_some(boost::asio::buffer(buf), ec);
+  EXPECT_EQ(ec, boost::asio::error::connection_reset) << ec.message();
+  EXPECT_LT(after, 1u << 20) << "the kernel went on sending after the drop";
+}
+
+TEST(HardeningTest, ASessionEndsAtItsMaximumLifetime) {
+  StreamServerOptions options;
+  options.max_session_s = 1.0;
+  TestServer server(kSmallScene, 30.0, options);
+  FrameAssembler assembler;
+  ClientSessionOptions o;
+  o.port = server.port();
+  o.hello = PlainHello("F2");
+  ClientSession client(o, &assembler);
+  ASSERT_TRUE(client.Connect().ok());
+  for (int i = 0; i < 400 && !client.closed(); ++i) {
+    (void)assembler.WaitPop(10);
+  }
+  ASSERT_TRUE(client.closed());
+  EXPECT_EQ(client.end().code, proto::ByeCode::kTimeout);
+  EXPECT_NE(client.end().reason.find("lifetime"), std::string::npos) << client.end().reason;
+}
+
+// L6: a token of any length was accepted and failed attempts were not throttled.
+TEST(HardeningTest, TokensHaveAMinimumLengthAndFailedAttemptsAreThrottled) {
+  StreamServerOptions short_token;
+  short_token.auth_token = "x";
+  const Status refused = short_token.Validate();
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("at least 16"), std::string::npos) << refused;
+
+  StreamServerOptions options;
+  options.auth_token = "0123456789abcdef0123456789abcdef";
+  options.max_auth_failures_per_prefix = 5;
+  TestServer server(kSmallScene, 30.0, options);
+  proto::Hello wrong = PlainHello("F2");
+  wrong.auth_token = "0123456789abcdef0123456789abcdeX";
+  for (int i = 0; i < 5; ++i) {
+    RawPeer guesser;
+    EXPECT_NE(ByeReason(HelloFrom(guesser, server.port(), "127.0.0.2", wrong))
+                  .find("authentication failed"),
+              std::string::npos);
+  }
+  proto::Hello right = PlainHello("F2");
+  right.auth_token = options.auth_token;
+  RawPeer throttled;  // even the right token, from the guessers' /24, until the window ends
+  EXPECT_NE(ByeReason(HelloFrom(throttled, server.port(), "127.0.0.3", right))
+                .find("too many failed authentications"),
+            std::string::npos);
+  RawPeer user;  // another prefix is not affected
+  auto w = HelloFrom(user, server.port(), "127.0.1.1", right);
+  ASSERT_TRUE(w.ok()) << w.status();
+  EXPECT_TRUE(std::holds_alternative<proto::Welcome>(*w)) << ByeReason(w);
+  EXPECT_EQ(server.server().stats().auth_failures, 5u);
 }
 
 }  // namespace

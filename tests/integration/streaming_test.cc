@@ -79,6 +79,21 @@ INSTANTIATE_TEST_SUITE_P(Modes, StreamModeTest,
                            return std::string(proto::StreamModeToString(param_info.param));
                          });
 
+// Issue 37 L8: the per-frame list is bounded; the summary still covers every frame.
+TEST(StreamingTest, ThePerFrameListIsBoundedAndTheSummaryCoversEveryFrame) {
+  TestServer server(kSmallScene);
+  ClientAppOptions o = SmallClient(server.port(), "F2");
+  o.render = false;
+  o.frames = 8;
+  o.max_frame_records = 3;
+  auto report = RunClient(o);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->frames.size(), 3u);
+  EXPECT_EQ(report->frame_records_dropped, 5u);
+  EXPECT_EQ(report->summary.frames_rendered, 8u);
+  EXPECT_EQ(report->summary.points_per_frame.n, 8u);
+}
+
 TEST(StreamingTest, SaveVideoPlaysTheRunAsItWasShown) {
   TestServer server(kSmallScene);
   ClientAppOptions o = SmallClient(server.port(), "F2");
@@ -523,7 +538,7 @@ TEST(StreamingTest, MalformedBytesDropThatClientOnly) {
 
 TEST(StreamingTest, BadConditionAndBadTokenAreRefusedWithAReason) {
   StreamServerOptions options;
-  options.auth_token = "sesame";
+  options.auth_token = "sesame-sesame-sesame";
   TestServer server(kSmallScene, 30.0, options);
   FrameAssembler assembler;
   ClientSessionOptions o;
@@ -533,7 +548,7 @@ TEST(StreamingTest, BadConditionAndBadTokenAreRefusedWithAReason) {
   const Status s = wrong.Connect();
   EXPECT_EQ(s.code(), StatusCode::kUnavailable);
   EXPECT_NE(s.message().find("authentication failed"), std::string::npos) << s;
-  o.hello.auth_token = "sesame";
+  o.hello.auth_token = "sesame-sesame-sesame";
   o.hello.condition = "F7";
   ClientSession bad(o, &assembler);
   const Status c = bad.Connect();

@@ -68,7 +68,8 @@ TEST(TlsTest, APlainClientCannotTalkToATlsServer) {
   ClientSession plain(o, &assembler);
   const Status s = plain.Connect();
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("TLS"), std::string::npos) << s;
+  // Issue 37 L8: docs/security.md promised this advice; the client said "End of file".
+  EXPECT_NE(s.message().find("this server uses TLS: connect with --tls"), std::string::npos) << s;
 }
 
 TEST(TlsTest, ATlsClientCannotTalkToAPlainServer) {

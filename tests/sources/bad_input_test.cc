@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "remote_server/sources/dataset_io.h"
 #include "remote_server/sources/source_factory.h"
 #include "remote_server/sources/source_player.h"
 #include "remote_server/sources/tum_layout_writer.h"
@@ -163,6 +164,43 @@ TEST(BadInputTest, SevenScenesFrameMissingInTheMiddleIsSkippedAndNumbersKept) {
   EXPECT_EQ(third->source_id, 3) << "frame-000002 is missing: the third frame is frame-000003";
   { std::ofstream(fs::path(dir) / "frame-000003.pose.txt", std::ios::trunc) << "1 0 0\n0 x 1\n"; }
   ExpectMessageHas((*s)->ReadFrame(2).status(), "frame-000003.pose.txt:2", "'x'");
+}
+
+// Issue 37 L5: a list file's absolute or '../' paths were followed out of the dataset folder.
+TEST(BadInputTest, PathsLeadingOutOfTheDatasetFolderAreRefused) {
+  for (const std::string& bad : {std::string("../elsewhere/0.png"), std::string("/etc/passwd"),
+                                 std::string("depth/../../0.png")}) {
+    const std::string dir = MakeIclDir();
+    {
+      std::ofstream a(fs::path(dir) / "associations.txt", std::ios::trunc);
+      a << "0.000000 depth/0.png 0.000000 rgb/0.png\n";
+      a << "1.000000 " << bad << " 1.000000 rgb/1.png\n";
+    }
+    auto s = OpenSource("icl:" + dir);
+    ASSERT_FALSE(s.ok()) << bad;
+    ExpectMessageHas(s.status(), "associations.txt:2", bad);
+  }
+}
+
+// Issue 37 L5: PNGs were decoded before their size was checked (a 778 kB PNG declaring
+// 20000 x 20000 16-bit pixels took the server to 5.9 GB). The header is read first.
+TEST(BadInputTest, AnImageDeclaringAHugeSizeIsRefusedBeforeDecoding) {
+  const std::string dir = MakeIclDir();
+  const std::string path = (fs::path(dir) / "depth" / "2.png").string();
+  {
+    // Signature, then an IHDR of 20000 x 20000, 16-bit greyscale (no data follows: a decoder
+    // would allocate before it found out).
+    const unsigned char header[] = {0x89, 'P',  'N', 'G', '\r', '\n', 0x1A, '\n', 0,    0, 0,
+                                    13,   'I',  'H', 'D', 'R',  0,    0,    0x4E, 0x20, 0, 0,
+                                    0x4E, 0x20, 16,  0,   0,    0,    0,    0,    0,    0, 0};
+    std::ofstream(path, std::ios::binary | std::ios::trunc)
+        .write(reinterpret_cast<const char*>(header), sizeof(header));
+  }
+  auto s = Open(dir);
+  ASSERT_TRUE(s);
+  ExpectMessageHas(s->ReadFrame(2).status(), "depth/2.png", "declares 20000x20000");
+  ExpectMessageHas(dataset_io::CheckDeclaredImageSize(path, 0, 0), "20000x20000", "beyond");
+  EXPECT_TRUE(s->ReadFrame(3).ok());
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <numeric>
 #include <vector>
 
@@ -382,6 +383,30 @@ TEST(RateControllerTest, IgnoresReceiptsOfFramesItNeverSent) {
   EXPECT_NEAR(rate.rate_bytes_per_s(), 500'000.0, 1.0);              // paced at 0.5 MB/s
   rate.OnReceipt(proto::FrameReceipt{1, 50'000, 1, 1, 0, 1, 0.0f});  // a replay
   EXPECT_NEAR(rate.rate_bytes_per_s(), 500'000.0, 1.0);
+}
+
+// Issue 37 L4: a receipt's times are the client's word; extreme ones overflowed int64 (UB, a
+// finding under UBSan) and could turn into any rate. Now they saturate and the rate stays in
+// its bounds.
+TEST(RateControllerTest, ExtremeReceiptTimesNeitherOverflowNorEscapeTheRateBounds) {
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  RateController rate;
+  const std::int64_t times[][2] = {{kMin, kMin}, {kMin, kMax}, {kMin, 1},
+                                   {0, kMax},    {kMax, kMax}, {kMin + 1, kMin + 2}};
+  std::uint64_t id = 1;
+  for (const auto& t : times) {
+    rate.OnFrameSent(id, 50'000, 0, 0);
+    rate.OnReceipt(proto::FrameReceipt{id, 50'000, 1, 1, t[0], t[1], 1e30f});
+    ++id;
+    const double r = rate.rate_bytes_per_s();
+    EXPECT_TRUE(std::isfinite(r)) << t[0] << " " << t[1];
+    EXPECT_GT(r, 0.0);
+    EXPECT_LE(r, RateControllerOptions{}.max_rate_bytes_per_s);
+    const double budget = rate.BudgetBytes(1.0 / 30, 0.1, 0, 0.0);
+    EXPECT_TRUE(std::isfinite(budget));
+    EXPECT_GE(budget, 0.0);
+  }
 }
 
 TEST(RateControllerTest, OptionsValidate) {

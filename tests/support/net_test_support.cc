@@ -1,5 +1,7 @@
 #include "tests/support/net_test_support.h"
 
+#include <ifaddrs.h>
+#include <netinet/in.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -93,8 +95,14 @@ TlsFiles MakeSelfSignedCertificate() {
 
 RawPeer::RawPeer() : socket_(io_), parser_(proto::kMaxPayloadBytes) {}
 
-Status RawPeer::Connect(std::uint16_t port, const std::string& host) {
+Status RawPeer::Connect(std::uint16_t port, const std::string& host, const std::string& from) {
   boost::system::error_code ec;
+  if (!from.empty()) {
+    const asio::ip::tcp::endpoint local(asio::ip::make_address(from), 0);
+    socket_.open(local.protocol(), ec);
+    if (!ec) socket_.bind(local, ec);
+    if (ec) return UnavailableError("bind " + from + ": " + ec.message());
+  }
   socket_.connect({asio::ip::make_address(host), port}, ec);
   return ec ? UnavailableError("connect: " + ec.message()) : Status::Ok();
 }
@@ -187,6 +195,20 @@ std::size_t ResidentBytes() {
   std::size_t pages_total = 0, pages_resident = 0;
   statm >> pages_total >> pages_resident;
   return pages_resident * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+
+std::optional<std::string> NonLoopbackLocalAddress() {
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return std::nullopt;
+  std::optional<std::string> found;
+  for (ifaddrs* i = list; i != nullptr && !found; i = i->ifa_next) {
+    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
+    const auto* in = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
+    const boost::asio::ip::address_v4 a(ntohl(in->sin_addr.s_addr));
+    if (!a.is_loopback()) found = a.to_string();
+  }
+  freeifaddrs(list);
+  return found;
 }
 
 }  // namespace fr::testing

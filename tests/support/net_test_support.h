@@ -26,7 +26,9 @@ TlsFiles MakeSelfSignedCertificate();
 class RawPeer {
  public:
   RawPeer();
-  Status Connect(std::uint16_t port, const std::string& host = "127.0.0.1");
+  // From `from` (a local address to bind, e.g. another 127.x.y.z) when it is not empty.
+  Status Connect(std::uint16_t port, const std::string& host = "127.0.0.1",
+                 const std::string& from = "");
   Status Send(const proto::Message& m);
   Status SendBytes(const std::vector<std::uint8_t>& bytes);
   // The next message, or an error (timeout, closed, malformed) within `timeout_s`.
@@ -66,6 +68,10 @@ class RawServer {
 
 // A Welcome as the real server would send it (the client accepts it).
 proto::Welcome PlausibleWelcome();
+
+// An IPv4 address of this machine that is not loopback (connections to it stay on this
+// machine), or nothing when it has none.
+std::optional<std::string> NonLoopbackLocalAddress();
 
 // Resident set size of this process, bytes (Linux /proc/self/statm).
 std::size_t ResidentBytes();
