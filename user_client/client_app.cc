@@ -11,6 +11,7 @@
 #include "core/clock.h"
 #include "core/files.h"
 #include "core/ply_io.h"
+#include "core/saturating.h"
 #include "core/validate.h"
 #include "gaze/angles.h"
 #include "user_client/block_map.h"
@@ -256,7 +257,10 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     rec.encoding_ms = frame.server.encoding_ms;
     const std::int64_t offset = session.clock_offset_us();
     rec.timed = frame.timed;
-    if (frame.timed) rec.transfer_ms = (frame.last_rx_us + offset - frame.send_time_us) / 1000.0;
+    // The server's times are its word: saturating arithmetic (core/saturating.h).
+    if (frame.timed)
+      rec.transfer_ms =
+          SaturatingSub(SaturatingAdd(frame.last_rx_us, offset), frame.send_time_us) / 1000.0;
     if (renderer) {
       // The head pose of this display, sampled once: the upload keeps what it can see.
       const GazeSample g = gaze->Sample((SteadyNowMicros() - start_us) * 1e-6);
@@ -292,9 +296,10 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
     }
     const std::int64_t done = SteadyNowMicros();
     session.set_processing_ms(rec.decoding_ms + rec.conversion_client_ms + rec.rendering_ms);
-    if (frame.timed) rec.e2e_ms = (done + offset - frame.capture_time_us) / 1000.0;
+    if (frame.timed)
+      rec.e2e_ms = SaturatingSub(SaturatingAdd(done, offset), frame.capture_time_us) / 1000.0;
     if (frame.timed && frame.gaze_sequence != 0) {
-      rec.gaze_to_photon_ms = (done - frame.gaze_client_time_us) / 1000.0;
+      rec.gaze_to_photon_ms = SaturatingSub(done, frame.gaze_client_time_us) / 1000.0;
       // The prediction horizon follows the measured latency (a slow average: one late frame
       // does not swing it).
       g2p_average_ms = g2p_average_ms < 0 ? rec.gaze_to_photon_ms

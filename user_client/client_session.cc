@@ -371,8 +371,8 @@ void ClientSession::SendReceipt(std::uint64_t frame_id, const FrameArrival& a) {
   r.chunk_count = a.count;
   r.client_processing_ms = std::clamp(processing_ms_.load(), 0.0f, 60000.0f);
   if (has_clock_offset()) {
-    r.first_rx_server_us = a.first_rx_us + clock_offset_us_;
-    r.complete_server_us = a.last_rx_us + clock_offset_us_;
+    r.first_rx_server_us = SaturatingAdd(a.first_rx_us, clock_offset_us_);
+    r.complete_server_us = SaturatingAdd(a.last_rx_us, clock_offset_us_);
   }
   ++receipts_sent_;
   SendOnControl(r, WriteClass::kReceipt);

@@ -91,7 +91,9 @@ void RateController::OnReceipt(const proto::FrameReceipt& receipt) {
     if (delivered_.size() >= 2) {
       double bytes = 0.0;
       for (const auto& d : delivered_) bytes += d.second;
-      const double span_s = (delivered_.back().first - delivered_.front().first) * 1e-6;
+      const double span_s =
+          static_cast<double>(SaturatingSub(delivered_.back().first, delivered_.front().first)) *
+          1e-6;
       if (span_s > 0.25) rate_ = std::max(rate_, bytes / (span_s + frame_interval_s_));
     }
   }
