@@ -8,6 +8,7 @@
 #include <spawn.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -187,10 +188,13 @@ std::string LastLine(const std::string& file) {
   return last;
 }
 
-// The soak's server requires this token (in $FR_AUTH_TOKEN for it and the real client): the
-// attackers that hold a session are insiders (a compromised client has the token); the guesser
-// does not.
+// The soak's server accepts three tokens (net/auth_tokens.h): a shared one, which the attackers
+// that hold a session use (insiders: a compromised client has the token; the guesser does not)
+// and the login probe too; the real client's own, identity "viewer" (in $FR_AUTH_TOKEN for it);
+// and an insider's own, identity "insider", which the token hog spends from many hosts.
 constexpr const char* kSoakToken = "soak-token-0123456789abcdef0123456789";
+constexpr const char* kViewerToken = "soak-viewer-0123456789abcdef012345";
+constexpr const char* kInsiderToken = "soak-insider-0123456789abcdef01234";
 
 proto::Hello SoakHello(const std::string& name, const std::string& token = kSoakToken) {
   proto::Hello h;
@@ -210,7 +214,8 @@ Status SoakOptions::Validate() const {
   if (!(min_fps_ratio >= 0.0 && min_fps_ratio <= 1.0))
     return InvalidArgumentError("--min-fps-ratio must be in [0, 1]");
   for (int n : {idle_connections, dribblers, ping_flooders, forged_joins, oversized_headers,
-                random_byte_peers, churn_connections, holders_per_network, slow_sessions}) {
+                random_byte_peers, churn_connections, holders_per_network, slow_sessions,
+                token_hog_hosts, max_sessions_per_token}) {
     if (n < 0 || n > 100000) return InvalidArgumentError("attack counts must be in 0..100000");
   }
   for (const auto& b : {server_binary, client_binary}) {
@@ -227,14 +232,23 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
   char hello_timeout[32], write_timeout[32];
   std::snprintf(hello_timeout, sizeof(hello_timeout), "%g", o.hello_timeout_s);
   std::snprintf(write_timeout, sizeof(write_timeout), "%g", o.write_timeout_s);
-  setenv("FR_AUTH_TOKEN", kSoakToken, 1);  // the server and the real client inherit it
+  const std::string token_file = (dir / "tokens").string();
+  {
+    std::ofstream tokens(token_file);
+    tokens << "# the soak's tokens\n"
+           << kSoakToken << "\nviewer " << kViewerToken << "\ninsider " << kInsiderToken << "\n";
+  }
+  if (chmod(token_file.c_str(), 0600) != 0) return IoError(token_file + ": cannot chmod 600");
+  setenv("FR_AUTH_TOKEN", kViewerToken, 1);  // the real client inherits it
+  const std::string per_token = std::to_string(o.max_sessions_per_token);
   const pid_t server =
       // The synthetic camera at the server's own priority: the soak measures what hostile peers
       // cost the client, and a camera rendered beneath them (the default, --synthetic-nice)
       // would slow with every busy neighbour on the machine, which a real camera does not.
       Spawn({o.server_binary, "--source", o.source, "--port", "0", "--port-file", port_file,
              "--hello-timeout", hello_timeout, "--write-timeout", write_timeout, "--synthetic-nice",
-             "0", "--read-rate-window", write_timeout},
+             "0", "--read-rate-window", write_timeout, "--auth-token-file", token_file,
+             "--max-sessions-per-token", per_token},
             (dir / "server.out").string(), (dir / "server.err").string());
   if (server < 0) return UnavailableError(o.server_binary + ": cannot start");
   std::uint16_t port = 0;
@@ -429,15 +443,15 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     for (int fd : fds) close(fd);
     add(Summarise("handshake holders, 4 networks", life, o.hello_timeout_s + o.slack_s));
   });
-  // Slow sessions from one host (M3): each reads ~2 kB/s and pings every 10 s; the per-host
-  // session cap refuses the surplus and the minimum read rate drops the rest.
-  attackers.emplace_back([&] {
+  // Sessions that read ~2 kB/s and ping every 10 s, one from each of `from` (an address per
+  // session); the minimum read rate drops those the session caps let in. Their lifetimes.
+  auto slow_sessions = [&](const std::vector<std::string>& from, const proto::Hello& hello) {
     std::vector<int> fds;
     const auto opened = Clock::now();
-    for (int i = 0; i < o.slow_sessions; ++i) {
-      const int fd = ConnectLoopback(port, 4096, "127.0.30.1");
+    for (const auto& address : from) {
+      const int fd = ConnectLoopback(port, 4096, address.c_str());
       if (fd < 0) continue;
-      SendAll(fd, Encode(SoakHello("slow session")));
+      SendAll(fd, Encode(hello));
       fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
       fds.push_back(fd);
     }
@@ -459,10 +473,30 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
       std::this_thread::sleep_for(std::chrono::milliseconds(500));
     }
     for (int fd : fds) close(fd);
-    // The read-rate window (the soak passes the write timeout) is judged at the next write
-    // or progress check: two windows, and the progress check's period.
-    add(Summarise("slow sessions from one host (2 kB/s)", life,
-                  2 * o.write_timeout_s + o.write_timeout_s / 4 + o.slack_s));
+    return life;
+  };
+  // The read-rate window (the soak passes the write timeout) is judged at the next write or
+  // progress check: two windows, and the progress check's period.
+  const double read_rate_deadline = 2 * o.write_timeout_s + o.write_timeout_s / 4 + o.slack_s;
+  // Slow sessions from one host (M3): the per-host session cap refuses the surplus.
+  attackers.emplace_back([&] {
+    const auto life = slow_sessions(std::vector<std::string>(o.slow_sessions, "127.0.30.1"),
+                                    SoakHello("slow session"));
+    add(Summarise("slow sessions from one host (2 kB/s)", life, read_rate_deadline));
+  });
+  // One insider's own token from many hosts, one session each (per-token cap): the sessions
+  // over the token's cap are refused at once, whatever host they come from.
+  attackers.emplace_back([&] {
+    std::vector<std::string> from;
+    for (int i = 0; i < o.token_hog_hosts; ++i)
+      from.push_back("127.0." + std::to_string(40 + i) + ".1");
+    const auto life = slow_sessions(from, SoakHello("token hog", kInsiderToken));
+    AttackResult r = Summarise("one token from " + std::to_string(o.token_hog_hosts) + " hosts",
+                               life, read_rate_deadline);
+    r.closed_at_once = static_cast<int>(std::count_if(
+        life.begin(), life.end(), [&](double l) { return l >= 0 && l <= immediate; }));
+    r.must_close_at_once = std::max(0, o.token_hog_hosts - o.max_sessions_per_token);
+    add(r);
   });
   // A gaze flood (L2): a session that reads everything and sends Gaze at ~100 k/s; the server
   // acts on at most 1 k/s and goes on. It is not closed: what it may cost is the real client's.
@@ -657,6 +691,11 @@ StatusOr<SoakResult> RunSoak(const SoakOptions& o) {
     if (!a.must_close && a.closed_by_server > 0) {
       result.failures.push_back(a.name + ": the server closed a connection it should serve");
     }
+    if (a.closed_at_once < a.must_close_at_once) {
+      result.failures.push_back(a.name + ": " + std::to_string(a.closed_at_once) +
+                                " closed at once, " + std::to_string(a.must_close_at_once) +
+                                " should have been");
+    }
     if (a.deadline_s > 0 && !a.within_deadline()) {
       result.failures.push_back(a.name + ": a connection lived " +
                                 std::to_string(a.max_lifetime_s) + " s");
@@ -807,6 +846,7 @@ nlohmann::json SoakToJson(const SoakResult& s, const std::vector<HostileServerCa
         {{"name", a.name},
          {"connections", a.connections},
          {"closed_by_server", a.closed_by_server},
+         {"closed_at_once", a.closed_at_once},
          {"max_lifetime_s", std::isfinite(a.max_lifetime_s) ? a.max_lifetime_s : -1.0},
          {"deadline_s", a.deadline_s}});
   }
@@ -835,11 +875,17 @@ std::string SoakTable(const SoakResult& s, const std::vector<HostileServerCase>&
                 s.client_fps_unattacked > 0 ? 100 * s.client_fps / s.client_fps_unattacked : 0.0,
                 s.client_e2e_median_ms, s.client_e2e_p95_ms, s.client_exit, s.logins_admitted,
                 s.logins, s.server_rss_start_mb, s.server_rss_max_mb);
-  os << line << "| attack | connections | closed by the server | longest lived s | deadline s |\n"
-     << "|---|---|---|---|---|\n";
+  os << line
+     << "| attack | connections | closed by the server | refused at once (policy) | longest "
+        "lived s | deadline s |\n"
+     << "|---|---|---|---|---|---|\n";
   for (const auto& a : s.attacks) {
-    std::snprintf(line, sizeof(line), "| %s | %d | %d | %.2f | %s |\n", a.name.c_str(),
-                  a.connections, a.closed_by_server, a.max_lifetime_s,
+    const std::string at_once =
+        a.must_close_at_once > 0
+            ? std::to_string(a.closed_at_once) + " (" + std::to_string(a.must_close_at_once) + ")"
+            : "-";
+    std::snprintf(line, sizeof(line), "| %s | %d | %d | %s | %.2f | %s |\n", a.name.c_str(),
+                  a.connections, a.closed_by_server, at_once.c_str(), a.max_lifetime_s,
                   a.deadline_s > 0 ? std::to_string(a.deadline_s).substr(0, 4).c_str()
                                    : (a.must_close ? "-" : "served"));
     os << line;

@@ -2,11 +2,11 @@
 // (separate processes) stream F2 while this process attacks the server with misbehaving peers
 // in parallel — idle connections, dribblers, ping floods that never read, forged joins,
 // oversized headers, random bytes, connect/disconnect churn, handshake holders on four other
-// networks, slow sessions from one host, a gaze flood, Hellos with hundreds of `auto:` levels —
-// bounded in count and time, on loopback only (127.x.y.z addresses stand for other networks),
-// while legitimate logins from yet another network must keep being admitted. Measured: the real
-// client's frame rate and latency, the server's resident memory, and how long each misbehaving
-// connection lived against its deadline.
+// networks, slow sessions from one host, one insider's token from many hosts, a gaze flood, Hellos
+// with hundreds of `auto:` levels — bounded in count and time, on loopback only (127.x.y.z
+// addresses stand for other networks), while legitimate logins from yet another network must keep
+// being admitted. Measured: the real client's frame rate and latency, the server's resident memory,
+// and how long each misbehaving connection lived against its deadline.
 //
 // The mirror image: user_client against hostile servers (no Welcome, 255 streams, a 64 MiB
 // header, a frame-id jump, a crafted Draco payload): its exit status, message and peak memory.
@@ -35,8 +35,10 @@ struct SoakOptions {
   int oversized_headers = 100;
   int random_byte_peers = 100;
   int churn_connections = 1000;
-  int holders_per_network = 32;  // idle connections from each of 4 other /24s
-  int slow_sessions = 16;        // from one host, reading ~2 kB/s
+  int holders_per_network = 32;    // idle connections from each of 4 other /24s
+  int slow_sessions = 16;          // from one host, reading ~2 kB/s
+  int token_hog_hosts = 8;         // one insider token, a slow session from each of these hosts
+  int max_sessions_per_token = 4;  // passed to the server
   // The client streams unattacked this long first; under attack it must keep min_fps_ratio of
   // that frame rate.
   double baseline_s = 5.0;
@@ -54,11 +56,13 @@ struct SoakOptions {
 
 struct AttackResult {
   std::string name;
-  int connections = 0;        // opened
-  int closed_by_server = 0;   // the server closed them (EOF or reset)
-  double max_lifetime_s = 0;  // connect to close, the longest
-  double deadline_s = 0;      // what the server's policy allows
-  bool must_close = true;     // false: a peer the server serves (its cost is the client's)
+  int connections = 0;         // opened
+  int closed_by_server = 0;    // the server closed them (EOF or reset)
+  double max_lifetime_s = 0;   // connect to close, the longest
+  double deadline_s = 0;       // what the server's policy allows
+  bool must_close = true;      // false: a peer the server serves (its cost is the client's)
+  int closed_at_once = 0;      // within a second (and the slack) of connecting
+  int must_close_at_once = 0;  // refused outright by the policy
   bool within_deadline() const { return max_lifetime_s <= deadline_s; }
 };
 

@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   app.add_option("--holders", o.holders_per_network,
                  "idle connections from each of four other networks");
   app.add_option("--slow-sessions", o.slow_sessions, "slow sessions from one host");
+  app.add_option("--token-hogs", o.token_hog_hosts,
+                 "hosts spending one insider's token, a slow session each");
   app.add_option("--baseline", o.baseline_s, "seconds the real client streams unattacked first");
   app.add_option("--min-fps-ratio", o.min_fps_ratio,
                  "the share of its unattacked frame rate the client must keep under attack");

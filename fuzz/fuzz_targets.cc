@@ -161,7 +161,7 @@ bool Handshake(const std::uint8_t* data, std::size_t size) {
   if (size < 3) return false;
   static const StreamServerOptions options = [] {
     StreamServerOptions o;
-    o.auth_token = "fuzz-token";
+    o.auth_tokens = net::AuthTokenTable::Shared("fuzz-token");
     o.max_clients = 2;
     return o;
   }();
@@ -181,7 +181,8 @@ bool Handshake(const std::uint8_t* data, std::size_t size) {
   bool accepted = false;
   if (auto* plan = std::get_if<NewSession>(&admission)) {
     const auto& hello = std::get<proto::Hello>(*first);
-    FR_FUZZ_CHECK(hello.auth_token == options.auth_token);  // a wrong token is never admitted
+    // A wrong token is never admitted.
+    FR_FUZZ_CHECK(hello.auth_token == options.auth_tokens.entries().front().token);
     FR_FUZZ_CHECK(context.active_sessions < static_cast<std::size_t>(options.max_clients));
     FR_FUZZ_CHECK(plan->condition.Validate().ok());
     FR_FUZZ_CHECK(plan->data_streams <= options.max_parallel_streams);

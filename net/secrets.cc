@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 
 #include <openssl/crypto.h>
 #include <openssl/rand.h>
@@ -30,21 +31,43 @@ bool ConstantTimeEqual(const std::string& a, const std::string& b) {
   return CRYPTO_memcmp(ha, hb, SHA256_DIGEST_LENGTH) == 0;
 }
 
+StatusOr<std::string> ReadSecretFile(const std::string& file) {
+  struct stat st;
+  if (stat(file.c_str(), &st) != 0) return NotFoundError(file + ": auth token file not found");
+  if ((st.st_mode & 077) != 0) {
+    return InvalidArgumentError(file +
+                                ": auth token file is readable by group or others (chmod 600 it)");
+  }
+  std::ifstream in(file);
+  std::ostringstream text;
+  if (!in || !(text << in.rdbuf())) return IoError(file + ": cannot read the auth token file");
+  return text.str();
+}
+
+std::vector<std::string> TokenLineFields(const std::string& line) {
+  std::istringstream in(line);
+  std::vector<std::string> fields;
+  for (std::string w; in >> w;) fields.push_back(w);
+  if (!fields.empty() && fields[0][0] == '#') fields.clear();
+  return fields;
+}
+
 StatusOr<std::string> LoadAuthToken(const std::string& file, const char* env_var) {
   if (!file.empty()) {
-    struct stat st;
-    if (stat(file.c_str(), &st) != 0) return NotFoundError(file + ": auth token file not found");
-    if ((st.st_mode & 077) != 0) {
-      return InvalidArgumentError(
-          file + ": auth token file is readable by group or others (chmod 600 it)");
+    auto text = ReadSecretFile(file);
+    if (!text.ok()) return text.status();
+    // The first entry: a user may be handed their line of the server's file as it is.
+    std::istringstream lines(*text);
+    for (std::string line; std::getline(lines, line);) {
+      const std::vector<std::string> f = TokenLineFields(line);
+      if (f.empty()) continue;
+      if (f.size() > 2) {
+        return InvalidArgumentError(file +
+                                    ": expected '<token>' or '<name> <token>' as its first entry");
+      }
+      return f.back();
     }
-    std::ifstream in(file);
-    std::string line;
-    if (!in || !std::getline(in, line)) return IoError(file + ": cannot read the auth token");
-    const auto b = line.find_first_not_of(" \t\r\n");
-    const auto e = line.find_last_not_of(" \t\r\n");
-    if (b == std::string::npos) return InvalidArgumentError(file + ": the auth token is empty");
-    return line.substr(b, e - b + 1);
+    return InvalidArgumentError(file + ": the auth token is empty");
   }
   if (env_var != nullptr) {
     if (const char* v = std::getenv(env_var); v != nullptr) return std::string(v);

@@ -105,7 +105,8 @@ int main(int argc, char** argv) {
   std::string token_file;
   fr::net::TlsServerConfig tls;
   app.add_option("--auth-token-file", token_file,
-                 "file holding the token clients must present (mode 600); default: $FR_AUTH_TOKEN");
+                 "file of the tokens clients must present, one a line: '<token>' (shared) or "
+                 "'<name> <token>' (a user's own; mode 600); default: $FR_AUTH_TOKEN (shared)");
   app.add_option("--tls-cert", tls.certificate_chain_file, "TLS certificate chain (PEM)");
   app.add_option("--tls-key", tls.private_key_file, "TLS private key (PEM)");
   app.add_flag("--insecure", options.insecure,
@@ -126,6 +127,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-clients", options.max_clients, "simultaneous clients");
   app.add_option("--max-sessions-per-host", options.max_sessions_per_host,
                  "simultaneous sessions from one IPv4 address or IPv6 /64 (default 8)");
+  app.add_option("--max-sessions-per-token", options.max_sessions_per_token,
+                 "simultaneous sessions of one named token, from any host (default 4; a shared "
+                 "token is bounded by --max-clients)");
   app.add_option("--max-session-time", options.max_session_s,
                  "seconds after which a session ends whatever it does (0 = never; default 43200)");
   app.add_option("--min-read-rate", options.min_read_bytes_per_s,
@@ -199,9 +203,9 @@ int main(int argc, char** argv) {
   auto es = fr::foveation::EccentricitySampleFromString(eccentricity_sample);
   if (!es.ok()) return Fail(es.status());
   options.encoder.foveation.eccentricity_sample = *es;
-  auto token = fr::net::LoadAuthToken(token_file, fr::net::kAuthTokenEnv);
-  if (!token.ok()) return Fail(token.status().WithContext("--auth-token-file"));
-  options.auth_token = *token;
+  auto tokens = fr::net::AuthTokenTable::Load(token_file, fr::net::kAuthTokenEnv);
+  if (!tokens.ok()) return Fail(tokens.status().WithContext("--auth-token-file"));
+  options.auth_tokens = *std::move(tokens);
   if (!tls.certificate_chain_file.empty() || !tls.private_key_file.empty()) {
     auto context = fr::net::MakeServerTlsContext(tls);
     if (!context.ok()) return Fail(context.status());

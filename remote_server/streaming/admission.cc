@@ -22,9 +22,12 @@ Admission Admit(const AdmissionContext& context, const proto::Message& first) {
                                                  " is not supported (server speaks " +
                                                  std::to_string(proto::kProtocolVersion) + ")"};
   }
-  if (!options.auth_token.empty() &&
-      !net::ConstantTimeEqual(hello->auth_token, options.auth_token)) {
-    return Refusal{proto::ByeCode::kRefused, "Hello: authentication failed", true};
+  const net::AuthIdentity* identity = nullptr;
+  if (!options.auth_tokens.empty()) {
+    identity = options.auth_tokens.Match(hello->auth_token);
+    if (identity == nullptr) {
+      return Refusal{proto::ByeCode::kRefused, "Hello: authentication failed", true};
+    }
   }
   if (context.active_sessions >= static_cast<std::size_t>(options.max_clients)) {
     return Refusal{proto::ByeCode::kRefused,
@@ -36,6 +39,7 @@ Admission Admit(const AdmissionContext& context, const proto::Message& first) {
     return Refusal{proto::ByeCode::kRefused, "Hello: " + condition.status().message()};
   }
   NewSession plan;
+  if (identity != nullptr) plan.identity = identity->name;
   if (!hello->object_filter.empty()) {
     auto f = proto::ParseObjectFilter(hello->object_filter);
     if (!f.ok()) return Refusal{proto::ByeCode::kRefused, "Hello: " + f.status().message()};

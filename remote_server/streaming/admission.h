@@ -28,6 +28,7 @@ struct AdmissionContext {
 };
 
 struct NewSession {
+  std::string identity;  // the token's named identity; "" for a shared token or none
   foveation::Condition condition;
   proto::ObjectFilter filter;
   std::uint8_t data_streams = 0;  // parallel mode: extra connections

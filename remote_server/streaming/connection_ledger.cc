@@ -76,21 +76,30 @@ void ConnectionLedger::ConnectionClosed(const std::string& address) {
   Decrement(&connections_per_host_, net::HostKey(address));
 }
 
-std::optional<std::string> ConnectionLedger::RefuseSession(const std::string& address) const {
+std::optional<std::string> ConnectionLedger::RefuseSession(const std::string& address,
+                                                           const std::string& identity) const {
   const std::string host = net::HostKey(address);
   auto it = sessions_per_host_.find(host);
   if (it != sessions_per_host_.end() && it->second >= limits_.max_sessions_per_host) {
     return "too many sessions from " + host + " (" + std::to_string(it->second) + ")";
   }
+  if (!identity.empty()) {
+    auto id = sessions_per_identity_.find(identity);
+    if (id != sessions_per_identity_.end() && id->second >= limits_.max_sessions_per_identity) {
+      return "too many sessions for " + identity + " (" + std::to_string(id->second) + ")";
+    }
+  }
   return std::nullopt;
 }
 
-void ConnectionLedger::SessionOpened(const std::string& address) {
+void ConnectionLedger::SessionOpened(const std::string& address, const std::string& identity) {
   ++sessions_per_host_[net::HostKey(address)];
+  if (!identity.empty()) ++sessions_per_identity_[identity];
 }
 
-void ConnectionLedger::SessionClosed(const std::string& address) {
+void ConnectionLedger::SessionClosed(const std::string& address, const std::string& identity) {
   Decrement(&sessions_per_host_, net::HostKey(address));
+  if (!identity.empty()) Decrement(&sessions_per_identity_, identity);
 }
 
 void ConnectionLedger::AuthFailed(const std::string& address, std::int64_t now_us) {

@@ -14,7 +14,10 @@
 //   accepts              at most `max_accepts_per_prefix_per_s` per prefix (each may cost a TLS
 //                        handshake on the io thread).
 //   connections          at most `max_connections_per_host` open per host, pending or not.
-//   sessions             at most `max_sessions_per_host` per host.
+//   sessions             at most `max_sessions_per_host` per host, and at most
+//                        `max_sessions_per_identity` per named identity (a user's own token,
+//                        net/auth_tokens.h) wherever they connect from; a shared token's
+//                        sessions are bounded by the server's max_clients alone.
 //   failed auth          `max_auth_failures_per_prefix` within `auth_failure_window_s`, then
 //                        every Hello from the prefix is refused until the window ends.
 // Memory: the rate and failure tables are pruned of expired entries beyond kMaxTrackedPrefixes.
@@ -35,6 +38,7 @@ struct LedgerLimits {
   int max_accepts_per_prefix_per_s = 64;
   int max_connections_per_host = 64;
   int max_sessions_per_host = 8;
+  int max_sessions_per_identity = 4;
   int max_auth_failures_per_prefix = 5;
   double auth_failure_window_s = 30.0;
 };
@@ -59,11 +63,13 @@ class ConnectionLedger {
   void PendingDone(std::uint64_t ticket);
   void ConnectionClosed(const std::string& address);
 
-  // A Hello from `address` passed authentication and asks for a session: the reason it may not
-  // have one, or nothing (then call SessionOpened / SessionClosed).
-  std::optional<std::string> RefuseSession(const std::string& address) const;
-  void SessionOpened(const std::string& address);
-  void SessionClosed(const std::string& address);
+  // A Hello from `address` passed authentication as `identity` (a named identity, or "" for a
+  // shared token or none) and asks for a session: the reason it may not have one, or nothing
+  // (then call SessionOpened / SessionClosed with the same arguments).
+  std::optional<std::string> RefuseSession(const std::string& address,
+                                           const std::string& identity) const;
+  void SessionOpened(const std::string& address, const std::string& identity);
+  void SessionClosed(const std::string& address, const std::string& identity);
 
   // Failed authentication from `address`; and whether Hellos from its prefix are refused now
   // (seconds until they are not).
@@ -83,7 +89,8 @@ class ConnectionLedger {
   LedgerLimits limits_;
   std::uint64_t next_ticket_ = 1;
   std::map<std::uint64_t, Pending> pending_;  // by ticket: oldest first
-  std::map<std::string, int> pending_per_prefix_, connections_per_host_, sessions_per_host_;
+  std::map<std::string, int> pending_per_prefix_, connections_per_host_, sessions_per_host_,
+      sessions_per_identity_;
   std::map<std::string, RateWindow> accepts_, auth_failures_;  // by prefix
 };
 

@@ -124,10 +124,15 @@ Status RunServer(const ServerAppOptions& o) {
   if (!o.port_file.empty()) {
     std::ofstream(o.port_file) << server.port() << "\n";
   }
+  const std::size_t tokens = o.server.auth_tokens.size();
+  const std::string auth = tokens == 0 ? ""
+                           : tokens == 1
+                               ? ", token required"
+                               : ", one of " + std::to_string(tokens) + " tokens required";
   log::Info("remote_server: {} ({}, {} frames, {}x{}) on {}:{}, codec {}{}{}", info.uri, info.kind,
             info.frame_count, info.intrinsics.width, info.intrinsics.height, o.server.bind_address,
             server.port(), codec::CodecIdToString(o.server.encoder.codec),
-            o.server.tls ? ", TLS" : "", o.server.auth_token.empty() ? "" : ", token required");
+            o.server.tls ? ", TLS" : "", auth);
 
   const StageTimer uptime;
   ServeUntilDone(o, producer, server);

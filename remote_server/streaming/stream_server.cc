@@ -38,7 +38,7 @@ Status StreamServerOptions::Validate() const {
   }
   if (max_parallel_streams < 1) return InvalidArgumentError("max_parallel_streams must be >= 1");
   if (max_pending_handshakes < 1 || max_pending_per_prefix < 1 || max_connections_per_host < 1 ||
-      max_sessions_per_host < 1 || max_accepts_per_prefix_per_s < 1 ||
+      max_sessions_per_host < 1 || max_sessions_per_token < 1 || max_accepts_per_prefix_per_s < 1 ||
       max_auth_failures_per_prefix < 1) {
     return InvalidArgumentError("connection limits must be >= 1");
   }
@@ -48,10 +48,8 @@ Status StreamServerOptions::Validate() const {
         "auth_failure_window_s and read_rate_window_s must be > 0, max_session_s and "
         "min_read_bytes_per_s >= 0");
   }
-  if (!auth_token.empty() && auth_token.size() < net::kMinAuthTokenBytes) {
-    return InvalidArgumentError("the auth token has " + std::to_string(auth_token.size()) +
-                                " bytes; at least " + std::to_string(net::kMinAuthTokenBytes) +
-                                " are needed (scripts/make-auth-token.sh makes a good one)");
+  if (auto checked = net::AuthTokenTable::FromEntries(auth_tokens.entries()); !checked.ok()) {
+    return checked.status();
   }
   if (max_pending_bytes < 1024 || max_incoming_bytes < max_pending_bytes) {
     return InvalidArgumentError("max_pending_bytes must be >= 1024 and at most max_incoming_bytes");
@@ -59,7 +57,7 @@ Status StreamServerOptions::Validate() const {
   if (!(default_target_latency_ms >= 10.0 && default_target_latency_ms <= 10000.0)) {
     return InvalidArgumentError("default_target_latency_ms must be in [10, 10000]");
   }
-  if (!net::IsLoopbackAddress(bind_address) && !insecure && (!tls || auth_token.empty())) {
+  if (!net::IsLoopbackAddress(bind_address) && !insecure && (!tls || auth_tokens.empty())) {
     return InvalidArgumentError(
         "refusing to serve " + bind_address +
         " without TLS (--tls-cert, --tls-key) and an auth "
@@ -84,6 +82,7 @@ StreamServer::StreamServer(SceneProducer* producer, const StreamServerOptions& o
         l.max_accepts_per_prefix_per_s = options.max_accepts_per_prefix_per_s;
         l.max_connections_per_host = options.max_connections_per_host;
         l.max_sessions_per_host = options.max_sessions_per_host;
+        l.max_sessions_per_identity = options.max_sessions_per_token;
         l.max_auth_failures_per_prefix = options.max_auth_failures_per_prefix;
         l.auth_failure_window_s = options.auth_failure_window_s;
         return l;
@@ -269,7 +268,7 @@ void StreamServer::OnAccepted(asio::ip::tcp::socket socket) {
 void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto::Message message) {
   const std::string& address = connection->peer_address();
   const std::int64_t now = SteadyNowMicros();
-  if (std::holds_alternative<proto::Hello>(message) && !options_.auth_token.empty()) {
+  if (std::holds_alternative<proto::Hello>(message) && !options_.auth_tokens.empty()) {
     if (const std::optional<double> wait = ledger_.AuthThrottled(address, now)) {
       ++sessions_refused_;
       char text[160];
@@ -292,8 +291,8 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
     }
     return connection->Close(refusal->code, refusal->reason);
   }
-  if (std::holds_alternative<NewSession>(admission)) {
-    if (const std::optional<std::string> why = ledger_.RefuseSession(address)) {
+  if (auto* plan = std::get_if<NewSession>(&admission)) {
+    if (const std::optional<std::string> why = ledger_.RefuseSession(address, plan->identity)) {
       ++sessions_refused_;
       security_log_.Warn("remote_server: refused a session from {}: {}", connection->peer(), *why);
       return connection->Close(proto::ByeCode::kRefused, "refused: " + *why);
@@ -320,6 +319,7 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
   if (id == 0) return connection->Close(proto::ByeCode::kInternalError, "no random session id");
   const std::uint8_t streams = plan.data_streams;
   const std::string condition = plan.condition.name;
+  const std::string identity = plan.identity;
   auto session =
       std::make_shared<Session>(this, id, connection, hello, std::move(plan), join_secret);
   {
@@ -327,10 +327,11 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
     sessions_[id] = session;
     ++closed_totals_.sessions_opened;
   }
-  ledger_.SessionOpened(address);
-  session_addresses_[id] = address;
-  log::Info("remote_server: session {} from {} ({}, {}, {}{}, {} data streams)", id,
-            connection->peer(), net::SanitizeForLog(hello.client_name), condition,
+  ledger_.SessionOpened(address, identity);
+  session_peers_[id] = SessionPeer{address, identity};
+  log::Info("remote_server: session {} from {}{}{} ({}, {}, {}{}, {} data streams)", id,
+            connection->peer(), identity.empty() ? "" : " as ", identity,
+            net::SanitizeForLog(hello.client_name), condition,
             proto::StreamModeToString(hello.stream_mode), connection->is_tls() ? ", TLS" : "",
             streams);
   session->Start();
@@ -338,9 +339,9 @@ void StreamServer::OnFirstMessage(std::shared_ptr<Connection> connection, proto:
 
 void StreamServer::OnSessionClosed(std::uint64_t id, const StreamServerStats& final_stats,
                                    std::vector<double> send_queue_ms) {
-  if (auto it = session_addresses_.find(id); it != session_addresses_.end()) {
-    ledger_.SessionClosed(it->second);
-    session_addresses_.erase(it);
+  if (auto it = session_peers_.find(id); it != session_peers_.end()) {
+    ledger_.SessionClosed(it->second.address, it->second.identity);
+    session_peers_.erase(it);
   }
   std::lock_guard<std::mutex> lock(mutex_);
   if (sessions_.erase(id) == 0) return;

@@ -38,6 +38,7 @@
 
 #include "core/log.h"
 #include "core/statistics.h"
+#include "net/auth_tokens.h"
 #include "remote_server/streaming/connection.h"
 #include "remote_server/streaming/connection_ledger.h"
 #include "remote_server/streaming/delta_map.h"
@@ -52,7 +53,8 @@ struct StreamServerOptions {
   std::uint16_t port = 0;  // 0 = any free port (see StreamServer::port())
   FrameEncoderOptions encoder;
   std::string default_condition = "F2";  // when Hello names none
-  std::string auth_token;                // required in Hello when not empty (constant-time)
+  // Tokens a Hello must carry one of, when not empty (net/auth_tokens.h: shared or per user).
+  net::AuthTokenTable auth_tokens;
   // TLS for every connection when set (net/tls.h MakeServerTlsContext).
   std::shared_ptr<boost::asio::ssl::context> tls;
   // Allows a non-loopback bind without TLS and a token.
@@ -70,6 +72,7 @@ struct StreamServerOptions {
   int max_accepts_per_prefix_per_s = 64;
   int max_connections_per_host = 64;  // pending and established
   int max_sessions_per_host = 8;
+  int max_sessions_per_token = 4;        // per named identity (a shared token: max_clients only)
   int max_auth_failures_per_prefix = 5;  // within auth_failure_window_s, then Hellos refused
   double auth_failure_window_s = 30.0;
   // A session ends after this long whatever it does (0 = never); a connection whose peer reads
@@ -175,7 +178,10 @@ class StreamServer {
   // io thread only: pre-authentication bookkeeping.
   ConnectionLedger ledger_;
   std::map<std::uint64_t, std::weak_ptr<Connection>> pending_connections_;  // by ledger ticket
-  std::map<std::uint64_t, std::string> session_addresses_;                  // by session id
+  struct SessionPeer {
+    std::string address, identity;  // as given to the ledger
+  };
+  std::map<std::uint64_t, SessionPeer> session_peers_;  // by session id
   std::atomic<std::uint64_t> refused_{0}, backoffs_{0}, joins_refused_{0}, evicted_{0},
       auth_failures_{0}, sessions_refused_{0};
   std::atomic<std::size_t> max_frames_held_{0};

@@ -35,7 +35,7 @@ TEST(SoakTest, HostilePeersCostOnlyTheirOwnConnections) {
   ASSERT_TRUE(soak.ok()) << soak.status();
   EXPECT_TRUE(soak->passed) << SoakTable(*soak, {});
   EXPECT_EQ(soak->client_exit, 0);
-  ASSERT_GE(soak->attacks.size(), 13u);
+  ASSERT_GE(soak->attacks.size(), 14u);
   for (const auto& a : soak->attacks) {
     EXPECT_EQ(a.closed_by_server, a.must_close ? a.connections : 0) << a.name;
   }

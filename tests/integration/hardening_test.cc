@@ -13,6 +13,7 @@
 
 #include "codec/internal/codecs.h"
 #include "core/clock.h"
+#include "net/auth_tokens.h"
 #include "net/secrets.h"
 #include "remote_server/streaming/admission.h"
 #include "tests/support/net_test_support.h"
@@ -259,7 +260,7 @@ TEST(HardeningTest, NonLoopbackBindNeedsTlsAndATokenOrInsecure) {
   Status s = o.Validate();
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("--insecure"), std::string::npos) << s;
-  o.auth_token = "0123456789abcdef";
+  o.auth_tokens = net::AuthTokenTable::Shared("0123456789abcdef");
   EXPECT_FALSE(o.Validate().ok()) << "a token without TLS goes over the network in clear";
   o.insecure = true;
   EXPECT_TRUE(o.Validate().ok());
@@ -292,6 +293,48 @@ TEST(HardeningTest, TheTokenComesFromAPrivateFileOrTheEnvironment) {
   EXPECT_TRUE(net::ConstantTimeEqual(std::string("abc"), std::string("abc")));
   EXPECT_FALSE(net::ConstantTimeEqual(std::string("abc"), std::string("abd")));
   EXPECT_FALSE(net::ConstantTimeEqual(std::string("abc"), std::string("abcd")));
+}
+
+TEST(HardeningTest, ATokenFileGivesEachUserAnIdentityAndRefusesAmbiguousOnes) {
+  auto t = net::AuthTokenTable::Parse(
+      "# tokens\n\n  shared-0123456789abcdef  \nalice alice-0123456789abcdef\n"
+      "bob\tbob-0123456789abcdef01\n",
+      "tokens.txt");
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->size(), 3u);
+  EXPECT_TRUE(t->entries()[0].shared());
+  ASSERT_NE(t->Match("alice-0123456789abcdef"), nullptr);
+  EXPECT_EQ(t->Match("alice-0123456789abcdef")->name, "alice");
+  EXPECT_EQ(t->Match("bob-0123456789abcdef01")->name, "bob");
+  EXPECT_TRUE(t->Match("shared-0123456789abcdef")->shared());
+  EXPECT_EQ(t->Match("alice"), nullptr);
+  EXPECT_EQ(t->Match(""), nullptr);
+  EXPECT_EQ(t->Match("alice-0123456789abcdeF"), nullptr);
+  // Each mistake is named with its line.
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"alice alice-0123456789abcdef\nalice other-0123456789abcdef\n", "tokens.txt:2"},
+      {"alice same-0123456789abcdef0\nbob same-0123456789abcdef0\n", "same as an earlier"},
+      {"a b c\n", "tokens.txt:1"},
+      {"alice short\n", "at least 16"},
+      {"al/ice alice-0123456789abcdef\n", "outside [A-Za-z0-9._@-]"},
+      {"# only a comment\n", "no token"},
+  };
+  for (const auto& [text, expected] : bad) {
+    auto r = net::AuthTokenTable::Parse(text, "tokens.txt");
+    ASSERT_FALSE(r.ok()) << text;
+    EXPECT_NE(r.status().message().find(expected), std::string::npos) << r.status();
+  }
+  // A user handed their line of the server's file: the client takes the token field.
+  const std::string dir = testing::MakeScratchDir("token-line");
+  const std::string file = dir + "/mine";
+  std::ofstream(file) << "# mine\nalice alice-0123456789abcdef\n";
+  std::filesystem::permissions(file, std::filesystem::perms::owner_read);
+  auto mine = net::LoadAuthToken(file, nullptr);
+  ASSERT_TRUE(mine.ok()) << mine.status();
+  EXPECT_EQ(*mine, "alice-0123456789abcdef");
+  auto table = net::AuthTokenTable::Load(file, nullptr);
+  ASSERT_TRUE(table.ok()) << table.status();
+  EXPECT_EQ(table->entries()[0].name, "alice");
 }
 
 // ~Session used to join its pipeline thread on the io thread: a client leaving while its frame
@@ -675,14 +718,14 @@ TEST(HardeningTest, TheTokenNeverLeavesInClearForANonLoopbackPeer) {
   StreamServerOptions options;
   options.bind_address = *address;
   options.insecure = true;
-  options.auth_token = "0123456789abcdef0123456789abcdef";
+  options.auth_tokens = net::AuthTokenTable::Shared("0123456789abcdef0123456789abcdef");
   TestServer server(kSmallScene, 30.0, options);
   FrameAssembler assembler;
   ClientSessionOptions o;
   o.host = *address;
   o.port = server.port();
   o.hello = PlainHello("F2");
-  o.hello.auth_token = options.auth_token;
+  o.hello.auth_token = "0123456789abcdef0123456789abcdef";
   ClientSession client(o, &assembler);
   const Status s = client.Connect();
   ASSERT_FALSE(s.ok());
@@ -883,16 +926,63 @@ TEST(HardeningTest, ASessionEndsAtItsMaximumLifetime) {
   EXPECT_NE(client.end().reason.find("lifetime"), std::string::npos) << client.end().reason;
 }
 
+// M3 (per token): a user's own token opens at most `max_sessions_per_token` sessions, from
+// whatever hosts; other users and the shared token are not affected.
+TEST(HardeningTest, OneUsersTokenCannotTakeEverySessionSlotFromManyHosts) {
+  StreamServerOptions options;
+  options.max_clients = 8;
+  options.max_sessions_per_token = 2;
+  auto tokens = net::AuthTokenTable::Parse(
+      "shared-0123456789abcdef\nalice alice-0123456789abcdef\nbob bob-0123456789abcdef01\n",
+      "tokens");
+  ASSERT_TRUE(tokens.ok()) << tokens.status();
+  options.auth_tokens = *tokens;
+  TestServer server(kSmallScene, 30.0, options);
+  auto hello = [](const std::string& token) {
+    proto::Hello h = PlainHello("F2");
+    h.auth_token = token;
+    return h;
+  };
+  RawPeer a1, a2, a3, b1, s1, s2, s3;
+  for (auto [peer, from] : {std::pair{&a1, "127.0.1.1"}, std::pair{&a2, "127.0.2.1"}}) {
+    auto w = HelloFrom(*peer, server.port(), from, hello("alice-0123456789abcdef"));
+    ASSERT_TRUE(w.ok() && std::holds_alternative<proto::Welcome>(*w)) << ByeReason(w);
+  }
+  EXPECT_NE(ByeReason(HelloFrom(a3, server.port(), "127.0.3.1", hello("alice-0123456789abcdef")))
+                .find("too many sessions for alice"),
+            std::string::npos);
+  auto b = HelloFrom(b1, server.port(), "127.0.3.1", hello("bob-0123456789abcdef01"));
+  EXPECT_TRUE(b.ok() && std::holds_alternative<proto::Welcome>(*b)) << ByeReason(b);
+  int shared = 0;
+  for (auto [peer, from] :
+       {std::pair{&s1, "127.0.4.1"}, std::pair{&s2, "127.0.5.1"}, std::pair{&s3, "127.0.6.1"}}) {
+    auto w = HelloFrom(*peer, server.port(), from, hello("shared-0123456789abcdef"));
+    shared += w.ok() && std::holds_alternative<proto::Welcome>(*w) ? 1 : 0;
+  }
+  EXPECT_EQ(shared, 3) << "a shared token is bounded by max_clients alone";
+  EXPECT_EQ(server.server().stats().sessions_refused, 1u);
+  // A session of alice's ends: her next one is admitted.
+  a1.socket().close();
+  bool admitted = false;
+  for (int i = 0; i < 50 && !admitted; ++i) {  // once the server has seen the close
+    RawPeer a4;
+    auto w = HelloFrom(a4, server.port(), "127.0.7.1", hello("alice-0123456789abcdef"));
+    admitted = w.ok() && std::holds_alternative<proto::Welcome>(*w);
+    if (!admitted) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(admitted);
+}
+
 // L6: a token of any length was accepted and failed attempts were not throttled.
 TEST(HardeningTest, TokensHaveAMinimumLengthAndFailedAttemptsAreThrottled) {
   StreamServerOptions short_token;
-  short_token.auth_token = "x";
+  short_token.auth_tokens = net::AuthTokenTable::Shared("x");
   const Status refused = short_token.Validate();
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("at least 16"), std::string::npos) << refused;
 
   StreamServerOptions options;
-  options.auth_token = "0123456789abcdef0123456789abcdef";
+  options.auth_tokens = net::AuthTokenTable::Shared("0123456789abcdef0123456789abcdef");
   options.max_auth_failures_per_prefix = 5;
   TestServer server(kSmallScene, 30.0, options);
   proto::Hello wrong = PlainHello("F2");
@@ -904,7 +994,7 @@ TEST(HardeningTest, TokensHaveAMinimumLengthAndFailedAttemptsAreThrottled) {
               std::string::npos);
   }
   proto::Hello right = PlainHello("F2");
-  right.auth_token = options.auth_token;
+  right.auth_token = "0123456789abcdef0123456789abcdef";
   RawPeer throttled;  // even the right token, from the guessers' /24, until the window ends
   EXPECT_NE(ByeReason(HelloFrom(throttled, server.port(), "127.0.0.3", right))
                 .find("too many failed authentications"),

@@ -538,7 +538,7 @@ TEST(StreamingTest, MalformedBytesDropThatClientOnly) {
 
 TEST(StreamingTest, BadConditionAndBadTokenAreRefusedWithAReason) {
   StreamServerOptions options;
-  options.auth_token = "sesame-sesame-sesame";
+  options.auth_tokens = net::AuthTokenTable::Shared("sesame-sesame-sesame");
   TestServer server(kSmallScene, 30.0, options);
   FrameAssembler assembler;
   ClientSessionOptions o;

@@ -52,17 +52,35 @@ TEST(ConnectionLedgerTest, ConnectionsAndSessionsAreCappedPerHost) {
   EXPECT_FALSE(ledger.OnAccept("10.0.9.9", t).accept) << "a fourth connection from the host";
   ledger.ConnectionClosed("10.0.9.9");
   EXPECT_TRUE(ledger.OnAccept("10.0.9.9", t).accept);
-  EXPECT_FALSE(ledger.RefuseSession("10.0.9.9").has_value());
-  ledger.SessionOpened("10.0.9.9");
-  const auto why = ledger.RefuseSession("10.0.9.9");
+  EXPECT_FALSE(ledger.RefuseSession("10.0.9.9", "").has_value());
+  ledger.SessionOpened("10.0.9.9", "");
+  const auto why = ledger.RefuseSession("10.0.9.9", "");
   ASSERT_TRUE(why.has_value());
   EXPECT_NE(why->find("10.0.9.9"), std::string::npos) << *why;
-  EXPECT_FALSE(ledger.RefuseSession("10.0.9.8").has_value()) << "another host";
+  EXPECT_FALSE(ledger.RefuseSession("10.0.9.8", "").has_value()) << "another host";
   // An IPv6 host is its /64.
-  ledger.SessionOpened("2001:db8::1");
-  EXPECT_TRUE(ledger.RefuseSession("2001:db8::ffff").has_value());
-  ledger.SessionClosed("2001:db8::1");
-  EXPECT_FALSE(ledger.RefuseSession("2001:db8::ffff").has_value());
+  ledger.SessionOpened("2001:db8::1", "");
+  EXPECT_TRUE(ledger.RefuseSession("2001:db8::ffff", "").has_value());
+  ledger.SessionClosed("2001:db8::1", "");
+  EXPECT_FALSE(ledger.RefuseSession("2001:db8::ffff", "").has_value());
+}
+
+TEST(ConnectionLedgerTest, ANamedIdentityIsCappedWhereverItConnectsFrom) {
+  LedgerLimits limits = Small();
+  limits.max_sessions_per_identity = 2;
+  ConnectionLedger ledger(limits);
+  ledger.SessionOpened("10.0.1.1", "alice");
+  ledger.SessionOpened("10.0.2.1", "alice");
+  const auto why = ledger.RefuseSession("10.0.3.1", "alice");
+  ASSERT_TRUE(why.has_value()) << "a third host, the same token";
+  EXPECT_NE(why->find("alice"), std::string::npos) << *why;
+  EXPECT_FALSE(ledger.RefuseSession("10.0.3.1", "bob").has_value()) << "another user";
+  for (int i = 0; i < 5; ++i) {  // a shared token (or none) has no identity cap
+    EXPECT_FALSE(ledger.RefuseSession("10.0." + std::to_string(10 + i) + ".1", "").has_value());
+    ledger.SessionOpened("10.0." + std::to_string(10 + i) + ".1", "");
+  }
+  ledger.SessionClosed("10.0.1.1", "alice");
+  EXPECT_FALSE(ledger.RefuseSession("10.0.3.1", "alice").has_value());
 }
 
 TEST(ConnectionLedgerTest, AcceptsArePacedPerPrefix) {
