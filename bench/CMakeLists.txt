@@ -1,5 +1,5 @@
 # fr_bench: the thesis' experiment tables over the real server and client code.
-fr_add_library(bench_lib SOURCES experiment.cc report.cc soak.cc gaze_eval.cc render_eval.cc
+fr_add_library(bench_lib SOURCES experiment.cc report.cc soak.cc gaze_eval.cc gaze_masking.cc render_eval.cc
   render_truth.cc render_quality.cc many_clients.cc
   PUBLIC_DEPS fr::streaming fr::user_client fr::gaze fr::foveation fr::link_emulator nlohmann_json::nlohmann_json
   PRIVATE_DEPS opencv_quality)

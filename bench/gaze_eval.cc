@@ -85,6 +85,9 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
     }
     const double n = static_cast<double>(samples.size());
     s.valid_fraction = valid / n;
+    s.eyes = trace.eyes;
+    s.short_loss_fraction =
+        1.0 - gaze::SamplesWithoutShortLosses(trace, o.events.max_gap_s).size() / n;
     s.fixation_fraction = fix / n;
     s.saccade_fraction = sac / n;
     s.pursuit_fraction = pur / n;
@@ -101,6 +104,19 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
     }
   }
   const std::vector<gaze::EyeMovement> saccades = r.events.saccades();
+  auto label_at = [&](double t) {
+    auto at = std::lower_bound(samples.begin(), samples.end(), t,
+                               [](const gaze::TraceSample& s, double v) { return s.t_s < v; });
+    return r.events.labels[std::min<std::size_t>(at - samples.begin(), samples.size() - 1)];
+  };
+  // Seen by the eye: not in a saccade or the suppression after its landing, not in a blink.
+  auto visible_at = [&](double t) {
+    const gaze::EyeEvent e = label_at(t);
+    if (e == gaze::EyeEvent::kSaccade || e == gaze::EyeEvent::kInvalid) return false;
+    for (const auto& sac : saccades)
+      if (sac.start_s <= t && t <= sac.end_s + o.suppression_after_landing_s) return false;
+    return true;
+  };
 
   const std::vector<FrameLatency> schedule = Schedule(o, t0, t1);
   if (schedule.empty())
@@ -142,12 +158,21 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
       bool unforeseeable = false;
       for (const auto& sac : saccades)
         unforeseeable |= sac.start_s > sent_s && sac.start_s <= f.display_s;
-      ++r.bound.frames;
-      r.bound.misses += unforeseeable && gaze::AngleDeg(*truth, held[m].direction) >
+      const bool miss = unforeseeable && gaze::AngleDeg(*truth, held[m].direction) >
                                              fovea + o.predictor.fovea_margin_deg;
+      ++r.bound.frames;
+      r.bound.misses += miss;
+      if (visible_at(f.display_s)) {
+        ++r.bound.visible_frames;
+        r.bound.visible_misses += miss;
+      }
     }
     if (r.bound.frames > 0)
       r.bound.foveal_hit_rate = 1.0 - static_cast<double>(r.bound.misses) / r.bound.frames;
+    if (r.bound.visible_frames > 0) {
+      r.bound.visible_hit_rate =
+          1.0 - static_cast<double>(r.bound.visible_misses) / r.bound.visible_frames;
+    }
   }
   for (gaze::PredictionMethod method : o.methods) {
     gaze::GazePredictor predictor(method, o.predictor);
@@ -178,9 +203,8 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
       e.sent_s = t0 + k / o.gaze_rate_hz;
       e.error_deg = gaze::AngleDeg(*truth, p.direction);
       e.uncertainty_deg = p.uncertainty_deg;
-      auto at = std::lower_bound(samples.begin(), samples.end(), f.display_s,
-                                 [](const gaze::TraceSample& s, double v) { return s.t_s < v; });
-      e.event = r.events.labels[std::min<std::size_t>(at - samples.begin(), samples.size() - 1)];
+      e.event = label_at(f.display_s);
+      e.visible = visible_at(f.display_s);
       for (const auto& s : saccades) {
         if (s.start_s <= f.display_s && f.display_s <= s.start_s + o.post_saccade_window_s)
           e.post_saccade = true;
@@ -209,11 +233,7 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
       all.push_back(e.error_deg);
       // "In a fixation": the eye was fixating when the message was sent and still is at
       // display, with no saccade in between (the predictor's own drift and noise).
-      auto sent_at =
-          std::lower_bound(samples.begin(), samples.end(), e.sent_s,
-                           [](const gaze::TraceSample& s, double v) { return s.t_s < v; });
-      e.sent_event =
-          r.events.labels[std::min<std::size_t>(sent_at - samples.begin(), samples.size() - 1)];
+      e.sent_event = label_at(e.sent_s);
       const gaze::EyeEvent sent_event = e.sent_event;
       bool saccade_between = false;
       for (const auto& s : saccades)
@@ -232,6 +252,8 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
         ++m.misses;
         m.unforeseeable_misses += e.unforeseeable;
       }
+      m.visible_frames += e.visible;
+      m.visible_misses += e.visible && !e.hit;
       m.frames.push_back(e);
     }
     if (m.frames.empty()) return InvalidArgumentError("gaze eval: no frame could be evaluated");
@@ -239,6 +261,9 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
     m.foveal_hit_rate /= n;
     m.foveal_hit_rate_unwidened /= n;
     m.foveal_hit_rate_8deg /= n;
+    if (m.visible_frames > 0) {
+      m.visible_hit_rate = 1.0 - static_cast<double>(m.visible_misses) / m.visible_frames;
+    }
     m.fovea_area_factor_mean = area / n;
     m.error = Stats(all);
     m.fixation_error = Stats(fixation);
@@ -262,6 +287,9 @@ nlohmann::json GazeEvalToJson(const GazeEvalResult& r) {
         {"foveal_hit_rate_8deg", m.foveal_hit_rate_8deg},
         {"misses", m.misses},
         {"unforeseeable_misses", m.unforeseeable_misses},
+        {"visible_frames", m.visible_frames},
+        {"visible_misses", m.visible_misses},
+        {"visible_hit_rate", m.visible_hit_rate},
         {"error_deg", stats(m.error)},
         {"fixation_error_deg", stats(m.fixation_error)},
         {"post_saccade_error_deg", stats(m.post_saccade_error)},
@@ -277,6 +305,12 @@ nlohmann::json GazeEvalToJson(const GazeEvalResult& r) {
           {"trace_summary",
            {{"duration_s", t.duration_s},
             {"valid_fraction", t.valid_fraction},
+            {"short_loss_fraction", t.short_loss_fraction},
+            {"eyes", t.eyes ? nlohmann::json{{"binocular", t.eyes->binocular},
+                                             {"left_only", t.eyes->left_only},
+                                             {"right_only", t.eyes->right_only},
+                                             {"lost", t.eyes->lost}}
+                            : nlohmann::json(nullptr)},
             {"median_interval_ms", t.median_interval_s * 1e3},
             {"saccades", t.saccades},
             {"saccades_per_s", t.saccades_per_s},
@@ -286,10 +320,14 @@ nlohmann::json GazeEvalToJson(const GazeEvalResult& r) {
             {"saccade_fraction", t.saccade_fraction},
             {"pursuit_fraction", t.pursuit_fraction}}},
           {"fovea_margin_deg", r.options.predictor.fovea_margin_deg},
+          {"suppression_after_landing_ms", r.options.suppression_after_landing_s * 1e3},
           {"foresight_bound",
            {{"frames", r.bound.frames},
             {"misses", r.bound.misses},
-            {"foveal_hit_rate", r.bound.foveal_hit_rate}}},
+            {"foveal_hit_rate", r.bound.foveal_hit_rate},
+            {"visible_frames", r.bound.visible_frames},
+            {"visible_misses", r.bound.visible_misses},
+            {"visible_hit_rate", r.bound.visible_hit_rate}}},
           {"methods", methods}};
 }
 
@@ -298,29 +336,33 @@ std::string GazeEvalTable(const GazeEvalResult& r) {
   char line[512];
   os << "| method | frames | error mean / p95 ° | fixation mean / p95 ° | post-saccade mean / p95 "
         "° "
-        "| foveal hit rate (unwidened) | 8° hit rate | misses (unforeseeable) | seen voxel ratio "
-        "mean / p95 | fovea area × |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "| foveal hit rate (unwidened) | 8° hit rate | misses (unforeseeable) | visible misses / "
+        "frames | seen voxel ratio mean / p95 | fovea area × |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : r.methods) {
     std::snprintf(line, sizeof(line),
                   "| %s | %zu | %.2f / %.2f | %.2f / %.2f | %.2f / %.2f | %.3f (%.3f) | %.3f | "
-                  "%zu (%zu) | %.2f / %.2f | %.3f |\n",
+                  "%zu (%zu) | %zu / %zu | %.2f / %.2f | %.3f |\n",
                   gaze::PredictionMethodName(m.method), m.frames.size(), m.error.mean, m.error.p95,
                   m.fixation_error.mean, m.fixation_error.p95, m.post_saccade_error.mean,
                   m.post_saccade_error.p95, m.foveal_hit_rate, m.foveal_hit_rate_unwidened,
-                  m.foveal_hit_rate_8deg, m.misses, m.unforeseeable_misses, m.seen_voxel_ratio.mean,
-                  m.seen_voxel_ratio.p95, m.fovea_area_factor_mean);
+                  m.foveal_hit_rate_8deg, m.misses, m.unforeseeable_misses, m.visible_misses,
+                  m.visible_frames, m.seen_voxel_ratio.mean, m.seen_voxel_ratio.p95,
+                  m.fovea_area_factor_mean);
     os << line;
   }
-  std::snprintf(line, sizeof(line),
-                "| foresight bound | %zu | – | – | – | %.3f | – | %zu (%zu) | – | – |\n",
-                r.bound.frames, r.bound.foveal_hit_rate, r.bound.misses, r.bound.misses);
+  std::snprintf(
+      line, sizeof(line),
+      "| foresight bound | %zu | – | – | – | %.3f | – | %zu (%zu) | %zu / %zu | – | – |\n",
+      r.bound.frames, r.bound.foveal_hit_rate, r.bound.misses, r.bound.misses,
+      r.bound.visible_misses, r.bound.visible_frames);
   os << line;
   return os.str();
 }
 
 std::string GazeEvalFramesCsv(const GazeEvalResult& r) {
   std::ostringstream os;
-  os << "display_s,display_event,sent_event,unforeseeable";
+  os << "display_s,display_event,sent_event,unforeseeable,visible";
   for (const auto& m : r.methods) {
     const std::string n = gaze::PredictionMethodName(m.method);
     os << "," << n << "_error_deg," << n << "_uncertainty_deg";
@@ -331,7 +373,8 @@ std::string GazeEvalFramesCsv(const GazeEvalResult& r) {
   const auto& base = r.methods.front().frames;
   for (std::size_t i = 0; i < base.size(); ++i) {
     os << base[i].display_s << "," << gaze::EyeEventName(base[i].event) << ","
-       << gaze::EyeEventName(base[i].sent_event) << "," << base[i].unforeseeable;
+       << gaze::EyeEventName(base[i].sent_event) << "," << base[i].unforeseeable << ","
+       << base[i].visible;
     for (const auto& m : r.methods) {
       const auto it =
           std::lower_bound(m.frames.begin(), m.frames.end(), base[i].display_s,
@@ -387,6 +430,8 @@ Status GazeEvalOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireInRange("display_rate_hz", display_rate_hz, 1.0, 1000.0));
   FR_RETURN_IF_ERROR(RequireInRange("gaze_rate_hz", gaze_rate_hz, 1.0, 10000.0));
   FR_RETURN_IF_ERROR(RequireNonNegative("post_saccade_window_s", post_saccade_window_s));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("suppression_after_landing_s", suppression_after_landing_s, 0.0, 0.5));
   if (methods.empty()) return InvalidArgumentError("methods: at least one prediction method");
   FR_RETURN_IF_ERROR(predictor.Validate());
   return events.Validate();

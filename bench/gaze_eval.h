@@ -7,6 +7,7 @@
 // No I/O: fr_gaze_eval (gaze_eval_main.cc) loads, writes and plots. docs/gaze.md.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,11 @@ struct GazeEvalOptions {
   // The horizon the client predicts for; < 0: the latency (fixed) or the recorded median.
   double horizon_s = -1.0;
   double post_saccade_window_s = 0.15;
+  // Saccadic suppression: vision is suppressed from a saccade's onset until about 50 ms after it
+  // lands (Ross, Morrone, Goldberg & Burr 2001, "Changes in visual perception at the time of
+  // saccades", Trends Neurosci. 24:113–121; Matin 1974, Psychol. Bull. 81:899–917). A frame
+  // displayed then, or in a blink, is not seen: it does not count among the visible frames.
+  double suppression_after_landing_s = 0.05;
   std::string condition = "F2";  // its fovea bounds and acuity model give the seen acuity
   std::vector<gaze::PredictionMethod> methods = {gaze::PredictionMethod::kNone,
                                                  gaze::PredictionMethod::kVelocity,
@@ -51,6 +57,7 @@ struct FrameGazeEval {
   gaze::EyeEvent sent_event = gaze::EyeEvent::kFixation;  // ... when the message was sent
   bool post_saccade = false;   // within the window after a saccade's onset
   bool unforeseeable = false;  // a saccade began after the message's newest sample
+  bool visible = true;         // displayed outside saccadic suppression and blinks
   bool hit = false, hit_unwidened = false, hit_8deg = false;
   double seen_voxel_ratio = 1;   // voxel size at the true gaze / the fovea's (MAR model)
   double fovea_area_factor = 1;  // the widened fovea's solid angle / the unwidened one's
@@ -67,6 +74,9 @@ struct MethodGazeEval {
   ErrorStats error, fixation_error, post_saccade_error;
   double foveal_hit_rate = 0, foveal_hit_rate_unwidened = 0, foveal_hit_rate_8deg = 0;
   std::size_t misses = 0, unforeseeable_misses = 0;
+  // Over the visible frames only (FrameGazeEval::visible): the misses the eye can notice.
+  std::size_t visible_frames = 0, visible_misses = 0;
+  double visible_hit_rate = 0;
   ErrorStats seen_voxel_ratio;
   double fovea_area_factor_mean = 1;
 };
@@ -77,10 +87,14 @@ struct MethodGazeEval {
 struct ForesightBound {
   std::size_t frames = 0, misses = 0;
   double foveal_hit_rate = 0;
+  std::size_t visible_frames = 0, visible_misses = 0;  // the same, over the visible frames
+  double visible_hit_rate = 0;
 };
 
 struct TraceSummary {
   double duration_s = 0, valid_fraction = 0, median_interval_s = 0;
+  std::optional<gaze::EyeCounts> eyes;  // a binocular log's rows by the eyes seen
+  double short_loss_fraction = 0;       // samples lost but bridged (SamplesWithoutShortLosses)
   std::size_t saccades = 0;
   double saccades_per_s = 0, median_amplitude_deg = 0, median_peak_speed_deg_s = 0;
   double fixation_fraction = 0, saccade_fraction = 0, pursuit_fraction = 0;

@@ -5,6 +5,7 @@
 //   fr_gaze_eval --gaze scanpath --latency-from stats.json --json out.json
 #include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include <CLI/CLI.hpp>
 
 #include "bench/gaze_eval.h"
+#include "bench/gaze_masking.h"
 #include "core/files.h"
 #include "core/log_cli.h"
 #include "gaze/gaze_source.h"
@@ -64,17 +66,21 @@ std::string PlotScript(const fr::bench::GazeEvalResult& r, const std::string& di
     gp << "set object " << id++ << " rect from " << s.start_s << ", graph 0 to "
        << std::max(s.end_s, s.start_s + 0.004)
        << ", graph 1 fc rgb '#ffd0d0' fs solid 0.6 noborder behind\n";
+    // The suppression after the landing: frames displayed here are not visible either.
+    gp << "set object " << id++ << " rect from " << std::max(s.end_s, s.start_s + 0.004)
+       << ", graph 0 to " << s.end_s + r.options.suppression_after_landing_s
+       << ", graph 1 fc rgb '#ffecec' fs solid 0.6 noborder behind\n";
   }
   gp << "plot ";
   for (std::size_t i = 0; i < r.methods.size(); ++i) {
-    gp << (i ? ", " : "") << "'" << dir << "/gaze_frames.csv' using 1:" << 5 + 2 * i
+    gp << (i ? ", " : "") << "'" << dir << "/gaze_frames.csv' using 1:" << 6 + 2 * i
        << " with lines lw 1.5 title '" << fr::gaze::PredictionMethodName(r.methods[i].method)
        << "'";
   }
   // The widened fovea of the methods that widen (5° + their uncertainty), dotted.
   for (std::size_t i = 0; i < r.methods.size(); ++i) {
     if (r.methods[i].fovea_area_factor_mean <= 1.0) continue;
-    gp << ", '" << dir << "/gaze_frames.csv' using 1:(5+$" << 6 + 2 * i
+    gp << ", '" << dir << "/gaze_frames.csv' using 1:(5+$" << 7 + 2 * i
        << ") with lines dt 3 lw 1 title '" << fr::gaze::PredictionMethodName(r.methods[i].method)
        << ": widened fovea'";
   }
@@ -100,10 +106,29 @@ int main(int argc, char** argv) {
                  "prediction horizon (default: the latency, or the recorded median)");
   app.add_option("--condition", o.condition, "banded condition for the fovea and acuity (F2)");
   app.add_option("--methods", methods, "comma-separated: none, velocity, saccade");
+  double suppression_ms = o.suppression_after_landing_s * 1e3;
+  app.add_option("--suppression-ms", suppression_ms,
+                 "saccadic suppression after a landing: frames displayed from a saccade's onset "
+                 "until this long after it lands are not visible (default 50)")
+      ->check(CLI::Range(0.0, 500.0));
   app.add_option("--fovea-margin-deg", o.predictor.fovea_margin_deg,
                  "a constant widening of the fovea, every method (user_client --fovea-margin-deg)")
       ->check(CLI::Range(0.0, 10.0));
   app.add_option("--duration", duration_s, "seconds of a synthetic gaze (scanpath, fixed)");
+  std::string mask_eye, masked_path;
+  std::uint64_t mask_seed = 1;
+  app.add_option("--mask-eye", mask_eye,
+                 "vive: only — evaluate the log with this eye lost throughout and the other losing "
+                 "blinks, 100-800 ms dropouts and flickers (bench/gaze_masking.h): left | right")
+      ->check(CLI::IsMember({"left", "right"}));
+  app.add_option("--mask-seed", mask_seed, "the masking's random seed (default 1)");
+  fr::bench::EyeMaskOptions mask;
+  app.add_option("--mask-blinks", mask.blinks_per_s, "blinks a second on the other eye (0.25)");
+  app.add_option("--mask-dropouts", mask.dropouts_per_s,
+                 "100-800 ms dropouts a second on the other eye (0.35)");
+  app.add_option("--mask-flicker", mask.flicker_probability,
+                 "probability of a single lost sample on the other eye (0.1)");
+  app.add_option("--write-masked", masked_path, "keep the masked log in this file");
   bool eye_in_head = false;
   app.add_flag("--eye-in-head", eye_in_head,
                "evaluate the eye-in-head gaze, ignoring a Vive log's head poses (by default the "
@@ -132,6 +157,30 @@ int main(int argc, char** argv) {
     if (!frames.ok()) return Fail(frames.status());
     o.frames = std::move(frames).value();
   }
+  o.suppression_after_landing_s = suppression_ms * 1e-3;
+  if (!mask_eye.empty()) {
+    if (gaze_spec.rfind("vive:", 0) != 0)
+      return Fail(fr::InvalidArgumentError("--mask-eye: needs a vive:<file> trace"));
+    const std::string file = gaze_spec.substr(5);
+    std::ifstream in(file, std::ios::binary);
+    if (!in) return Fail(fr::NotFoundError(file + ": cannot open (--gaze)"));
+    std::ostringstream text;
+    text << in.rdbuf();
+    mask.lost_throughout = mask_eye == "left" ? fr::bench::EyeMaskOptions::Eye::kLeft
+                                              : fr::bench::EyeMaskOptions::Eye::kRight;
+    mask.seed = mask_seed;
+    auto masked = fr::bench::MaskViveLog(text.str(), mask, file);
+    if (!masked.ok()) return Fail(masked.status());
+    if (masked_path.empty()) {
+      masked_path = (std::filesystem::temp_directory_path() /
+                     ("fr_gaze_masked_" + std::to_string(getpid()) + ".csv"))
+                        .string();
+    }
+    if (const fr::Status s = WriteFile(masked_path, masked->text); !s.ok()) return Fail(s);
+    std::printf("masked: the %s eye lost throughout, %.0f %% of the other's rows lost\n",
+                mask_eye.c_str(), 100 * masked->lost_fraction);
+    gaze_spec = "vive:" + masked_path;
+  }
   auto trace = fr::GazeTraceFromSpec(gaze_spec, duration_s, 120.0);
   if (!trace.ok()) return Fail(trace.status().WithContext("--gaze"));
   auto result = fr::bench::EvaluateGaze(eye_in_head ? *trace : fr::gaze::WorldGazeTrace(*trace), o);
@@ -140,12 +189,21 @@ int main(int argc, char** argv) {
 
   const std::string table = fr::bench::GazeEvalTable(*result);
   const auto& t = result->trace;
+  std::string eyes;
+  if (t.eyes) {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  " (rows: %zu binocular, %zu left eye only, %zu right eye "
+                  "only, %zu lost)",
+                  t.eyes->binocular, t.eyes->left_only, t.eyes->right_only, t.eyes->lost);
+    eyes = text;
+  }
   std::printf(
-      "%s: %.1f s, %.0f %% valid, %zu saccades (%.1f/s, median %.1f°, peak %.0f °/s); horizon "
-      "%.0f ms\n%s",
-      result->trace_name.c_str(), t.duration_s, 100 * t.valid_fraction, t.saccades,
-      t.saccades_per_s, t.median_amplitude_deg, t.median_peak_speed_deg_s, result->horizon_s * 1e3,
-      table.c_str());
+      "%s: %.1f s, %.0f %% valid%s, %.0f %% short losses bridged, %zu saccades (%.1f/s, median "
+      "%.1f°, peak %.0f °/s); horizon %.0f ms\n%s",
+      result->trace_name.c_str(), t.duration_s, 100 * t.valid_fraction, eyes.c_str(),
+      100 * t.short_loss_fraction, t.saccades, t.saccades_per_s, t.median_amplitude_deg,
+      t.median_peak_speed_deg_s, result->horizon_s * 1e3, table.c_str());
   if (!json_path.empty()) {
     const fr::Status s = WriteFile(json_path, fr::bench::GazeEvalToJson(*result).dump(2) + "\n");
     if (!s.ok()) return Fail(s);

@@ -3,6 +3,7 @@ fr_add_library(gaze
   SOURCES
     angles.cc
     event_detector.cc
+    eye_pair.cc
     gaze_predictor.cc
     gaze_source.cc
     trace.cc

@@ -41,7 +41,10 @@ double BaselineSpeedDegS(std::vector<double> speeds) {
   return speeds[speeds.size() / 2];
 }
 
-EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetectorOptions& o) {
+namespace {
+
+// The classification of a trace without short losses (ClassifyEyeMovements maps it back).
+EventClassification ClassifyJoinedSamples(const Trace& trace, const EventDetectorOptions& o) {
   const auto& s = trace.samples;
   const std::size_t n = s.size();
   EventClassification out;
@@ -175,6 +178,34 @@ EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetector
     }
     out.events.push_back(e);
     i = j + 1;
+  }
+  return out;
+}
+
+}  // namespace
+
+EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetectorOptions& o) {
+  const std::vector<std::size_t> kept = SamplesWithoutShortLosses(trace, o.max_gap_s);
+  if (kept.size() == trace.samples.size()) return ClassifyJoinedSamples(trace, o);
+  Trace joined;
+  joined.head_frame = trace.head_frame;
+  for (std::size_t i : kept) joined.samples.push_back(trace.samples[i]);
+  const EventClassification c = ClassifyJoinedSamples(joined, o);
+  // Back onto every sample: a short loss takes the label of the event it falls in (or of the
+  // sample before it, between two events), at speed 0.
+  EventClassification out;
+  out.labels.assign(trace.samples.size(), EyeEvent::kFixation);
+  out.speed_deg_s.assign(trace.samples.size(), 0.0);
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    const std::size_t end = k + 1 < kept.size() ? kept[k + 1] : trace.samples.size();
+    for (std::size_t i = kept[k]; i < end; ++i) out.labels[i] = c.labels[k];
+    out.speed_deg_s[kept[k]] = c.speed_deg_s[k];
+  }
+  for (std::size_t i = 0; !kept.empty() && i < kept.front(); ++i) out.labels[i] = c.labels[0];
+  for (EyeMovement e : c.events) {
+    e.first = kept[e.first];
+    e.last = kept[e.last];
+    out.events.push_back(e);
   }
   return out;
 }

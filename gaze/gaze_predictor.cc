@@ -52,8 +52,13 @@ double GazePredictor::main_sequence_scale() const {
 
 void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool valid) {
   if (!valid) {
-    in_saccade_ = false;  // a blink: whatever the eye was doing, the next sample starts afresh
-    blinking_ = true;
+    // A loss is a blink once it has lasted longer than max_gap_s (SamplesWithoutShortLosses
+    // bridges shorter ones offline): until then the newest sample holds, as it is. A blink
+    // ends whatever the eye was doing; the next sample starts afresh.
+    if (history_.empty() || t_s - history_.back().t_s > o_.max_gap_s) {
+      in_saccade_ = false;
+      blinking_ = true;
+    }
     return;
   }
   if (blinking_) {  // the eye reopened: the uncertainty decays from the blink's

@@ -37,7 +37,8 @@ struct PredictorOptions {
   // ~8 °/s of noise, below the dead band; a 25 ms one would leave ~25 °/s (docs/gaze.md).
   double velocity_window_s = 0.05;
   double max_extrapolation_s = 0.1;  // beyond: hold the extrapolated direction
-  double max_gap_s = 0.05;           // a longer gap restarts the history
+  // A longer gap restarts the history; a longer loss (invalid samples) is a blink.
+  double max_gap_s = kMaxInterpolatedGapS;
   // `saccade` outside saccades: hold the newest sample (false), or extrapolate as `velocity`
   // (true). Holding measured better on every Vive trace at 50 and 100 ms (docs/gaze.md): eye-in-
   // head motion between saccades is mostly jitter and short vestibular corrections.

@@ -26,6 +26,26 @@ std::optional<Eigen::Vector3f> DirectionAt(const Trace& trace, double t_s, doubl
   return Slerp(before->direction, after->direction, u);
 }
 
+std::vector<std::size_t> SamplesWithoutShortLosses(const Trace& trace, double max_gap_s) {
+  const auto& s = trace.samples;
+  std::vector<std::size_t> kept;
+  kept.reserve(s.size());
+  for (std::size_t i = 0; i < s.size();) {
+    if (s[i].valid) {
+      kept.push_back(i++);
+      continue;
+    }
+    std::size_t j = i;  // the invalid run [i, j)
+    while (j < s.size() && !s[j].valid) ++j;
+    const bool bridged = i > 0 && j < s.size() && s[j].t_s - s[i - 1].t_s <= max_gap_s;
+    if (!bridged) {
+      for (std::size_t k = i; k < j; ++k) kept.push_back(k);
+    }
+    i = j;
+  }
+  return kept;
+}
+
 std::optional<Eigen::Isometry3f> HeadAt(const Trace& trace, double t_s) {
   const auto& s = trace.samples;
   if (s.empty() || t_s < s.front().t_s || t_s > s.back().t_s) return std::nullopt;

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "core/units.h"
+#include "gaze/eye_pair.h"
 
 namespace fr::gaze {
 namespace {
@@ -105,11 +107,16 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
   const int t_col = column("time(100ns)");
   const int valid_col[2] = {column("eye_valid_L"), column("eye_valid_R")};
   const char* axes[3] = {"x", "y", "z"};
-  int dir_col[2][3];
+  int dir_col[2][3], origin_col[2][3];
   for (int e = 0; e < 2; ++e) {
-    for (int a = 0; a < 3; ++a)
+    for (int a = 0; a < 3; ++a) {
       dir_col[e][a] = column(std::string("gaze_direct_") + (e == 0 ? "L." : "R.") + axes[a]);
+      origin_col[e][a] =
+          column(std::string("gaze_origin_") + (e == 0 ? "L." : "R.") + axes[a] + "(mm)");
+    }
   }
+  const bool has_origin =
+      std::all_of(&origin_col[0][0], &origin_col[0][0] + 6, [](int c) { return c >= 0; });
   for (int c : {t_col, valid_col[0], valid_col[1], dir_col[0][0], dir_col[0][1], dir_col[0][2],
                 dir_col[1][0], dir_col[1][1], dir_col[1][2]}) {
     if (c < 0) {
@@ -126,6 +133,8 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
   const bool has_position = pos_col[0] >= 0 && pos_col[1] >= 0 && pos_col[2] >= 0;
   Trace trace;
   trace.head_frame = true;
+  trace.eyes = EyeCounts{};
+  CyclopeanGaze cyclopean;
   double t0 = -1.0;
   Eigen::Vector3f last_direction = Eigen::Vector3f::Zero();
   std::string pending_error;  // a truncated row is an error unless it is the last one
@@ -154,18 +163,31 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
     if (t0 < 0) t0 = ticks;
     TraceSample s;
     s.t_s = (ticks - t0) * 1e-7;
-    Eigen::Vector3f d = Eigen::Vector3f::Zero();
-    int eyes = 0;
+    // Each eye's direction (and origin) when SRanipal marks it valid. One eye alone stands for
+    // the pair (CyclopeanGaze): a recording may lose an eye for a stretch or throughout.
+    std::optional<Eigen::Vector3f> eye_direction[2], eye_origin[2];
     for (int e = 0; e < 2; ++e) {
       double valid = 0;
       FR_RETURN_IF_ERROR(number(valid_col[e], &valid));
       if (static_cast<int>(valid) != 31) continue;  // SRanipal: 31 = every field valid
       Eigen::Vector3d v;
       for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(dir_col[e][a], &v[a]));
-      if (v.norm() < 1e-6) continue;
-      d += v.normalized().cast<float>();
-      ++eyes;
+      if (!(v.norm() > 1e-6)) continue;
+      // SRanipal: x left, y up, z forward -> head frame: x right, y down, z forward.
+      eye_direction[e] = Eigen::Vector3f(-v.x(), -v.y(), v.z()).normalized();
+      if (has_origin) {
+        Eigen::Vector3d o;
+        for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(origin_col[e][a], &o[a]));
+        eye_origin[e] = Eigen::Vector3f(-o.x(), -o.y(), o.z()) * 1e-3f;
+      }
     }
+    const std::optional<EyePairSample> pair =
+        cyclopean.Combine(eye_direction[0], eye_direction[1], eye_origin[0], eye_origin[1]);
+    EyeCounts& counts = *trace.eyes;
+    ++(eye_direction[0] && eye_direction[1] ? counts.binocular
+       : eye_direction[0]                   ? counts.left_only
+       : eye_direction[1]                   ? counts.right_only
+                                            : counts.lost);
     if (has_head) {
       double r[3];
       for (int a = 0; a < 3; ++a) FR_RETURN_IF_ERROR(number(rot_col[a], &r[a]));
@@ -185,10 +207,10 @@ StatusOr<Trace> LoadViveGaze(const std::string& path) {
         s.T_world_head.translation() = Eigen::Vector3d(p[0], -p[1], p[2]).cast<float>();
       }
     }
-    s.valid = eyes > 0 && d.norm() > 1e-6f;
+    s.valid = pair.has_value();
     if (s.valid) {
-      // SRanipal: x left, y up, z forward -> head frame: x right, y down, z forward.
-      s.direction = Eigen::Vector3f(-d.x(), -d.y(), d.z()).normalized();
+      s.direction = pair->direction;
+      s.origin = pair->origin;
       if (s.direction == last_direction) continue;  // stale: the tracker repeated its sample
       last_direction = s.direction;
     }

@@ -99,6 +99,7 @@ fr_add_test(reconstruction_test
   DEPS fr::reconstruction fr::foveation)
 fr_add_test(gaze_test
   SOURCES gaze/trace_io_test.cc gaze/event_detector_test.cc gaze/gaze_predictor_test.cc
+          gaze/eye_loss_test.cc
           gaze/options_test.cc
   DEPS fr::gaze)
 fr_add_test(client_test SOURCES client/window_controls_test.cc client/video_recorder_test.cc

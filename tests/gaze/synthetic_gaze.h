@@ -78,7 +78,7 @@ class TraceBuilder {
   double dt_, jitter_deg_;
   std::mt19937 rng_;
   double t_ = 0, yaw_ = 0, pitch_ = 0;
-  Trace trace_{{}, true};
+  Trace trace_{{}, true, std::nullopt};
   std::vector<double> saccade_onsets_;
 };
 
