@@ -109,13 +109,8 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
                                [](const gaze::TraceSample& s, double v) { return s.t_s < v; });
     return r.events.labels[std::min<std::size_t>(at - samples.begin(), samples.size() - 1)];
   };
-  // Seen by the eye: not in a saccade or the suppression after its landing, not in a blink.
   auto visible_at = [&](double t) {
-    const gaze::EyeEvent e = label_at(t);
-    if (e == gaze::EyeEvent::kSaccade || e == gaze::EyeEvent::kInvalid) return false;
-    for (const auto& sac : saccades)
-      if (sac.start_s <= t && t <= sac.end_s + o.suppression_after_landing_s) return false;
-    return true;
+    return gaze::SeenAt(trace, r.events, t, o.suppression_after_landing_s);
   };
 
   const std::vector<FrameLatency> schedule = Schedule(o, t0, t1);
@@ -147,32 +142,37 @@ StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOp
         hold.Observe(samples[next].t_s, samples[next].direction, samples[next].valid);
       held[k] = hold.Predict(t);
     }
-    for (const FrameLatency& f : schedule) {
-      const double sent = f.display_s - f.latency_s;
-      if (sent < t0) continue;
-      const std::size_t m =
-          std::min(messages - 1, static_cast<std::size_t>((sent - t0) * o.gaze_rate_hz));
-      const auto truth = gaze::DirectionAt(trace, f.display_s);
-      if (!held[m].valid || !truth) continue;
-      const double sent_s = t0 + m / o.gaze_rate_hz;
-      bool unforeseeable = false;
-      for (const auto& sac : saccades)
-        unforeseeable |= sac.start_s > sent_s && sac.start_s <= f.display_s;
-      const bool miss = unforeseeable && gaze::AngleDeg(*truth, held[m].direction) >
-                                             fovea + o.predictor.fovea_margin_deg;
-      ++r.bound.frames;
-      r.bound.misses += miss;
-      if (visible_at(f.display_s)) {
-        ++r.bound.visible_frames;
-        r.bound.visible_misses += miss;
+    // `detection_s`: a saccade that began less than this before the message counts as unforeseen
+    // too (0: the bound; one sample interval: the detection bound).
+    auto bound = [&](double detection_s) {
+      ForesightBound b;
+      for (const FrameLatency& f : schedule) {
+        const double sent = f.display_s - f.latency_s;
+        if (sent < t0) continue;
+        const std::size_t m =
+            std::min(messages - 1, static_cast<std::size_t>((sent - t0) * o.gaze_rate_hz));
+        const auto truth = gaze::DirectionAt(trace, f.display_s);
+        if (!held[m].valid || !truth) continue;
+        const double sent_s = t0 + m / o.gaze_rate_hz;
+        bool unforeseeable = false;
+        for (const auto& sac : saccades)
+          unforeseeable |= sac.start_s > sent_s - detection_s && sac.start_s <= f.display_s;
+        const bool miss = unforeseeable && gaze::AngleDeg(*truth, held[m].direction) >
+                                               fovea + o.predictor.fovea_margin_deg;
+        ++b.frames;
+        b.misses += miss;
+        if (visible_at(f.display_s)) {
+          ++b.visible_frames;
+          b.visible_misses += miss;
+        }
       }
-    }
-    if (r.bound.frames > 0)
-      r.bound.foveal_hit_rate = 1.0 - static_cast<double>(r.bound.misses) / r.bound.frames;
-    if (r.bound.visible_frames > 0) {
-      r.bound.visible_hit_rate =
-          1.0 - static_cast<double>(r.bound.visible_misses) / r.bound.visible_frames;
-    }
+      if (b.frames > 0) b.foveal_hit_rate = 1.0 - static_cast<double>(b.misses) / b.frames;
+      if (b.visible_frames > 0)
+        b.visible_hit_rate = 1.0 - static_cast<double>(b.visible_misses) / b.visible_frames;
+      return b;
+    };
+    r.bound = bound(0.0);
+    r.detection_bound = bound(r.trace.median_interval_s);
   }
   for (gaze::PredictionMethod method : o.methods) {
     gaze::GazePredictor predictor(method, o.predictor);
@@ -328,6 +328,11 @@ nlohmann::json GazeEvalToJson(const GazeEvalResult& r) {
             {"visible_frames", r.bound.visible_frames},
             {"visible_misses", r.bound.visible_misses},
             {"visible_hit_rate", r.bound.visible_hit_rate}}},
+          {"detection_bound",
+           {{"frames", r.detection_bound.frames},
+            {"misses", r.detection_bound.misses},
+            {"visible_misses", r.detection_bound.visible_misses},
+            {"detection_ms", r.trace.median_interval_s * 1e3}}},
           {"methods", methods}};
 }
 

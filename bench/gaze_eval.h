@@ -36,11 +36,9 @@ struct GazeEvalOptions {
   // The horizon the client predicts for; < 0: the latency (fixed) or the recorded median.
   double horizon_s = -1.0;
   double post_saccade_window_s = 0.15;
-  // Saccadic suppression: vision is suppressed from a saccade's onset until about 50 ms after it
-  // lands (Ross, Morrone, Goldberg & Burr 2001, "Changes in visual perception at the time of
-  // saccades", Trends Neurosci. 24:113–121; Matin 1974, Psychol. Bull. 81:899–917). A frame
-  // displayed then, or in a blink, is not seen: it does not count among the visible frames.
-  double suppression_after_landing_s = 0.05;
+  // A frame displayed in a saccade, the suppression after its landing (gaze::SeenAt) or a blink
+  // is not seen: it does not count among the visible frames.
+  double suppression_after_landing_s = gaze::kSuppressionAfterLandingS;
   std::string condition = "F2";  // its fovea bounds and acuity model give the seen acuity
   std::vector<gaze::PredictionMethod> methods = {gaze::PredictionMethod::kNone,
                                                  gaze::PredictionMethod::kVelocity,
@@ -108,6 +106,10 @@ struct GazeEvalResult {
   gaze::EventClassification events;
   std::vector<MethodGazeEval> methods;
   ForesightBound bound;
+  // The same with one tracker sample to detect an onset: a saccade that began within one sample
+  // interval before the message is unforeseen too (its first sample moves the eye 0.3–1°, as
+  // much as the tracker's jitter; docs/gaze.md).
+  ForesightBound detection_bound;
 };
 
 StatusOr<GazeEvalResult> EvaluateGaze(const gaze::Trace& trace, const GazeEvalOptions& options);

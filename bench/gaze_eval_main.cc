@@ -114,6 +114,8 @@ int main(int argc, char** argv) {
   app.add_option("--fovea-margin-deg", o.predictor.fovea_margin_deg,
                  "a constant widening of the fovea, every method (user_client --fovea-margin-deg)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_flag("--onset-widening", o.predictor.widen_on_suspected_onset,
+               "saccade: widen on a single fast interval before the onset is confirmed");
   app.add_option("--duration", duration_s, "seconds of a synthetic gaze (scanpath, fixed)");
   std::string mask_eye, masked_path;
   std::uint64_t mask_seed = 1;

@@ -210,6 +210,21 @@ EventClassification ClassifyEyeMovements(const Trace& trace, const EventDetector
   return out;
 }
 
+bool SeenAt(const Trace& trace, const EventClassification& events, double t_s,
+            double suppression_s) {
+  const auto& s = trace.samples;
+  if (s.empty() || events.labels.size() != s.size()) return true;
+  const auto at = std::lower_bound(s.begin(), s.end(), t_s,
+                                   [](const TraceSample& x, double v) { return x.t_s < v; });
+  const EyeEvent e = events.labels[std::min<std::size_t>(at - s.begin(), s.size() - 1)];
+  if (e == EyeEvent::kSaccade || e == EyeEvent::kInvalid) return false;
+  for (const EyeMovement& m : events.events) {
+    if (m.type == EyeEvent::kSaccade && m.start_s <= t_s && t_s <= m.end_s + suppression_s)
+      return false;
+  }
+  return true;
+}
+
 Status EventDetectorOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequirePositive("events.saccade_offset_deg_s", saccade_offset_deg_s));
   if (!(saccade_onset_deg_s > saccade_offset_deg_s)) {

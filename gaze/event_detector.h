@@ -65,4 +65,15 @@ double BaselineSpeedDegS(std::vector<double> speeds);
 EventClassification ClassifyEyeMovements(const Trace& trace,
                                          const EventDetectorOptions& options = {});
 
+// Saccadic suppression: vision is suppressed from a saccade's onset until about 50 ms after it
+// lands (Ross, Morrone, Goldberg & Burr 2001, "Changes in visual perception at the time of
+// saccades", Trends Neurosci. 24:113–121; Matin 1974, Psychol. Bull. 81:899–917).
+inline constexpr double kSuppressionAfterLandingS = 0.05;
+
+// Whether a frame displayed at `t_s` is seen: not in a saccade or the `suppression_s` after its
+// landing, not in a blink (an invalid stretch), by `events` — the classification of `trace`
+// (offline: it knows the future). Outside the trace: by its first or last sample.
+bool SeenAt(const Trace& trace, const EventClassification& events, double t_s,
+            double suppression_s = kSuppressionAfterLandingS);
+
 }  // namespace fr::gaze

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "core/statistics.h"
 #include "core/units.h"
 #include "core/validate.h"
 #include "gaze/angles.h"
@@ -50,6 +51,13 @@ double GazePredictor::main_sequence_scale() const {
   return std::clamp(ratios[ratios.size() / 2], 0.5, 3.0);
 }
 
+double GazePredictor::TypicalAmplitudeDeg() const {
+  if (landed_.size() < 3) return o_.typical_saccade_deg;
+  std::vector<double> a;
+  for (const Landed& l : landed_) a.push_back(l.amplitude_deg);
+  return Summarise(a).median;
+}
+
 void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool valid) {
   if (!valid) {
     // A loss is a blink once it has lasted longer than max_gap_s (SamplesWithoutShortLosses
@@ -57,6 +65,7 @@ void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool v
     // ends whatever the eye was doing; the next sample starts afresh.
     if (history_.empty() || t_s - history_.back().t_s > o_.max_gap_s) {
       in_saccade_ = false;
+      suspected_onset_ = false;
       blinking_ = true;
     }
     return;
@@ -100,7 +109,9 @@ void GazePredictor::Observe(double t_s, const Eigen::Vector3f& direction, bool v
       speeds_.pop_front();
     // A fast interval alone also starts a saccade when it is far above the threshold: the fit
     // lags a sample behind, and at 120 Hz a sample is a quarter of a small saccade.
+    suspected_onset_ = interval_speed > th.onset_deg_s;
     if (speed > th.onset_deg_s || interval_speed > 2.0 * th.onset_deg_s) {
+      suspected_onset_ = false;
       in_saccade_ = true;
       offset_threshold_deg_s_ = th.offset_deg_s;
       // The onset: the newest sample before the eye left (the start of the fitted window).
@@ -178,6 +189,14 @@ GazePrediction GazePredictor::PredictSaccade(double target_t_s) const {
           landed_uncertainty_deg_ * std::exp(-(cur.t_s - landed_t_s_) / o_.landing_decay_s);
       if (p.uncertainty_deg < 0.05) p.uncertainty_deg = 0.0;
     }
+    // One fast interval that is not yet a saccade: the eye may have just left. Widened by what
+    // a saccade of this viewer's typical amplitude would need before its peak is seen.
+    if (suspected_onset_ && o_.widen_on_suspected_onset) {
+      p.uncertainty_deg = std::max(
+          p.uncertainty_deg, std::min(o_.max_uncertainty_deg,
+                                      o_.uncertainty_base_deg + o_.uncertainty_share_before_peak *
+                                                                    TypicalAmplitudeDeg()));
+    }
     return p;
   }
   // In flight: the landing amplitude from the main sequence and, once the peak has passed, from
@@ -246,6 +265,7 @@ Status PredictorOptions::Validate() const {
                                     uncertainty_share_after_peak, 0.0, 1.0));
   FR_RETURN_IF_ERROR(RequireNonNegative("predictor.landing_decay_s", landing_decay_s));
   FR_RETURN_IF_ERROR(RequireNonNegative("predictor.blink_uncertainty_deg", blink_uncertainty_deg));
+  FR_RETURN_IF_ERROR(RequirePositive("predictor.typical_saccade_deg", typical_saccade_deg));
   FR_RETURN_IF_ERROR(RequireInRange("predictor.max_uncertainty_deg", max_uncertainty_deg,
                                     uncertainty_base_deg, 180.0));
   return RequireNonNegative("predictor.fovea_margin_deg", fovea_margin_deg);

@@ -56,6 +56,14 @@ struct PredictorOptions {
   // come with saccades. The fovea widens by this much until it reopens, then decays as after a
   // landing.
   double blink_uncertainty_deg = 6.0;
+  // The causal rule needs one to two samples of a saccade (at 120 Hz a third of a small one):
+  // when set, a single interval above the onset threshold, not yet a saccade, widens that
+  // prediction by what the viewer's typical saccade needs before its peak (base + share × the
+  // median of the last landed amplitudes, `typical_saccade_deg` until three have landed). Off:
+  // on the shared recordings it removed 4 of 85 visible misses for 4 % more fovea area
+  // (docs/gaze.md, "Widening on a suspected onset").
+  bool widen_on_suspected_onset = false;
+  double typical_saccade_deg = 10.0;
   double max_uncertainty_deg = 10.0;
   // A floor under every prediction's uncertainty, whatever the method (`none` too): a constant
   // widening of the fovea that covers the small gaze shifts no causal predictor can foresee and
@@ -93,6 +101,8 @@ class GazePredictor {
   GazePrediction Extrapolate(double target_t_s) const;
   GazePrediction PredictSaccade(double target_t_s) const;
   double MainSequenceAmplitudeDeg(double peak_deg_s) const;
+  // The median amplitude of the last completed saccades (typical_saccade_deg until 3 are seen).
+  double TypicalAmplitudeDeg() const;
 
   PredictionMethod method_;
   PredictorOptions o_;
@@ -106,7 +116,8 @@ class GazePredictor {
   Eigen::Vector3f onset_direction_ = Eigen::Vector3f::UnitZ();
   double landed_t_s_ = -1.0, landed_uncertainty_deg_ = 0.0;
   bool blinking_ = false;
-  std::deque<Landed> landed_;  // the last completed saccades
+  bool suspected_onset_ = false;  // the newest interval was fast, the saccade not yet confirmed
+  std::deque<Landed> landed_;     // the last completed saccades
 };
 
 // The head pose at `t_s`, extrapolated at constant velocity from the poses `a` (at `ta_s`) and

@@ -92,14 +92,30 @@ GazeSample ScanpathGazeSource::Sample(double t_s) const {
   return FromHead(head_, dir);
 }
 
+std::optional<bool> ScanpathGazeSource::SeenAt(double t_s) const {
+  const double t = std::fmod(std::max(0.0, t_s), period_s_);
+  for (const Segment& s : segments_) {
+    if (s.start_s <= t && t <= s.saccade_end_s + gaze::kSuppressionAfterLandingS) return false;
+  }
+  return true;
+}
+
 RecordedGazeSource::RecordedGazeSource(gaze::Trace trace, const Eigen::Isometry3f& T_world_head)
-    : trace_(std::move(trace)), head_(T_world_head) {
+    : trace_(std::move(trace)),
+      world_(gaze::WorldGazeTrace(trace_)),
+      events_(gaze::ClassifyEyeMovements(world_)),
+      head_(T_world_head) {
   for (const auto& s : trace_.samples) {
     if (s.has_head) {
       first_head_ = s.T_world_head;
       break;
     }
   }
+}
+
+std::optional<bool> RecordedGazeSource::SeenAt(double t_s) const {
+  if (trace_.samples.empty()) return std::nullopt;
+  return gaze::SeenAt(world_, events_, trace_.samples.front().t_s + std::max(0.0, t_s));
 }
 
 GazeSample RecordedGazeSource::Sample(double t_s) const {

@@ -21,6 +21,7 @@
 #include <Eigen/Geometry>
 
 #include "core/status.h"
+#include "gaze/event_detector.h"
 #include "gaze/trace.h"
 
 namespace fr {
@@ -36,6 +37,10 @@ class GazeSource {
   virtual ~GazeSource() = default;
   // The gaze `t_s` seconds after the client started.
   virtual GazeSample Sample(double t_s) const = 0;
+  // Whether a frame displayed `t_s` seconds after the start is seen (gaze::SeenAt: not in a
+  // saccade, its suppression or a blink), where the source knows its future (a recording, a
+  // scanpath); nothing where it does not (live, the mouse).
+  virtual std::optional<bool> SeenAt(double /*t_s*/) const { return std::nullopt; }
 };
 
 // Looks along the head's z axis rotated by (yaw, pitch) degrees (x right, y down).
@@ -64,6 +69,7 @@ class ScanpathGazeSource final : public GazeSource {
  public:
   ScanpathGazeSource(const Eigen::Isometry3f& T_world_head, const ScanpathOptions& options);
   GazeSample Sample(double t_s) const override;
+  std::optional<bool> SeenAt(double t_s) const override;
 
   struct Segment {
     double start_s, saccade_end_s, end_s;
@@ -85,10 +91,13 @@ class RecordedGazeSource final : public GazeSource {
   // Eye-in-head traces (trace.head_frame) are placed with `T_world_head` (their start pose).
   RecordedGazeSource(gaze::Trace trace, const Eigen::Isometry3f& T_world_head);
   GazeSample Sample(double t_s) const override;
+  std::optional<bool> SeenAt(double t_s) const override;
   const gaze::Trace& trace() const { return trace_; }
 
  private:
   gaze::Trace trace_;
+  gaze::Trace world_;                 // the world gaze (events are judged on what is seen)
+  gaze::EventClassification events_;  // of world_
   Eigen::Isometry3f head_;
   std::optional<Eigen::Isometry3f> first_head_;  // the recorded head's first pose
 };

@@ -31,7 +31,7 @@ margin_summary="$out/summary_margin.md"
 visible_summary="$out/summary_visible.md"
 masked_summary="$out/summary_masked.md"
 {
-  echo "| trace | latency ms | visible frames | visible misses none | saccade | saccade + ${margin}° | foresight bound | bound, ${margin}° | saccade + ${margin}° / bound, ${margin}° | misses (all frames) none → saccade + ${margin}° |"
+  echo "| trace | latency ms | visible frames | visible misses none | saccade | saccade + ${margin}° | foresight bound | bound, ${margin}° | bound, one sample to detect, ${margin}° | misses (all frames) none → saccade + ${margin}° |"
   echo "|---|---|---|---|---|---|---|---|---|---|"
 } > "$visible_summary"
 {
@@ -74,9 +74,9 @@ import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 n, s, sm = a["methods"]["none"], a["methods"]["saccade"], b["methods"]["saccade"]
 bound, bound_m = a["foresight_bound"]["visible_misses"], b["foresight_bound"]["visible_misses"]
-ratio = f"{sm['visible_misses'] / bound_m:.1f}" if bound_m else ("–" if sm["visible_misses"] == 0 else "∞")
+detect_m = b["detection_bound"]["visible_misses"]
 print(f"| {sys.argv[3]} | {sys.argv[4]} | {n['visible_frames']} | {n['visible_misses']} "
-      f"| {s['visible_misses']} | {sm['visible_misses']} | {bound} | {bound_m} | {ratio} "
+      f"| {s['visible_misses']} | {sm['visible_misses']} | {bound} | {bound_m} | {detect_m} "
       f"| {n['misses']} → {sm['misses']} |")
 PY
     if [[ "$spec" == vive:* ]]; then

@@ -17,7 +17,7 @@ client=build/user_client/user_client
 [ -x "$server" ] && [ -x "$client" ] || { echo "build first: bash scripts/build-and-test.sh" >&2; exit 1; }
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-printf '| prediction | frames | e2e median ms | gaze-to-photon median ms | gaze error mean / p95 ° | foveal hit rate (unwidened) | bytes / frame median (mean) |\n|---|---|---|---|---|---|---|\n'
+printf '| prediction | frames | e2e median ms | gaze-to-photon median ms | gaze error mean / p95 ° | foveal hit rate (unwidened) | visible misses / frames | bytes / frame median (mean) |\n|---|---|---|---|---|---|---|---|\n'
 margin="${5:-2}"
 for run in none saccade "saccade+$margin"; do
   predict="${run%%+*}"
@@ -37,6 +37,8 @@ import json, sys
 s = json.load(open(sys.argv[1]))
 print(f"| {sys.argv[2]} | {s['frames_rendered']} | {s['e2e_ms']['median']:.1f} | {s['gaze_to_photon_ms']['median']:.1f} "
       f"| {s['gaze_error_deg']['mean']:.2f} / {s['gaze_error_deg']['p95']:.2f} "
-      f"| {s['foveal_hit_rate']:.3f} ({s['foveal_hit_rate_unwidened']:.3f}) | {s['bytes_per_frame']['median']:.0f} ({s['bytes_per_frame']['mean']:.0f}) |")
+      f"| {s['foveal_hit_rate']:.3f} ({s['foveal_hit_rate_unwidened']:.3f}) "
+      f"| {s.get('visible_misses', 0)} / {s.get('visible_frames', 0)} "
+      f"| {s['bytes_per_frame']['median']:.0f} ({s['bytes_per_frame']['mean']:.0f}) |")
 PY
 done

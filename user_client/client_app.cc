@@ -308,9 +308,11 @@ StatusOr<ClientReport> RunClient(const ClientAppOptions& o) {
       // A replayed gaze knows where the eye truly is at display.
       if (mouse == nullptr) {
         if (const auto sent = session.GazeSent(frame.gaze_sequence)) {
-          const GazeSample truth = gaze->Sample((done - session.gaze_start_us()) * 1e-6);
+          const double at_s = (done - session.gaze_start_us()) * 1e-6;
+          const GazeSample truth = gaze->Sample(at_s);
           rec.gaze_error_deg = gaze::AngleDeg(truth.direction, sent->direction);
           rec.gaze_uncertainty_deg = sent->uncertainty_deg;
+          if (const std::optional<bool> seen = gaze->SeenAt(at_s)) rec.gaze_seen = *seen ? 1 : 0;
         }
       }
     }

@@ -30,6 +30,10 @@ void ClientStatsAccumulator::Add(const FrameRecord& f) {
     uncertainty_.Add(f.gaze_uncertainty_deg);
     hits_ += f.gaze_error_deg <= kFoveaBoundDeg + f.gaze_uncertainty_deg;
     hits_unwidened_ += f.gaze_error_deg <= kFoveaBoundDeg;
+    if (f.gaze_seen == 1) {
+      ++s.visible_frames;
+      s.visible_misses += f.gaze_error_deg > kFoveaBoundDeg + f.gaze_uncertainty_deg;
+    }
   }
   if (f.rate_estimate_bytes_per_s > 0) {
     s.adaptive = true;
@@ -146,6 +150,8 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
     j["foveal_hit_rate"] = s.foveal_hit_rate;
     j["foveal_hit_rate_unwidened"] = s.foveal_hit_rate_unwidened;
     j["gaze_error_frames"] = s.gaze_error_frames;
+    j["visible_frames"] = s.visible_frames;
+    j["visible_misses"] = s.visible_misses;
   }
   if (s.adaptive) {
     j["rate_estimate_bps"] = {{"median", s.rate_estimate_bps.median}};
@@ -188,6 +194,7 @@ nlohmann::json SummaryToJson(const ClientSummary& s, const std::vector<FrameReco
                       {"gaze_to_photon_ms", f.gaze_to_photon_ms},
                       {"gaze_error_deg", f.gaze_error_deg},
                       {"gaze_uncertainty_deg", f.gaze_uncertainty_deg},
+                      {"gaze_seen", f.gaze_seen},
                       {"quality_scale", f.quality_scale},
                       {"quality_stage", f.quality_stage},
                       {"rate_estimate_bps", f.rate_estimate_bytes_per_s * 8.0},
@@ -242,9 +249,10 @@ std::string SummaryTable(const ClientSummary& s) {
   if (s.gaze_error_frames > 0) {
     std::snprintf(line, sizeof(line),
                   "gaze error at display: mean %.2f°, p95 %.2f°; foveal hit rate %.3f (%.3f "
-                  "without widening), mean widening %.2f°\n",
+                  "without widening), mean widening %.2f°; visible misses %zu of %zu\n",
                   s.gaze_error_deg.mean, s.gaze_error_deg.p95, s.foveal_hit_rate,
-                  s.foveal_hit_rate_unwidened, s.gaze_uncertainty_deg.mean);
+                  s.foveal_hit_rate_unwidened, s.gaze_uncertainty_deg.mean, s.visible_misses,
+                  s.visible_frames);
     os << line;
   }
   if (s.adaptive) {

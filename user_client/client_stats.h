@@ -52,6 +52,9 @@ struct FrameRecord {
   // server widened the fovea by.
   double gaze_error_deg = -1;
   double gaze_uncertainty_deg = 0;
+  // Whether the eye saw the frame (gaze::SeenAt: not in a saccade, its suppression or a blink):
+  // 1, 0, or -1 when the gaze source cannot tell.
+  int gaze_seen = -1;
   // Rate control (auto conditions): the frame's quality factor and ladder stage, the server's
   // rate estimate (bytes/s); bytes this frame brought over the wire.
   double quality_scale = 1;
@@ -86,6 +89,8 @@ struct ClientSummary {
   std::size_t gaze_error_frames = 0;
   Percentiles gaze_error_deg, gaze_uncertainty_deg;
   double foveal_hit_rate = 0, foveal_hit_rate_unwidened = 0;
+  // Of those, the frames the eye saw, and how many of them missed the displayed fovea.
+  std::size_t visible_frames = 0, visible_misses = 0;
   // Auto conditions (adaptive = some frame carried a rate estimate).
   bool adaptive = false;
   Percentiles rate_estimate_bps;  // bits/s

@@ -188,6 +188,9 @@ TEST(GazeEvalTest, TheVisibleBoundIsNeverAboveAnyMethodOnTheSharedRecordings) {
           EXPECT_LE(r->bound.misses, m.misses);
           EXPECT_EQ(m.visible_frames, r->bound.visible_frames);
         }
+        // A sample to detect the onset leaves more saccades unforeseen, never fewer.
+        EXPECT_GE(r->detection_bound.visible_misses, r->bound.visible_misses);
+        EXPECT_GE(r->detection_bound.misses, r->bound.misses);
         ++runs;
       }
     }

@@ -8,6 +8,7 @@
 #include "gaze/event_detector.h"
 #include "gaze/eye_pair.h"
 #include "gaze/gaze_predictor.h"
+#include "gaze/gaze_source.h"
 #include "gaze/trace.h"
 #include "tests/gaze/synthetic_gaze.h"
 
@@ -117,6 +118,33 @@ TEST(ShortLossTest, ThePredictorWidensForABlinkNotForAFlicker) {
   EXPECT_GT(widened_after, 0.04);
   EXPECT_LT(widened_after, 0.07);
   EXPECT_NEAR(p.Predict(t + 0.15).uncertainty_deg, PredictorOptions{}.blink_uncertainty_deg, 1e-9);
+}
+
+// The client's replayed sources tell the frames the eye saw, by the rule fr_gaze_eval uses.
+TEST(SeenAtTest, RecordedAndScanpathSourcesKnowWhenTheEyeSees) {
+  TraceBuilder b(120.0);
+  b.Fixate(0.5).Saccade(12, 0).Fixate(0.5).Blink(0.2).Fixate(0.5);
+  const Trace trace = b.Build();
+  const RecordedGazeSource source(trace, Eigen::Isometry3f::Identity());
+  const double onset = b.saccade_onsets()[0], landing = onset + testing::SaccadeDurationS(12);
+  EXPECT_EQ(source.SeenAt(0.3), std::optional<bool>(true));
+  EXPECT_EQ(source.SeenAt(onset + 0.01), std::optional<bool>(false)) << "in flight";
+  EXPECT_EQ(source.SeenAt(landing + 0.03), std::optional<bool>(false)) << "suppressed";
+  EXPECT_EQ(source.SeenAt(landing + 0.1), std::optional<bool>(true));
+  EXPECT_EQ(source.SeenAt(landing + 0.5 + 0.1), std::optional<bool>(false)) << "in the blink";
+  const EventClassification events = ClassifyEyeMovements(trace);
+  EXPECT_FALSE(SeenAt(trace, events, landing + 0.03, 0.05));
+  EXPECT_TRUE(SeenAt(trace, events, landing + 0.03, 0.0)) << "no suppression window";
+
+  ScanpathOptions o;
+  o.duration_s = 10;
+  const ScanpathGazeSource scanpath(Eigen::Isometry3f::Identity(), o);
+  const auto& segment = scanpath.segments().at(2);
+  EXPECT_EQ(scanpath.SeenAt(segment.start_s + 0.001), std::optional<bool>(false));
+  EXPECT_EQ(scanpath.SeenAt(segment.saccade_end_s + 0.049), std::optional<bool>(false));
+  EXPECT_EQ(scanpath.SeenAt(segment.end_s - 0.001), std::optional<bool>(true));
+  MouseGazeSource mouse(Eigen::Isometry3f::Identity(), 60.0f, 1.0f);
+  EXPECT_FALSE(mouse.SeenAt(1.0).has_value());
 }
 
 }  // namespace
