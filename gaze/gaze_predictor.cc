@@ -224,8 +224,9 @@ GazePrediction GazePredictor::Predict(double target_t_s) const {
   GazePrediction p =
       method_ == PredictionMethod::kSaccade ? PredictSaccade(target_t_s) : Extrapolate(target_t_s);
   if (p.valid) {
-    p.uncertainty_deg = std::min(std::max(o_.max_uncertainty_deg, o_.fovea_margin_deg),
-                                 std::max(p.uncertainty_deg, o_.fovea_margin_deg));
+    const double margin = o_.MarginDeg(target_t_s - history_.back().t_s);
+    p.uncertainty_deg =
+        std::min(std::max(o_.max_uncertainty_deg, margin), std::max(p.uncertainty_deg, margin));
   }
   return p;
 }
@@ -244,6 +245,13 @@ Eigen::Isometry3f ExtrapolatePose(const Eigen::Isometry3f& a, double ta_s,
       (qb * Eigen::Quaternionf(Eigen::AngleAxisf(angle, turn.axis()))).toRotationMatrix();
   out.translation() = b.translation() + step;
   return out;
+}
+
+double PredictorOptions::MarginDeg(double horizon_s) const {
+  if (!latency_margin) return fovea_margin_deg;
+  const double drift =
+      std::min(drift_margin_cap_deg, drift_base_deg + drift_rate_deg_s * std::max(0.0, horizon_s));
+  return std::max(fovea_margin_deg, drift);
 }
 
 Status PredictorOptions::Validate() const {
@@ -266,6 +274,10 @@ Status PredictorOptions::Validate() const {
   FR_RETURN_IF_ERROR(RequireNonNegative("predictor.landing_decay_s", landing_decay_s));
   FR_RETURN_IF_ERROR(RequireNonNegative("predictor.blink_uncertainty_deg", blink_uncertainty_deg));
   FR_RETURN_IF_ERROR(RequirePositive("predictor.typical_saccade_deg", typical_saccade_deg));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.drift_base_deg", drift_base_deg));
+  FR_RETURN_IF_ERROR(RequireNonNegative("predictor.drift_rate_deg_s", drift_rate_deg_s));
+  FR_RETURN_IF_ERROR(
+      RequireInRange("predictor.drift_margin_cap_deg", drift_margin_cap_deg, 0.0, 10.0));
   FR_RETURN_IF_ERROR(RequireInRange("predictor.max_uncertainty_deg", max_uncertainty_deg,
                                     uncertainty_base_deg, 180.0));
   return RequireNonNegative("predictor.fovea_margin_deg", fovea_margin_deg);

@@ -69,6 +69,15 @@ struct PredictorOptions {
   // widening of the fovea that covers the small gaze shifts no causal predictor can foresee and
   // the tracker's calibration error, at a constant price in bytes (docs/gaze.md, section 6).
   double fovea_margin_deg = 0.0;
+  // A floor that follows the prediction horizon H (the gaze-to-photon time) instead: the p95 of
+  // the gaze's drift within fixations over H, m(H) = drift_base_deg + drift_rate_deg_s · H,
+  // capped at drift_margin_cap_deg — fitted on the six Vive recordings at 25–200 ms (the base is
+  // the tracker's jitter; docs/gaze.md "A margin that follows the latency"). The larger of the
+  // two floors applies.
+  bool latency_margin = false;
+  double drift_base_deg = 0.53, drift_rate_deg_s = 10.7, drift_margin_cap_deg = 3.0;
+  // The floor under the uncertainty of a prediction `horizon_s` ahead.
+  double MarginDeg(double horizon_s) const;
   Status Validate() const;
 };
 

@@ -72,6 +72,7 @@ ClientSession::ClientSession(const ClientSessionOptions& options, FrameAssembler
       predictor_(options.gaze_prediction, [&options] {
         gaze::PredictorOptions p;
         p.fovea_margin_deg = options.fovea_margin_deg;
+        p.latency_margin = options.latency_margin;
         return p;
       }()) {
   options_.hello.max_message_bytes = options_.max_incoming_bytes;

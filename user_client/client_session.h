@@ -44,6 +44,9 @@ struct ClientSessionOptions {
   // Added to every Gaze's uncertainty, so the server's fovea is always this much wider
   // (gaze::PredictorOptions::fovea_margin_deg; with any method, `none` too).
   double fovea_margin_deg = 0.0;
+  // A margin that follows the measured gaze-to-photon time instead (the p95 fixation drift over
+  // it; gaze::PredictorOptions::latency_margin); the larger of the two applies.
+  bool latency_margin = false;
   double ping_interval_s = 0.25;
   double connect_timeout_s = 5.0;  // connect + TLS + Hello/Welcome + joins
   std::uint32_t max_incoming_bytes = proto::kMaxPayloadBytes;  // per message (sent in Hello)

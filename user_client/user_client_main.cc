@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
       "--fovea-margin-deg", o.session.fovea_margin_deg,
       "widen the server's fovea by this much always (default 0): covers small "
       "unforeseeable gaze shifts and tracker error at a constant byte cost, docs/gaze.md");
+  app.add_flag("--latency-margin", o.session.latency_margin,
+               "a fovea margin that follows the measured gaze-to-photon time (the p95 gaze drift "
+               "over it: 0.53 deg + 10.7 deg/s x latency, at most 3 deg), docs/gaze.md");
   app.add_flag("--offscreen", o.offscreen, "render off-screen through OSMesa (default)");
   app.add_flag("--window", window, "render in a GLFW window (mouse look, WASD)");
   app.add_flag("--no-render", no_render, "decode only, no GL");

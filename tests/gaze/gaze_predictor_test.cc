@@ -154,6 +154,32 @@ TEST(GazePredictorTest, TheFoveaMarginFloorsEveryMethodsUncertainty) {
   }
 }
 
+// The latency margin follows the horizon (the gaze-to-photon time the client measured) and stops
+// at its cap; a larger fixed margin wins; every method's prediction carries it.
+TEST(GazePredictorTest, TheLatencyMarginGrowsWithTheHorizonAndStopsAtItsCap) {
+  PredictorOptions o;
+  EXPECT_EQ(o.MarginDeg(0.2), 0.0) << "off by default";
+  o.latency_margin = true;
+  EXPECT_NEAR(o.MarginDeg(0.0), o.drift_base_deg, 1e-12);
+  EXPECT_LT(o.MarginDeg(0.025), o.MarginDeg(0.05));
+  EXPECT_LT(o.MarginDeg(0.05), o.MarginDeg(0.1));
+  EXPECT_NEAR(o.MarginDeg(0.1), 0.53 + 1.07, 1e-9);
+  EXPECT_EQ(o.MarginDeg(1.0), o.drift_margin_cap_deg);
+  EXPECT_EQ(o.MarginDeg(10.0), o.drift_margin_cap_deg);
+  o.fovea_margin_deg = 2.0;
+  EXPECT_EQ(o.MarginDeg(0.025), 2.0);
+  EXPECT_EQ(o.MarginDeg(1.0), o.drift_margin_cap_deg);
+  o.fovea_margin_deg = 0.0;
+  for (PredictionMethod m : {PredictionMethod::kNone, PredictionMethod::kSaccade}) {
+    GazePredictor p(m, o);
+    for (int i = 0; i < 20; ++i) p.Observe(i / 120.0, Direction(0, 0));
+    const double newest = 19 / 120.0;
+    EXPECT_NEAR(p.Predict(newest + 0.05).uncertainty_deg, o.MarginDeg(0.05), 1e-9);
+    EXPECT_NEAR(p.Predict(newest + 0.2).uncertainty_deg, o.MarginDeg(0.2), 1e-9);
+    EXPECT_NEAR(p.Predict(newest + 2.0).uncertainty_deg, o.drift_margin_cap_deg, 1e-9);
+  }
+}
+
 TEST(GazePredictorTest, MethodNamesRoundTrip) {
   for (auto m : {PredictionMethod::kNone, PredictionMethod::kVelocity, PredictionMethod::kSaccade})
     EXPECT_EQ(*PredictionMethodFromString(PredictionMethodName(m)), m);
