@@ -114,6 +114,10 @@ int main(int argc, char** argv) {
   app.add_option("--fovea-margin-deg", o.predictor.fovea_margin_deg,
                  "a constant widening of the fovea, every method (user_client --fovea-margin-deg)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_option(
+         "--blink-uncertainty-deg", o.predictor.blink_uncertainty_deg,
+         "saccade: the widening while the eye is shut, decaying after it reopens (default 6)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_flag("--latency-margin", o.predictor.latency_margin,
                "a fovea margin that follows the horizon: the p95 fixation drift over it "
                "(0.53° + 10.7°/s · H, at most 3°), every method");
