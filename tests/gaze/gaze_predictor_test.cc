@@ -134,7 +134,8 @@ TEST(GazePredictorTest, TheFoveaMarginFloorsEveryMethodsUncertainty) {
   const Trace trace = b.Build();
   PredictorOptions o;
   o.fovea_margin_deg = 2.5;
-  for (auto m : {PredictionMethod::kNone, PredictionMethod::kVelocity, PredictionMethod::kSaccade}) {
+  for (auto m :
+       {PredictionMethod::kNone, PredictionMethod::kVelocity, PredictionMethod::kSaccade}) {
     GazePredictor p(m, o);
     EXPECT_EQ(p.Predict(0.0).uncertainty_deg, 0.0);
     double most = 0.0;
